@@ -31,3 +31,25 @@ def registered_addon():
     bingrasp.register()
     yield bingrasp
     bingrasp.unregister()
+
+
+# bpy 4.2 as a Python module crashes (SIGSEGV) while the interpreter shuts down once any
+# property with an update callback has been registered, even after unregistering it
+# (a teardown bug of the 4.2 module build; Blender 4.2 itself and bpy 4.3+ are fine).
+# The tests have finished and every report is written by then, so under bpy < 4.3 the
+# session ends with os._exit and pytest's own exit status.
+BPY_TEARDOWN_CRASHES = bpy.app.version < (4, 3, 0)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config._bingrasp_exitstatus = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    if BPY_TEARDOWN_CRASHES and hasattr(config, "_bingrasp_exitstatus"):
+        import os
+        import sys
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config._bingrasp_exitstatus)

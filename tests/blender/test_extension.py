@@ -70,7 +70,10 @@ bpy.ops.preferences.addon_disable(module=mod)
 out["registered_after_disable"] = [c.__name__ for c in classes if c.is_registered]
 out["types_after_disable"] = [c.__name__ for c in classes if hasattr(bpy.types, c.__name__)]
 out["has_operator_after_disable"] = hasattr(bpy.ops.bingrasp, "check_interpreter") and "check_interpreter" in dir(bpy.ops.bingrasp)
-print("RESULT " + json.dumps(out))
+print("RESULT " + json.dumps(out), flush=True)
+if bpy.app.version < (4, 3, 0):
+    import os
+    os._exit(0)  # bpy 4.2's module build crashes at interpreter teardown (see tests/blender/conftest.py)
 """
 
 
