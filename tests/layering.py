@@ -30,7 +30,7 @@ RULES = {
     "sim": ({"pybullet", "trimesh", "scipy", "cv2"}, {"sim", "common"}),
     "model": ({"torch", "cv2", "scipy"}, {"model", "common"}),
     "dataset": ({"cv2", "scipy"}, {"dataset", "common"}),
-    "picking": ({"pybullet", "trimesh", "scipy", "cv2"}, {"picking", "sim", "model", "common", "dataset"}),
+    "picking": ({"scipy", "cv2"}, {"picking", "sim", "model", "common", "dataset"}),
     # the root package modules (demo.py) drive sides through subprocesses or plain imports
     "": ({"cv2"}, {"addon", "common", "sim", "model", "dataset"}),
 }

@@ -1,0 +1,80 @@
+"""Planar grasps in pixels and their conversion to top-down grasps in the camera frame.
+
+A :class:`PixelGrasp` follows the 2D rectangle convention of the scene annotation
+schema: centre (u, v) in pixels, ``angle_rad`` the direction of the closing axis in the
+image from +u towards +v, ``width_px`` the opening. Camera frame: OpenCV (x right,
+y down, z forward). The grasp frame (schemas/grasp_library_object.schema.json): +z the
+approach (here the camera's optical axis), +y the closing axis, x = y cross z.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PixelGrasp:
+    """A ranked planar grasp proposal."""
+
+    u: float
+    v: float
+    angle_rad: float
+    width_px: float
+    quality: float = 1.0
+
+
+@dataclass(frozen=True)
+class CameraGrasp:
+    """A top-down grasp in the camera frame: pose (4x4, metres) and opening (m)."""
+
+    T_cam_grasp: np.ndarray
+    width_m: float
+    surface_depth_m: float
+
+
+def pixel_depth(depth: np.ndarray, u: float, v: float, radius_px: int = 2) -> float:
+    """Robust z-depth (m) at pixel (u, v): the median of valid depths in a small window."""
+    h, w = depth.shape
+    col, row = int(np.clip(np.floor(u), 0, w - 1)), int(np.clip(np.floor(v), 0, h - 1))
+    window = depth[max(0, row - radius_px) : row + radius_px + 1, max(0, col - radius_px) : col + radius_px + 1]
+    valid = window[np.isfinite(window) & (window > 0)]
+    if valid.size == 0:
+        raise ValueError(f"no valid depth around pixel ({u:.1f}, {v:.1f})")
+    return float(np.median(valid))
+
+
+def to_camera_grasp(grasp: PixelGrasp, depth: np.ndarray, K: np.ndarray, grasp_below_surface_m: float = 0.015) -> CameraGrasp:
+    """Back-project a pixel grasp to a top-down grasp in the camera frame.
+
+    The grasp centre lies ``grasp_below_surface_m`` beyond the surface seen at its pixel
+    (so the finger pads close around the top of the object); the opening in metres is
+    the pixel width at the surface depth.
+    """
+    K = np.asarray(K, dtype=float)
+    z_surface = pixel_depth(depth, grasp.u, grasp.v)
+    z = z_surface + grasp_below_surface_m
+    x = (grasp.u - K[0, 2]) * z / K[0, 0]
+    y = (grasp.v - K[1, 2]) * z / K[1, 1]
+    y_axis = np.array([np.cos(grasp.angle_rad), np.sin(grasp.angle_rad), 0.0])
+    z_axis = np.array([0.0, 0.0, 1.0])
+    x_axis = np.cross(y_axis, z_axis)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x_axis, y_axis, z_axis])
+    T[:3, 3] = [x, y, z]
+    width_m = grasp.width_px * z_surface / K[0, 0]
+    return CameraGrasp(T_cam_grasp=T, width_m=float(width_m), surface_depth_m=z_surface)
+
+
+def to_pixel_grasp(T_cam_grasp: np.ndarray, width_m: float, K: np.ndarray, quality: float = 1.0) -> PixelGrasp:
+    """Project a grasp pose back to a planar pixel grasp (inverse of :func:`to_camera_grasp` for top-down grasps)."""
+    K = np.asarray(K, dtype=float)
+    p = np.asarray(T_cam_grasp)[:3, 3]
+    u, v = K[0, 0] * p[0] / p[2] + K[0, 2], K[1, 1] * p[1] / p[2] + K[1, 2]
+    closing = np.asarray(T_cam_grasp)[:3, 1]
+    angle = float(np.arctan2(closing[1], closing[0]))
+    angle = (angle + np.pi / 2) % np.pi - np.pi / 2
+    if angle == -np.pi / 2:
+        angle = np.pi / 2
+    return PixelGrasp(u=float(u), v=float(v), angle_rad=angle, width_px=float(width_m * K[0, 0] / p[2]), quality=quality)

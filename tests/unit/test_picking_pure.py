@@ -1,0 +1,80 @@
+"""Picking benchmark pieces with known answers: pixel-to-grasp conversion, baselines, figures."""
+
+import numpy as np
+import pytest
+
+from bingrasp.picking.figures import RoundResult, markdown_table, ratio_with_interval, summarise
+from bingrasp.picking.grasps import PixelGrasp, pixel_depth, to_camera_grasp, to_pixel_grasp
+from bingrasp.picking.planners import HighestPointPlanner, RandomForegroundPlanner, foreground_mask
+
+K = np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]])
+
+
+def box_scene():
+    """A floor at 1.0 m with a 10 x 4 cm box top at 0.9 m, long side along u, centred at (400, 300)."""
+    depth = np.full((480, 640), 1.0, dtype=np.float32)
+    half_u, half_v = int(0.05 * 500 / 0.9), int(0.02 * 500 / 0.9)
+    depth[300 - half_v : 300 + half_v, 400 - half_u : 400 + half_u] = 0.9
+    return depth
+
+
+def test_pixel_to_camera_grasp_known_answer():
+    depth = np.full((480, 640), 0.8, dtype=np.float32)
+    g = to_camera_grasp(PixelGrasp(u=420.0, v=240.0, angle_rad=np.pi / 2, width_px=50.0), depth, K, grasp_below_surface_m=0.02)
+    np.testing.assert_allclose(g.T_cam_grasp[:3, 3], [100 * 0.82 / 500, 0.0, 0.82])
+    np.testing.assert_allclose(g.T_cam_grasp[:3, 2], [0, 0, 1])  # approach along the optical axis
+    np.testing.assert_allclose(g.T_cam_grasp[:3, 1], [0, 1, 0], atol=1e-12)  # closing axis along +v
+    assert np.linalg.det(g.T_cam_grasp[:3, :3]) == pytest.approx(1.0)
+    assert g.width_m == pytest.approx(50 * 0.8 / 500)
+    assert g.surface_depth_m == pytest.approx(0.8)
+
+
+@pytest.mark.parametrize("angle", [-1.2, -0.3, 0.0, 0.7, np.pi / 2])
+def test_conversion_round_trip(angle):
+    depth = np.full((480, 640), 0.7, dtype=np.float32)
+    g = PixelGrasp(u=100.5, v=380.5, angle_rad=angle, width_px=40.0)
+    back = to_pixel_grasp(*(lambda c: (c.T_cam_grasp, c.width_m))(to_camera_grasp(g, depth, K, grasp_below_surface_m=0.0)), K)
+    assert back.u == pytest.approx(g.u) and back.v == pytest.approx(g.v)
+    assert back.angle_rad == pytest.approx(angle)
+    assert back.width_px == pytest.approx(40.0)
+
+
+def test_pixel_depth_ignores_holes():
+    depth = np.full((10, 10), 0.5)
+    depth[5, 5] = 0.0
+    depth[4, 4] = np.nan
+    assert pixel_depth(depth, 5.2, 5.7) == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="no valid depth"):
+        pixel_depth(np.zeros((10, 10)), 5, 5)
+
+
+def test_foreground_and_highest_point():
+    depth = box_scene()
+    mask = foreground_mask(depth)
+    assert mask[300, 400] and not mask[50, 50]
+    (g,) = HighestPointPlanner()(depth, K, np.random.default_rng(0))
+    assert abs(g.u - 400) < 60 and abs(g.v - 300) < 25
+    # the box is long along u: the jaw closes across it, along v
+    assert abs(abs(g.angle_rad) - np.pi / 2) < 0.2
+    assert g.width_px == pytest.approx(0.07 * 500 / 0.9)
+
+
+def test_random_planner_stays_on_the_foreground():
+    depth = box_scene()
+    grasps = RandomForegroundPlanner(proposals=20)(depth, K, np.random.default_rng(1))
+    assert len(grasps) == 20
+    assert all(depth[int(g.v), int(g.u)] == pytest.approx(0.9) for g in grasps)
+    again = RandomForegroundPlanner(proposals=20)(depth, K, np.random.default_rng(1))
+    assert [(g.u, g.v, g.angle_rad) for g in grasps] == [(g.u, g.v, g.angle_rad) for g in again]
+    assert RandomForegroundPlanner()(np.full((20, 20), 1.0), K, np.random.default_rng(0)) == []
+
+
+def test_figures_and_table():
+    rng = np.random.default_rng(0)
+    fig = ratio_with_interval([8, 9, 7], [10, 10, 10], rng)
+    assert fig.value == pytest.approx(80.0) and fig.low <= 80.0 <= fig.high
+    rounds = [RoundResult(placed=5, attempts=6, successes=4, removed=4), RoundResult(placed=5, attempts=5, successes=5, removed=5)]
+    s = summarise(rounds, rng)
+    assert s["success"].value == pytest.approx(100 * 9 / 11) and s["cleared"].value == pytest.approx(90.0)
+    table = markdown_table({("ggcnn", "pile"): s})
+    assert "| ggcnn | pile | 81.8" in table and "VGN (GIGA paper) | packed | 74.5" in table
