@@ -1,0 +1,152 @@
+"""Training samples: a crop of a scene with its target maps, augmented from a seeded Generator.
+
+The view is a similarity transform (rotation, zoom, crop) applied to the depth with
+OpenCV and to the rectangles exactly; the maps are rasterised after the transform,
+so they stay exact. Sensor effects follow: depth noise growing with depth squared,
+elliptical dropouts and missing pixels on depth edges (as structured-light and
+stereo sensors lose them), then hole filling and normalisation as at inference.
+Validation samples use the same code with ``augment=False``: no rotation, zoom or noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .data import Scene
+from .depth_io import Normaliser, fill_holes
+from .maps import rasterise
+from .rect import as_rects, wrap_angle
+
+
+@dataclass(frozen=True)
+class AugmentConfig:
+    """Ranges of the augmentation; lengths in pixels of the source image, depths in metres."""
+
+    crop_size: int = 300
+    rotation_rad: float = np.pi  # rotation drawn from [-r, r]
+    zoom_min: float = 0.8  # image magnification drawn from [zoom_min, zoom_max]
+    zoom_max: float = 1.25
+    focus_grasps: float = 0.8  # probability that the crop is centred near a ground-truth grasp
+    noise_std_m: float = 0.001  # depth noise: std = noise_std_m + noise_quadratic * z^2
+    noise_quadratic: float = 0.0015
+    holes_max: int = 6  # elliptical dropouts per crop, drawn from [0, holes_max]
+    hole_radius_px: float = 10.0
+    edge_dropout: float = 0.3  # probability that a pixel on a depth edge is lost
+    edge_threshold_m: float = 0.01
+    heldout_margin_px: int = 5  # held-out objects' masks grown by this before they leave the loss
+
+    def __post_init__(self):
+        if self.crop_size < 12 or self.crop_size % 12:
+            raise ValueError(f"crop_size must be a positive multiple of 12 (GG-CNN's strides), got {self.crop_size}")
+        if not 0 < self.zoom_min <= self.zoom_max:
+            raise ValueError(f"need 0 < zoom_min <= zoom_max, got {self.zoom_min}, {self.zoom_max}")
+        for name in ("rotation_rad", "noise_std_m", "noise_quadratic", "hole_radius_px", "edge_threshold_m"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"augmentation {name} must be >= 0, got {getattr(self, name)}")
+        if not (0 <= self.focus_grasps <= 1 and 0 <= self.edge_dropout <= 1):
+            raise ValueError("augmentation focus_grasps and edge_dropout must be probabilities in [0, 1]")
+
+
+@dataclass
+class Sample:
+    """Network input (S, S), target maps (4, S, S) and loss weights (S, S), all float32."""
+
+    x: np.ndarray
+    y: np.ndarray
+    weight: np.ndarray
+    rects: np.ndarray
+
+
+def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augment: bool) -> np.ndarray:
+    """2x3 affine from source pixel coordinates (centre of pixel (0,0) at 0.5) to crop coordinates."""
+    h, w = scene.shape
+    s = cfg.crop_size
+    angle = float(rng.uniform(-cfg.rotation_rad, cfg.rotation_rad)) if augment else 0.0
+    zoom = float(rng.uniform(cfg.zoom_min, cfg.zoom_max)) if augment else 1.0
+    half = 0.5 * s / zoom
+    if len(scene.rects) and rng.random() < cfg.focus_grasps:
+        centre = scene.rects[int(rng.integers(len(scene.rects))), :2] + rng.uniform(-half / 2, half / 2, size=2)
+    else:
+        centre = np.array([rng.uniform(0, w), rng.uniform(0, h)])
+    centre = np.clip(centre, [min(half, w / 2), min(half, h / 2)], [max(w - half, w / 2), max(h - half, h / 2)])
+    c, si = np.cos(angle) * zoom, np.sin(angle) * zoom
+    L = np.array([[c, -si], [si, c]])
+    return np.hstack([L, (np.array([s / 2, s / 2]) - L @ centre)[:, None]])
+
+
+def warp_rects(rects, A: np.ndarray) -> np.ndarray:
+    """Rectangles moved by the similarity ``A`` (2x3): centre mapped, angle turned, sizes scaled."""
+    r = as_rects(rects).copy() if len(rects) else np.zeros((0, 5))
+    if len(r) == 0:
+        return r
+    L = A[:, :2]
+    r[:, :2] = r[:, :2] @ L.T + A[:, 2]
+    d = np.stack([np.cos(r[:, 2]), np.sin(r[:, 2])], axis=1) @ L.T
+    scale = np.sqrt(abs(np.linalg.det(L)))
+    r[:, 2] = wrap_angle(np.arctan2(d[:, 1], d[:, 0]))
+    r[:, 3:5] *= scale
+    return r
+
+
+def _cv_matrix(A: np.ndarray) -> np.ndarray:
+    """The same map in OpenCV's pixel convention (pixel centres at integers)."""
+    B = A.copy()
+    B[:, 2] = A[:, 2] + A[:, :2] @ np.array([0.5, 0.5]) - 0.5
+    return B
+
+
+def sensor_effects(rng: np.random.Generator, depth: np.ndarray, cfg: AugmentConfig) -> np.ndarray:
+    """Depth with noise, elliptical holes and lost edge pixels (holes are 0)."""
+    import cv2
+
+    d = depth + rng.standard_normal(depth.shape).astype(np.float32) * (cfg.noise_std_m + cfg.noise_quadratic * depth**2)
+    holes = np.zeros(depth.shape, np.uint8)
+    for _ in range(int(rng.integers(0, cfg.holes_max + 1))):
+        centre = (int(rng.integers(depth.shape[1])), int(rng.integers(depth.shape[0])))
+        axes = tuple(int(a) for a in rng.uniform(1, cfg.hole_radius_px + 1, size=2))
+        cv2.ellipse(holes, centre, axes, float(rng.uniform(0, 180)), 0, 360, 1, -1)
+    if cfg.edge_dropout > 0:
+        gx = cv2.Sobel(depth, cv2.CV_32F, 1, 0, ksize=3) / 8
+        gy = cv2.Sobel(depth, cv2.CV_32F, 0, 1, ksize=3) / 8
+        edge = np.hypot(gx, gy) > cfg.edge_threshold_m
+        holes |= (edge & (rng.random(depth.shape) < cfg.edge_dropout)).astype(np.uint8)
+    d[holes.astype(bool)] = 0.0
+    return d
+
+
+def _prepared(scene: Scene, normaliser: Normaliser):
+    """Hole-filled depth and normalisation parameters of a scene, computed once per scene."""
+    key = ("prepared", normaliser)
+    cache = scene.cache
+    if key not in cache:
+        cache[key] = (fill_holes(scene.depth), normaliser.params(scene.depth))
+    return cache[key]
+
+
+def make_sample(scene: Scene, rng: np.random.Generator, cfg: AugmentConfig, normaliser: Normaliser, width_scale: float,
+                heldout_instances=(), augment: bool = True) -> Sample:
+    """One training (or, with ``augment=False``, validation) sample from ``scene``."""
+    import cv2
+
+    filled, params = _prepared(scene, normaliser)
+    A = view_matrix(rng, scene, cfg, augment)
+    s = cfg.crop_size
+    B = _cv_matrix(A)
+    depth = cv2.warpAffine(filled, B, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    if augment:
+        depth = fill_holes(sensor_effects(rng, depth, cfg))
+    x = normaliser.apply(depth, params)
+    rects = warp_rects(scene.rects, A)
+    inside = (rects[:, 0] >= 0) & (rects[:, 0] < s) & (rects[:, 1] >= 0) & (rects[:, 1] < s)
+    maps = rasterise(rects[inside], (s, s), scene.targets[inside])
+    weight = np.ones((s, s), np.float32)
+    if len(heldout_instances) and scene.instance_mask is not None:
+        held = np.isin(scene.instance_mask, np.asarray(list(heldout_instances))).astype(np.uint8)
+        if cfg.heldout_margin_px > 0:
+            k = 2 * cfg.heldout_margin_px + 1
+            held = cv2.dilate(held, np.ones((k, k), np.uint8))
+        held = cv2.warpAffine(held, B, (s, s), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        weight[held.astype(bool)] = 0.0
+    return Sample(x=x, y=maps.stack(width_scale), weight=weight, rects=rects[inside])

@@ -1,0 +1,198 @@
+"""The [train] config section: one dataclass, presets, TOML file and command line (stdlib only).
+
+Precedence: dataclass defaults < ``--preset`` < TOML ``[train]`` table < command-line
+flags. A bad key or value raises :class:`ConfigError` naming it and what is allowed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from .data import QUALITY_TARGETS
+from .depth_io import NORMALISATIONS
+
+NETWORK_NAMES = ("ggcnn", "ggcnn2")
+PRECISIONS = ("bf16", "fp32")
+
+
+class ConfigError(ValueError):
+    """A bad config key or value; the message names it and the fix."""
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run depends on; written as config.json beside the model."""
+
+    network: str = field(default="ggcnn", metadata={"help": f"network: {', '.join(NETWORK_NAMES)}"})
+    epochs: int = field(default=30, metadata={"help": "epochs to train"})
+    samples_per_epoch: int = field(default=400, metadata={"help": "augmented crops per epoch"})
+    batch_size: int = field(default=8, metadata={"help": "crops per optimiser step"})
+    lr: float = field(default=1e-3, metadata={"help": "Adam learning rate"})
+    weight_decay: float = field(default=0.0, metadata={"help": "Adam weight decay"})
+    lr_schedule: str = field(default="cosine", metadata={"help": "cosine (to 5% of lr) or constant"})
+    time_limit_s: float = field(default=0.0, metadata={"help": "stop after the epoch that passes this many seconds (0: no limit)"})
+    seed: int = field(default=0, metadata={"help": "run seed: split, weights, augmentation"})
+    val_fraction: float = field(default=0.2, metadata={"help": "fraction of scenes held out for validation"})
+    heldout_fraction: float = field(default=0.2, metadata={"help": "fraction of object ids held out (object-wise split)"})
+    val_samples: int = field(default=48, metadata={"help": "fixed validation crops for the validation loss"})
+    # ground truth
+    quality_target: str = field(default="one", metadata={"help": f"quality painted into the map: {', '.join(QUALITY_TARGETS)}"})
+    min_quality: float = field(default=0.0, metadata={"help": "drop annotated grasps with a lower quality"})
+    reachable_only: bool = field(default=True, metadata={"help": "only reachable grasps are positives"})
+    objects: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated object ids to use (default all)"})
+    scenes: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated scene ids to use (default all)"})
+    # input
+    normalisation: str = field(default="minmax", metadata={"help": f"depth normalisation: {', '.join(NORMALISATIONS)}"})
+    metric_offset_m: float = field(default=0.0, metadata={"help": "metres subtracted in 'metric' normalisation"})
+    width_scale_px: float = field(default=150.0, metadata={"help": "width head = opening / this (pixels)"})
+    crop_size: int = field(default=300, metadata={"help": "training crop (pixels, multiple of 12)"})
+    # augmentation (training only)
+    rotation_deg: float = field(default=180.0, metadata={"help": "random rotation within +-this"})
+    zoom_min: float = field(default=0.8, metadata={"help": "smallest random magnification"})
+    zoom_max: float = field(default=1.25, metadata={"help": "largest random magnification"})
+    noise_std_m: float = field(default=0.001, metadata={"help": "depth noise std at 0 m"})
+    noise_quadratic: float = field(default=0.0015, metadata={"help": "extra depth noise std per m^2 of depth"})
+    holes_max: int = field(default=6, metadata={"help": "most elliptical dropouts per crop"})
+    edge_dropout: float = field(default=0.3, metadata={"help": "probability of losing a depth-edge pixel"})
+    # compute
+    precision: str = field(default="bf16", metadata={"help": "training arithmetic: bf16 (autocast, channels-last) or fp32"})
+    device: str = field(default="auto", metadata={"help": "auto (a CUDA GPU if present), cpu, cuda, cuda:N"})
+    threads: int = field(default=0, metadata={"help": "CPU threads (0: all usable cores)"})
+    eval_backend: str = field(default="channels_last", metadata={"help": "inference backend for validation accuracy"})
+    top_k: int = field(default=5, metadata={"help": "predictions per image for top-k accuracy"})
+
+    def __post_init__(self):
+        self.objects = _as_tuple(self.objects)
+        self.scenes = _as_tuple(self.scenes)
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` for the first bad value."""
+        choices = {"network": NETWORK_NAMES, "quality_target": QUALITY_TARGETS, "normalisation": NORMALISATIONS,
+                   "precision": PRECISIONS, "lr_schedule": ("cosine", "constant"),
+                   "eval_backend": ("eager", "channels_last", "bf16", "torchscript", "onnx")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ConfigError(f"train.{name} = {getattr(self, name)!r}: choose one of {', '.join(allowed)}")
+        positive = ("epochs", "samples_per_epoch", "batch_size", "lr", "width_scale_px", "top_k", "zoom_min", "zoom_max")
+        for name in positive:
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ConfigError(f"train.{name} = {v!r}: must be > 0")
+        for name in ("weight_decay", "time_limit_s", "metric_offset_m", "noise_std_m", "noise_quadratic", "holes_max", "threads", "val_samples", "rotation_deg"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"train.{name} = {getattr(self, name)!r}: must be >= 0")
+        for name in ("val_fraction", "heldout_fraction"):
+            if not 0 <= getattr(self, name) < 1:
+                raise ConfigError(f"train.{name} = {getattr(self, name)!r}: must be in [0, 1)")
+        for name in ("min_quality", "edge_dropout"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ConfigError(f"train.{name} = {getattr(self, name)!r}: must be in [0, 1]")
+        if self.crop_size < 12 or self.crop_size % 12:
+            raise ConfigError(f"train.crop_size = {self.crop_size}: must be a positive multiple of 12 (GG-CNN's strides)")
+        if self.zoom_min > self.zoom_max:
+            raise ConfigError(f"train.zoom_min = {self.zoom_min} > zoom_max = {self.zoom_max}")
+        if self.rotation_deg > 180:
+            raise ConfigError(f"train.rotation_deg = {self.rotation_deg}: at most 180")
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["objects"], d["scenes"] = list(self.objects), list(self.scenes)
+        return d
+
+
+PRESETS = {
+    "default": {},
+    # the README's main command: a few minutes on 2 CPU cores with a 10-20 scene dataset
+    "quick": {"epochs": 12, "samples_per_epoch": 160, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 2e-3},
+    # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
+    "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant"},
+}
+
+
+def _as_tuple(v) -> tuple[str, ...]:
+    if isinstance(v, str):
+        return tuple(s.strip() for s in v.split(",") if s.strip())
+    return tuple(str(s) for s in v)
+
+
+def _coerce(name: str, value, source: str):
+    """``value`` converted to the type of field ``name`` (TOML and strings accepted)."""
+    f = {f.name: f for f in fields(TrainConfig)}[name]
+    default = f.default
+    try:
+        if isinstance(default, bool):
+            if isinstance(value, str):
+                if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError(value)
+                return value.lower() in ("true", "1", "yes")
+            if not isinstance(value, bool):
+                raise ValueError(value)
+            return value
+        if isinstance(default, tuple):
+            return _as_tuple(value)
+        if isinstance(default, int):
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError(value)
+            return int(value)
+        if isinstance(default, float):
+            return float(value)
+        return str(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}: train.{name} = {value!r} is not a valid {type(default).__name__}") from None
+
+
+def load_config(preset: str = "default", toml_path: str | Path | None = None, overrides: dict | None = None) -> TrainConfig:
+    """A validated :class:`TrainConfig` from a preset, an optional TOML file and overrides."""
+    if preset not in PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    known = {f.name for f in fields(TrainConfig)}
+    values = dict(PRESETS[preset])
+    if toml_path is not None:
+        path = Path(toml_path)
+        try:
+            doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: config file not found") from None
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{path}: not valid TOML ({err})") from None
+        table = doc.get("train", {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"{path}: [train] must be a table")
+        for key, value in table.items():
+            if key not in known:
+                raise ConfigError(f"{path}: unknown key train.{key}; valid keys: {', '.join(sorted(known))}")
+            values[key] = _coerce(key, value, str(path))
+    for key, value in (overrides or {}).items():
+        if key not in known:
+            raise ConfigError(f"unknown train option {key!r}; valid: {', '.join(sorted(known))}")
+        if value is not None:
+            values[key] = _coerce(key, value, "command line")
+    try:
+        return TrainConfig(**values)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"train config: {err}") from None
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """One ``--flag`` per :class:`TrainConfig` field (default None: not given)."""
+    group = parser.add_argument_group("training options (override preset and --config)")
+    for f in fields(TrainConfig):
+        flag = "--" + f.name.replace("_", "-")
+        help_text = f"{f.metadata.get('help', '')} (default {f.default!r})"
+        if isinstance(f.default, bool):
+            group.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None, help=help_text)
+        else:
+            group.add_argument(flag, dest=f.name, default=None, metavar=f.name.upper(), help=help_text)
+
+
+def overrides_from_args(args: argparse.Namespace) -> dict:
+    """The config fields given on the command line."""
+    return {f.name: getattr(args, f.name) for f in fields(TrainConfig) if getattr(args, f.name, None) is not None}

@@ -1,0 +1,182 @@
+"""Reading a bingrasp dataset for GG-CNN: depth in metres and filtered grasp rectangles.
+
+One :class:`Scene` per complete scene folder (common/dataset_layout.py). Grasps are
+filtered by :class:`GraspFilter` (reachable only, minimum quality, objects) and carry
+their target quality (1, the simulated success rate, or the annotated quality).
+Bad scenes are reported and skipped, the rest of the dataset is read.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..common.dataset_layout import DatasetError, load_annotation, load_depth, scene_dirs, scene_file
+from .rect import from_annotation
+
+log = logging.getLogger(__name__)
+
+QUALITY_TARGETS = ("one", "success_rate", "quality")
+
+
+@dataclass(frozen=True)
+class GraspFilter:
+    """Which annotated grasps count as ground truth, and what quality they teach."""
+
+    reachable_only: bool = True
+    min_quality: float = 0.0
+    quality_target: str = "one"  # "one" (the paper), "success_rate" (simulated), or "quality"
+    objects: tuple[str, ...] = ()  # keep only these object ids (empty: all)
+    exclude_objects: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if self.quality_target not in QUALITY_TARGETS:
+            raise ValueError(f"quality_target must be one of {QUALITY_TARGETS}, got {self.quality_target!r}")
+        if not 0 <= self.min_quality <= 1:
+            raise ValueError(f"min_quality must be in [0, 1], got {self.min_quality}")
+
+    def keep(self, grasp: dict, object_id: str | None) -> bool:
+        """Does this annotation grasp pass the filter?"""
+        if self.reachable_only and not grasp.get("reachable", False):
+            return False
+        if grasp.get("quality", 0.0) < self.min_quality:
+            return False
+        if self.objects and object_id not in self.objects:
+            return False
+        return object_id not in self.exclude_objects
+
+    def target(self, grasp: dict) -> float:
+        """The quality the map is painted with for this grasp."""
+        if self.quality_target == "one":
+            return 1.0
+        if self.quality_target == "success_rate":
+            return float(grasp.get("success_rate", grasp.get("quality", 1.0)))
+        return float(grasp.get("quality", 1.0))
+
+
+@dataclass
+class Scene:
+    """One scene: depth (H, W) metres, ground-truth rects (N, 5) with targets and object ids."""
+
+    scene_id: str
+    folder: Path
+    depth: np.ndarray
+    K: np.ndarray
+    rects: np.ndarray
+    targets: np.ndarray
+    object_ids: np.ndarray  # per grasp (str)
+    instance_ids: np.ndarray  # per grasp (int)
+    instance_objects: dict[int, str] = field(default_factory=dict)
+    instance_mask: np.ndarray | None = None
+    cache: dict = field(default_factory=dict, repr=False)  # derived arrays (hole-filled depth, ...)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.depth.shape
+
+    def select(self, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rects, targets) of the grasps where ``keep`` is True."""
+        return self.rects[keep], self.targets[keep]
+
+    def instances_of(self, objects) -> list[int]:
+        """Instance ids in this scene whose object id is in ``objects``."""
+        objects = set(objects)
+        return sorted(i for i, o in self.instance_objects.items() if o in objects)
+
+
+def read_instance_mask(folder: Path, annotation: dict) -> np.ndarray:
+    """The scene's 16-bit instance id image (0 = background)."""
+    import cv2
+
+    path = scene_file(folder, annotation, "instance_mask")
+    mask = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    cam = annotation["camera"]
+    if mask is None or mask.ndim != 2 or mask.shape != (cam["height"], cam["width"]):
+        raise DatasetError(f"{path}: not a {cam['height']}x{cam['width']} single-channel instance image; rerun the generator for this scene")
+    return mask
+
+
+def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), with_mask: bool = True) -> Scene:
+    """Read one scene folder; raises :class:`DatasetError` naming the file when it is bad."""
+    folder = Path(folder)
+    doc = load_annotation(folder)
+    try:
+        depth = load_depth(folder, doc)
+        K = np.asarray(doc["camera"]["K"], dtype=float)
+        inst_obj = {int(i["instance_id"]): i.get("object_id") or f"{i.get('category', 'object')}_{i['instance_id']}" for i in doc["instances"]}
+        rows, targets, objs, insts = [], [], [], []
+        h, w = depth.shape
+        for g in doc["grasps"]:
+            oid = g.get("object_id") or inst_obj.get(int(g["instance_id"]))
+            if not grasp_filter.keep(g, oid):
+                continue
+            r = from_annotation(g["rect"])
+            if not (0 <= r[0] < w and 0 <= r[1] < h) or r[3] <= 0:
+                continue  # centre out of the image or no opening: cannot be drawn
+            rows.append(r)
+            targets.append(grasp_filter.target(g))
+            objs.append(oid)
+            insts.append(int(g["instance_id"]))
+    except (KeyError, TypeError, ValueError) as err:
+        if isinstance(err, DatasetError):
+            raise
+        raise DatasetError(f"{folder / 'annotation.json'}: malformed ({type(err).__name__}: {err}); validate it against schemas/scene_annotation.schema.json") from None
+    mask = read_instance_mask(folder, doc) if with_mask else None
+    return Scene(
+        scene_id=doc["scene_id"], folder=folder, depth=depth, K=K,
+        rects=np.array(rows, dtype=float).reshape(-1, 5), targets=np.array(targets, dtype=float),
+        object_ids=np.array(objs, dtype=object), instance_ids=np.array(insts, dtype=int),
+        instance_objects=inst_obj, instance_mask=mask,
+    )
+
+
+@dataclass(frozen=True)
+class SceneInfo:
+    """What a scene holds without its images: id, folder and object ids."""
+
+    scene_id: str
+    folder: Path
+    objects: tuple[str, ...]
+
+
+def list_scenes(dataset: str | Path, scenes: tuple[str, ...] = ()) -> list[SceneInfo]:
+    """Complete scenes of a dataset (optionally only the ids in ``scenes``), with their object ids."""
+    out, wanted = [], set(scenes)
+    for folder in scene_dirs(dataset):
+        try:
+            doc = load_annotation(folder)
+        except DatasetError as err:
+            log.warning("skipping scene: %s", err)
+            continue
+        if wanted and doc["scene_id"] not in wanted:
+            continue
+        objs = sorted({i.get("object_id") for i in doc.get("instances", []) if i.get("category", "object") == "object" and i.get("object_id")})
+        out.append(SceneInfo(doc["scene_id"], folder, tuple(objs)))
+    if wanted - {s.scene_id for s in out}:
+        raise DatasetError(f"{dataset}: scenes not found: {sorted(wanted - {s.scene_id for s in out})}")
+    if not out:
+        raise DatasetError(f"{dataset}: no complete scenes (no scenes/*/annotation.json); generate some first")
+    return out
+
+
+class SceneCache:
+    """Loads scenes on demand and keeps up to ``capacity`` in memory (a small dict, oldest out)."""
+
+    def __init__(self, infos: list[SceneInfo], grasp_filter: GraspFilter, capacity: int = 64):
+        self.infos = {s.scene_id: s for s in infos}
+        self.grasp_filter = grasp_filter
+        self.capacity = capacity
+        self._scenes: dict[str, Scene] = {}
+
+    def get(self, scene_id: str) -> Scene:
+        """The scene ``scene_id`` (read from disk once while it stays cached)."""
+        scene = self._scenes.pop(scene_id, None)
+        if scene is None:
+            scene = load_scene(self.infos[scene_id].folder, self.grasp_filter)
+        self._scenes[scene_id] = scene
+        while len(self._scenes) > self.capacity:
+            self._scenes.pop(next(iter(self._scenes)))
+        return scene

@@ -1,0 +1,135 @@
+"""Depth images in and out: file formats, hole filling, normalisation (numpy + OpenCV).
+
+Depth is float32 z-depth in metres (OpenCV camera z) with 0 (or NaN/inf) where the
+sensor saw nothing. Files: .npy (metres), 16-bit .png (counts times ``png_scale_m``,
+millimetres by default), .exr and .tif/.tiff (float metres, or 16-bit counts).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+NORMALISATIONS = ("minmax", "mean", "metric")
+DEPTH_SUFFIXES = (".npy", ".png", ".exr", ".tif", ".tiff")
+
+
+class DepthError(ValueError):
+    """A depth file cannot be read; the message names the file and the fix."""
+
+
+def _cv2():
+    os.environ.setdefault("OPENCV_IO_ENABLE_OPENEXR", "1")  # EXR reading is off by default in OpenCV
+    import cv2
+
+    return cv2
+
+
+def read_depth(path: str | Path, png_scale_m: float = 0.001) -> np.ndarray:
+    """float32 (H, W) depth in metres from a depth file; invalid values become 0."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in DEPTH_SUFFIXES:
+        raise DepthError(f"{path}: unknown depth format {suffix!r}; use one of {', '.join(DEPTH_SUFFIXES)}")
+    if not path.is_file():
+        raise DepthError(f"{path}: no such file")
+    if suffix == ".npy":
+        try:
+            depth = np.load(path, allow_pickle=False)
+        except ValueError as err:
+            raise DepthError(f"{path}: not a plain numpy array ({err})") from None
+    else:
+        cv2 = _cv2()
+        depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
+        if depth is None:
+            raise DepthError(f"{path}: OpenCV could not read it (corrupt, or an EXR without OpenEXR support)")
+        if depth.ndim == 3:
+            depth = depth[..., 0] if suffix == ".exr" else None
+            if depth is None:
+                raise DepthError(f"{path}: a colour image, not a depth map; give a single-channel 16-bit or float image")
+        if np.issubdtype(depth.dtype, np.integer):
+            if depth.dtype == np.uint8:
+                raise DepthError(f"{path}: 8-bit image; depth must be 16-bit counts (mm) or float metres")
+            depth = depth.astype(np.float32) * float(png_scale_m)
+    depth = np.asarray(depth)
+    if depth.ndim != 2:
+        raise DepthError(f"{path}: depth must be 2D (H, W), got shape {depth.shape}")
+    return clean_depth(depth)
+
+
+def clean_depth(depth: np.ndarray) -> np.ndarray:
+    """float32 copy with NaN, inf and negative values set to 0 (no reading)."""
+    d = np.asarray(depth, dtype=np.float32).copy()
+    d[~np.isfinite(d) | (d < 0)] = 0.0
+    return d
+
+
+def fill_holes(depth: np.ndarray) -> np.ndarray:
+    """Depth with its 0-pixels inpainted (OpenCV Navier-Stokes), as GG-CNN does for sensor holes."""
+    d = np.asarray(depth, dtype=np.float32)
+    holes = d <= 0
+    if not holes.any():
+        return d.copy()
+    if holes.all():
+        return np.zeros_like(d)
+    cv2 = _cv2()
+    scale = float(np.abs(d).max())
+    border = cv2.copyMakeBorder(d / scale, 1, 1, 1, 1, cv2.BORDER_DEFAULT)
+    mask = cv2.copyMakeBorder(holes.astype(np.uint8), 1, 1, 1, 1, cv2.BORDER_DEFAULT)
+    filled = cv2.inpaint(border, mask, 1, cv2.INPAINT_NS)[1:-1, 1:-1] * scale
+    return filled.astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Normaliser:
+    """How depth becomes network input. ``minmax``: scene min..max to [-1, 1] (the paper's);
+    ``mean``: minus the scene mean, clipped to +-1 m (GG-CNN's code); ``metric``: metres minus ``offset_m``."""
+
+    mode: str = "minmax"
+    offset_m: float = 0.0
+
+    def __post_init__(self):
+        if self.mode not in NORMALISATIONS:
+            raise ValueError(f"normalisation must be one of {NORMALISATIONS}, got {self.mode!r}")
+
+    def params(self, depth: np.ndarray) -> tuple[float, float]:
+        """(shift, scale) of the scene: input = (depth - shift) * scale, from its valid pixels."""
+        valid = depth[depth > 0]
+        if self.mode == "metric":
+            return self.offset_m, 1.0
+        if valid.size == 0:
+            return 0.0, 1.0
+        if self.mode == "mean":
+            return float(valid.mean()), 1.0
+        lo, hi = float(valid.min()), float(valid.max())
+        span = max(hi - lo, 1e-6)
+        return (lo + hi) / 2, 2.0 / span
+
+    def apply(self, depth_filled: np.ndarray, params: tuple[float, float]) -> np.ndarray:
+        """Network input (float32) of hole-filled depth with a scene's ``params``."""
+        shift, scale = params
+        x = (np.asarray(depth_filled, np.float32) - shift) * scale
+        if self.mode == "mean":
+            x = np.clip(x, -1.0, 1.0)
+        elif self.mode == "minmax":
+            x = np.clip(x, -1.5, 1.5)
+        return x.astype(np.float32)
+
+    def __call__(self, depth: np.ndarray) -> np.ndarray:
+        """Hole filling and normalisation of one whole scene."""
+        return self.apply(fill_holes(depth), self.params(depth))
+
+
+def write_depth_png(path: str | Path, depth_m: np.ndarray, png_scale_m: float = 0.001) -> Path:
+    """Write depth as a 16-bit PNG of counts (millimetres by default), atomically."""
+    from ..common.atomic import write_bytes_atomic
+
+    cv2 = _cv2()
+    counts = np.clip(np.round(np.asarray(depth_m) / png_scale_m), 0, 65535).astype(np.uint16)
+    ok, buf = cv2.imencode(".png", counts)
+    if not ok:
+        raise DepthError(f"{path}: PNG encoding failed")
+    return write_bytes_atomic(path, buf.tobytes())

@@ -1,0 +1,119 @@
+"""Running a trained network fast: inference backends, devices and threads (torch).
+
+Backends: ``eager`` (plain fp32 PyTorch, the reference), ``channels_last`` (fp32,
+NHWC memory layout: oneDNN's fast path on CPUs), ``torchscript`` (fp32, traced and
+frozen), ``onnx`` (fp32, ONNX Runtime; needs the ``onnx`` package to export) and
+``bf16`` (bfloat16 weights and activations, channels-last; on CPUs with AMX/AVX-512
+BF16 several times faster, accuracy checked against fp32 by the benchmark and by
+``evaluate --backend``). All return float32 numpy heads (B, 4, H, W).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import warnings
+
+import numpy as np
+import torch
+
+from .networks import pad_to_multiple
+
+BACKENDS = ("eager", "channels_last", "bf16", "torchscript", "onnx")
+
+
+def cpu_threads() -> int:
+    """CPU cores this process may use."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def resolve_device(device: str = "auto") -> torch.device:
+    """``auto``: the first CUDA GPU when there is one, else the CPU."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"device {device!r} asked for, but torch sees no CUDA GPU; use --device cpu")
+    return torch.device(device)
+
+
+def set_threads(threads: int = 0) -> int:
+    """Set torch's intra-op threads (0: all usable cores); returns the count."""
+    n = threads if threads > 0 else cpu_threads()
+    torch.set_num_threads(n)
+    return n
+
+
+class Predictor:
+    """Callable: normalised depth (B, 1, H, W) or (H, W) numpy -> raw heads (B, 4, H, W) float32."""
+
+    def __init__(self, model: torch.nn.Module, backend: str = "channels_last", device: str | torch.device = "cpu", example_hw: tuple[int, int] = (300, 300)):
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
+        self.backend = backend
+        self.device = resolve_device(device) if isinstance(device, str) else device
+        self.multiple = getattr(model, "multiple", 1)
+        model = model.eval().to(self.device)
+        self._ort = None
+        if backend == "channels_last":
+            model = model.to(memory_format=torch.channels_last)
+        elif backend == "bf16":
+            model = model.to(dtype=torch.bfloat16, memory_format=torch.channels_last)
+        elif backend == "torchscript":
+            with torch.no_grad():
+                h, w = (-(-d // self.multiple) * self.multiple for d in example_hw)
+                traced = torch.jit.trace(model, torch.zeros(1, 1, h, w, device=self.device))
+                model = torch.jit.optimize_for_inference(torch.jit.freeze(traced))
+        elif backend == "onnx":
+            if self.device.type != "cpu":
+                raise ValueError("the onnx backend runs on the CPU here; use --device cpu or another backend")
+            self._ort = _onnx_session(model, example_hw, self.multiple)
+        self.model = model
+
+    def __call__(self, x) -> np.ndarray:
+        x = torch.as_tensor(np.asarray(x, dtype=np.float32))
+        if x.ndim == 2:
+            x = x[None, None]
+        elif x.ndim == 3:
+            x = x[:, None]
+        x, (h, w) = pad_to_multiple(x, self.multiple)
+        if self._ort is not None:
+            heads = self._ort.run(None, {"depth": x.numpy()})
+            return np.concatenate(heads, axis=1)[:, :, :h, :w]
+        x = x.to(self.device)
+        if self.backend in ("channels_last", "bf16"):
+            x = x.contiguous(memory_format=torch.channels_last)
+        if self.backend == "bf16":
+            x = x.to(torch.bfloat16)
+        with torch.inference_mode():
+            heads = self.model(x)
+            out = torch.cat([o.float() for o in heads], dim=1)[:, :, :h, :w]
+        return out.cpu().numpy()
+
+
+def export_onnx(model: torch.nn.Module, example_hw: tuple[int, int] = (300, 300), multiple: int = 12) -> bytes:
+    """The fp32 network as ONNX bytes with dynamic batch, height and width."""
+    try:
+        import onnx  # noqa: F401  torch's exporter needs it
+    except ImportError:
+        raise RuntimeError("ONNX export needs the 'onnx' package: pip install 'onnx==1.23.2' -c <(echo 'numpy<2')") from None
+    h, w = (-(-d // multiple) * multiple for d in example_hw)
+    buf = io.BytesIO()
+    cpu_model = model.to("cpu").float().eval()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(cpu_model, (torch.zeros(1, 1, h, w),), buf, dynamo=False, input_names=["depth"],
+                          output_names=["quality", "cos", "sin", "width"], opset_version=17,
+                          dynamic_axes={"depth": {0: "batch", 2: "height", 3: "width"}})
+    return buf.getvalue()
+
+
+def _onnx_session(model, example_hw, multiple):
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = torch.get_num_threads()
+    opts.inter_op_num_threads = 1
+    return ort.InferenceSession(export_onnx(model, example_hw, multiple), sess_options=opts, providers=["CPUExecutionProvider"])

@@ -1,0 +1,122 @@
+"""GG-CNN and GG-CNN2 (Morrison et al. 2018, 2020) in PyTorch, chosen by name.
+
+Both map a depth image (B, 1, H, W) to four raw heads (B, 1, H, W) each: grasp
+quality, cos 2a, sin 2a and width / width_scale. GG-CNN needs H and W to be multiples
+of 12, GG-CNN2 multiples of 4; :func:`pad_to_multiple` makes any image fit.
+The layer sizes reproduce the reference implementation (dougsm/ggcnn): 62,420 and
+66,676 parameters.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+class GGCNN(nn.Module):
+    """The original GG-CNN: three strided convolutions, three transposed ones, four 2x2 heads."""
+
+    multiple = 12
+
+    def __init__(self, input_channels: int = 1):
+        super().__init__()
+        self.conv1 = nn.Conv2d(input_channels, 32, kernel_size=9, stride=3, padding=3)
+        self.conv2 = nn.Conv2d(32, 16, kernel_size=5, stride=2, padding=2)
+        self.conv3 = nn.Conv2d(16, 8, kernel_size=3, stride=2, padding=1)
+        self.convt1 = nn.ConvTranspose2d(8, 8, kernel_size=3, stride=2, padding=1, output_padding=1)
+        self.convt2 = nn.ConvTranspose2d(8, 16, kernel_size=5, stride=2, padding=2, output_padding=1)
+        self.convt3 = nn.ConvTranspose2d(16, 32, kernel_size=9, stride=3, padding=3, output_padding=1)
+        self.pos_output = nn.Conv2d(32, 1, kernel_size=2)
+        self.cos_output = nn.Conv2d(32, 1, kernel_size=2)
+        self.sin_output = nn.Conv2d(32, 1, kernel_size=2)
+        self.width_output = nn.Conv2d(32, 1, kernel_size=2)
+        _init(self)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        x = F.relu(self.conv1(x))
+        x = F.relu(self.conv2(x))
+        x = F.relu(self.conv3(x))
+        x = F.relu(self.convt1(x))
+        x = F.relu(self.convt2(x))
+        x = F.relu(self.convt3(x))
+        return self.pos_output(x), self.cos_output(x), self.sin_output(x), self.width_output(x)
+
+
+class GGCNN2(nn.Module):
+    """GG-CNN2: two pooled stages, two dilated convolutions, bilinear upsampling, 1x1 heads."""
+
+    multiple = 4
+
+    def __init__(self, input_channels: int = 1):
+        super().__init__()
+        self.features = nn.Sequential(
+            nn.Conv2d(input_channels, 16, kernel_size=11, stride=1, padding=5), nn.ReLU(inplace=True),
+            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2), nn.ReLU(inplace=True),
+            nn.MaxPool2d(kernel_size=2, stride=2),
+            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2), nn.ReLU(inplace=True),
+            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2), nn.ReLU(inplace=True),
+            nn.MaxPool2d(kernel_size=2, stride=2),
+            nn.Conv2d(16, 32, kernel_size=5, dilation=2, stride=1, padding=4), nn.ReLU(inplace=True),
+            nn.Conv2d(32, 32, kernel_size=5, dilation=4, stride=1, padding=8), nn.ReLU(inplace=True),
+            nn.UpsamplingBilinear2d(scale_factor=2),
+            nn.Conv2d(32, 16, kernel_size=3, padding=1), nn.ReLU(inplace=True),
+            nn.UpsamplingBilinear2d(scale_factor=2),
+            nn.Conv2d(16, 16, kernel_size=3, padding=1), nn.ReLU(inplace=True),
+        )
+        self.pos_output = nn.Conv2d(16, 1, kernel_size=1)
+        self.cos_output = nn.Conv2d(16, 1, kernel_size=1)
+        self.sin_output = nn.Conv2d(16, 1, kernel_size=1)
+        self.width_output = nn.Conv2d(16, 1, kernel_size=1)
+        _init(self)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        x = self.features(x)
+        return self.pos_output(x), self.cos_output(x), self.sin_output(x), self.width_output(x)
+
+
+def _init(model: nn.Module) -> None:
+    """Xavier-uniform weights as in the reference code (a seeded torch generator is set by the caller)."""
+    for m in model.modules():
+        if isinstance(m, (nn.Conv2d, nn.ConvTranspose2d)):
+            nn.init.xavier_uniform_(m.weight, gain=1)
+
+
+NETWORKS = {"ggcnn": GGCNN, "ggcnn2": GGCNN2}
+
+
+def build(name: str, input_channels: int = 1) -> nn.Module:
+    """The network called ``name`` (see :data:`NETWORKS`)."""
+    try:
+        return NETWORKS[name](input_channels)
+    except KeyError:
+        raise ValueError(f"unknown network {name!r}; choose one of {sorted(NETWORKS)}") from None
+
+
+def count_parameters(model: nn.Module) -> int:
+    """Trainable parameter count."""
+    return sum(p.numel() for p in model.parameters() if p.requires_grad)
+
+
+def pad_to_multiple(x: torch.Tensor, multiple: int) -> tuple[torch.Tensor, tuple[int, int]]:
+    """(x padded at the bottom/right by replication to multiples of ``multiple``, original (H, W))."""
+    h, w = x.shape[-2:]
+    ph, pw = (-h) % multiple, (-w) % multiple
+    if ph or pw:
+        x = F.pad(x, (0, pw, 0, ph), mode="replicate")
+    return x, (h, w)
+
+
+def compute_loss(outputs, target: torch.Tensor, weight: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
+    """Sum of the four (weighted) mean squared errors, as GG-CNN trains; target (B, 4, H, W)."""
+    names = ("quality", "cos", "sin", "width")
+    total, parts = 0.0, {}
+    for i, (name, out) in enumerate(zip(names, outputs)):
+        err = (out.float() - target[:, i : i + 1]) ** 2
+        if weight is not None:
+            loss = (err * weight).sum() / weight.sum().clamp_min(1.0)
+        else:
+            loss = err.mean()
+        total = total + loss
+        parts[name] = float(loss.detach())
+    return total, parts

@@ -1,0 +1,125 @@
+"""Grasps from depth images with a trained network: JSON in pixels and in the camera frame, overlays.
+
+The camera-frame grasp assumes a top-down approach along the optical axis (GG-CNN's
+assumption): +z of the grasp frame is the camera's +z, +y (closing axis) lies in the
+image plane along the predicted angle, the origin is the back-projected centre pixel
+at the surface depth (median of the valid depth in a 5x5 window) plus ``depth_offset_m``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..common.atomic import write_json_atomic
+from .depth_io import DepthError, Normaliser, read_depth
+from .postprocess import PostprocessConfig, decode, grasps_from_maps
+from .rect import to_annotation
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics in pixels (OpenCV convention, pixel (0, 0) centre at (0.5, 0.5))."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    @classmethod
+    def parse(cls, text: str) -> "Intrinsics":
+        """From 'fx,fy,cx,cy' or a JSON file holding K (3x3) or a scene annotation's camera.K."""
+        path = Path(text)
+        if path.suffix == ".json" and path.is_file():
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            K = doc.get("K") or doc.get("camera", {}).get("K")
+            if K is None:
+                raise ValueError(f"{path}: no 'K' or 'camera.K' in it")
+            return cls(K[0][0], K[1][1], K[0][2], K[1][2])
+        try:
+            fx, fy, cx, cy = (float(v) for v in text.split(","))
+        except ValueError:
+            raise ValueError(f"intrinsics {text!r}: give 'fx,fy,cx,cy' in pixels or a .json file with K") from None
+        return cls(fx, fy, cx, cy)
+
+
+def grasp_in_camera(rect, depth: np.ndarray, K: Intrinsics, depth_offset_m: float = 0.0) -> dict | None:
+    """T_cam_grasp (4x4), width_m and surface depth of a pixel grasp; None where depth is missing."""
+    cu, cv, angle, width_px, jaw_px = (float(v) for v in rect)
+    r, c = int(cv), int(cu)
+    win = depth[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3]
+    valid = win[win > 0]
+    if valid.size == 0:
+        return None
+    z_surface = float(np.median(valid))
+    z = z_surface + depth_offset_m
+    p = np.array([(cu - K.cx) * z / K.fx, (cv - K.cy) * z / K.fy, z])
+    y = np.array([np.cos(angle), np.sin(angle), 0.0])
+    zax = np.array([0.0, 0.0, 1.0])
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, zax), y, zax, p
+    scale = np.hypot(np.cos(angle) / K.fx, np.sin(angle) / K.fy) * z_surface
+    return {"T_cam_grasp": T.tolist(), "position_m": p.tolist(), "width_m": width_px * scale, "jaw_m": jaw_px * scale, "surface_depth_m": z_surface}
+
+
+def predict_depth(predictor, depth: np.ndarray, meta: dict, post: PostprocessConfig, K: Intrinsics | None = None, depth_offset_m: float = 0.0):
+    """(grasp dicts best first, decoded maps) for one depth image in metres."""
+    norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
+    heads = predictor(norm(depth))[0]
+    maps = decode(heads[0], heads[1], heads[2], heads[3], meta["width_scale_px"], post)
+    rects, qual = grasps_from_maps(maps, post)
+    grasps = []
+    for rank, (r, q) in enumerate(zip(rects, qual), start=1):
+        g = {"rank": rank, "quality": float(q), **to_annotation(r)}
+        if K is not None:
+            cam = grasp_in_camera(r, depth, K, depth_offset_m)
+            if cam is not None:
+                g.update(cam)
+        grasps.append(g)
+    return grasps, maps, rects
+
+
+def predict_files(model_path, paths, out: str | Path, *, backend: str = "channels_last", device: str = "cpu", top_k: int = 5,
+                  png_scale_m: float = 0.001, intrinsics: Intrinsics | None = None, depth_offset_m: float = 0.0,
+                  overlay: bool = True, progress: bool = True) -> list[dict]:
+    """Predict on each depth file; writes ``<stem>.grasps.json`` (and ``<stem>.overlay.png``) into ``out``."""
+    import dataclasses
+
+    from .checkpoint import load_model
+    from .engine import Predictor
+    from .overlay import grasp_overlay, write_png
+
+    model, meta = load_model(model_path)
+    saved = {k: v for k, v in meta.get("postprocess", {}).items() if k in {f.name for f in dataclasses.fields(PostprocessConfig)}}
+    post = PostprocessConfig(**{**saved, "top_k": top_k})
+    predictor = Predictor(model, backend=backend, device=device)
+    out = Path(out)
+    results = []
+    items = list(paths)
+    if progress:
+        from tqdm import tqdm
+
+        items = tqdm(items, desc="predict", unit="image")
+    for path in items:
+        path = Path(path)
+        try:
+            depth = read_depth(path, png_scale_m)
+        except DepthError as err:
+            log.error("%s", err)
+            results.append({"image": str(path), "error": str(err)})
+            continue
+        grasps, maps, rects = predict_depth(predictor, depth, meta, post, intrinsics, depth_offset_m)
+        doc = {"format": "bingrasp.ggcnn_predictions", "version": "1.0", "image": str(path), "model": str(model_path),
+               "network": meta["network"], "backend": backend, "normalisation": meta["normalisation"],
+               "intrinsics": dataclasses.asdict(intrinsics) if intrinsics else None, "grasps": grasps}
+        write_json_atomic(out / f"{path.stem}.grasps.json", doc)
+        if overlay:
+            write_png(out / f"{path.stem}.overlay.png", grasp_overlay(depth, rects, None, None, maps.quality))
+        results.append(doc)
+    return results

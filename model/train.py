@@ -1,0 +1,260 @@
+"""Training a GG-CNN on a bingrasp dataset (torch).
+
+``train(dataset, out, config)`` writes into ``out``: config.json, split.json,
+model.pt + model.json (best epoch by validation top-1, then validation loss),
+checkpoints/last.pt (for resuming), history.json and curves.png. A rerun continues an
+interrupted run from last.pt and skips a finished one; ``resume=True`` also continues a
+run that stopped at its time limit, up to ``epochs``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .. import __version__
+from ..common.atomic import write_json_atomic
+from ..common.seeding import derive_int_seed, derive_rng
+from .augment import AugmentConfig, make_sample
+from .checkpoint import LAST, SIDECAR, WEIGHTS, load_state, save_model, save_state
+from .config import ConfigError, TrainConfig
+from .curves import plot_history
+from .data import GraspFilter, SceneCache, list_scenes
+from .depth_io import Normaliser
+from .engine import Predictor, resolve_device, set_threads
+from .evaluate import evaluate_scenes, format_summary
+from .metric import accuracy
+from .networks import build, compute_loss, count_parameters
+from .postprocess import PostprocessConfig
+from .splits import SPLIT_NAME, make_split, read_split, write_split
+
+log = logging.getLogger(__name__)
+
+# changing these would make a resumed run a different experiment
+RUN_KEYS_FREE = {"epochs", "time_limit_s", "device", "threads", "eval_backend", "top_k"}
+
+
+def augment_config(cfg: TrainConfig) -> AugmentConfig:
+    return AugmentConfig(crop_size=cfg.crop_size, rotation_rad=math.radians(cfg.rotation_deg), zoom_min=cfg.zoom_min, zoom_max=cfg.zoom_max,
+                         noise_std_m=cfg.noise_std_m, noise_quadratic=cfg.noise_quadratic, holes_max=cfg.holes_max, edge_dropout=cfg.edge_dropout)
+
+
+def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
+    return GraspFilter(reachable_only=cfg.reachable_only, min_quality=cfg.min_quality, quality_target=cfg.quality_target,
+                       objects=cfg.objects, exclude_objects=tuple(exclude))
+
+
+def _check_same_run(out: Path, cfg: TrainConfig) -> None:
+    saved = json.loads((out / "config.json").read_text(encoding="utf-8"))["train"]
+    now = cfg.to_dict()
+    diff = sorted(k for k in now if k not in RUN_KEYS_FREE and saved.get(k) != now[k])
+    if diff:
+        raise ConfigError(f"{out}: holds a run with other settings ({', '.join(f'{k}: {saved.get(k)!r} -> {now[k]!r}' for k in diff)}); "
+                          "use another --out, or --restart to replace it")
+
+
+def _batch(samples) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    x = torch.from_numpy(np.stack([s.x for s in samples])[:, None])
+    y = torch.from_numpy(np.stack([s.y for s in samples]))
+    w = torch.from_numpy(np.stack([s.weight for s in samples])[:, None])
+    return x, y, w
+
+
+class Trainer:
+    """One training run: data, split, network, optimiser; :meth:`run` trains and saves."""
+
+    def __init__(self, dataset: str | Path, out: str | Path, cfg: TrainConfig, restart: bool = False, progress: bool = True):
+        self.dataset = Path(dataset).expanduser().resolve()
+        self.out = Path(out).expanduser().resolve()
+        self.cfg = cfg
+        self.progress = progress
+        if restart and self.out.exists():
+            for name in (WEIGHTS, SIDECAR, "config.json", SPLIT_NAME, "history.json", "curves.png"):
+                (self.out / name).unlink(missing_ok=True)
+            shutil.rmtree(self.out / "checkpoints", ignore_errors=True)
+        if (self.out / "config.json").is_file():
+            _check_same_run(self.out, cfg)
+        self.threads = set_threads(cfg.threads)
+        self.device = resolve_device(cfg.device)
+        infos = list_scenes(self.dataset, cfg.scenes)
+        self.split = read_split(self.out) if (self.out / SPLIT_NAME).is_file() else make_split(infos, cfg.val_fraction, cfg.heldout_fraction, cfg.seed)
+        by_id = {s.scene_id: s for s in infos}
+        missing = [s for s in self.split["train_scenes"] + self.split["val_scenes"] if s not in by_id]
+        if missing:
+            raise ConfigError(f"{self.out / SPLIT_NAME}: scenes {missing[:5]} are not in {self.dataset}; use --restart for a new split")
+        self.heldout = tuple(self.split["heldout_objects"])
+        self.train_cache = SceneCache([by_id[s] for s in self.split["train_scenes"]], grasp_filter(cfg, exclude=self.heldout))
+        self.eval_cache = SceneCache(infos, grasp_filter(cfg))
+        self.heldout_scenes = sorted(s.scene_id for s in infos if set(s.objects) & set(self.heldout))
+        self.aug = augment_config(cfg)
+        self.normaliser = Normaliser(cfg.normalisation, cfg.metric_offset_m)
+        torch.manual_seed(derive_int_seed(cfg.seed, "init"))
+        self.model = build(cfg.network).to(self.device)
+        if cfg.precision == "bf16" or self.device.type == "cpu":
+            self.model = self.model.to(memory_format=torch.channels_last)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        if cfg.lr_schedule == "cosine":
+            self.scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(self.optimizer, T_max=cfg.epochs, eta_min=0.05 * cfg.lr)
+        else:
+            self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda _: 1.0)
+        self.post = PostprocessConfig(top_k=cfg.top_k, jaw_ratio=self._jaw_ratio())
+
+    def _jaw_ratio(self) -> float:
+        """Median jaw/width of the training rectangles: the jaw size predictions are drawn with."""
+        ratios = []
+        for sid in self.split["train_scenes"][:50]:
+            r = self.train_cache.get(sid).rects
+            ratios.extend((r[:, 4] / np.maximum(r[:, 3], 1e-6)).tolist())
+        return float(np.clip(np.median(ratios), 0.05, 2.0)) if ratios else 0.5
+
+    def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
+        out = []
+        for _ in range(n):
+            scene = cache.get(scene_ids[int(rng.integers(len(scene_ids)))])
+            out.append(make_sample(scene, rng, self.aug, self.normaliser, self.cfg.width_scale_px, scene.instances_of(exclude), augment))
+        return out
+
+    def _autocast(self):
+        if self.cfg.precision == "bf16":
+            return torch.autocast(self.device.type, dtype=torch.bfloat16)
+        return torch.autocast(self.device.type, enabled=False)
+
+    def _forward(self, x, y, w):
+        mf = torch.channels_last if self.device.type == "cpu" or self.cfg.precision == "bf16" else torch.contiguous_format
+        x, y, w = x.to(self.device).contiguous(memory_format=mf), y.to(self.device), w.to(self.device)
+        with self._autocast():
+            outputs = self.model(x)
+        return compute_loss(outputs, y, w)
+
+    def _val_loss(self, val_batches) -> float | None:
+        if not val_batches:
+            return None
+        self.model.eval()
+        total, n = 0.0, 0
+        with torch.no_grad():
+            for x, y, w in val_batches:
+                loss, _ = self._forward(x, y, w)
+                total, n = total + float(loss) * len(x), n + len(x)
+        return total / n
+
+    def _accuracy(self) -> dict:
+        """Top-1 / top-k on the validation scenes (image-wise) and on held-out objects (all scenes)."""
+        import copy
+
+        net = copy.deepcopy(self.model).float().to(memory_format=torch.contiguous_format)
+        predictor = Predictor(net, backend=self.cfg.eval_backend, device=self.device)
+        k = self.cfg.top_k
+        common = dict(normaliser=self.normaliser, width_scale=self.cfg.width_scale_px, post=self.post)
+        val = evaluate_scenes(predictor, self.eval_cache, self.split["val_scenes"], **common)
+        held = evaluate_scenes(predictor, self.eval_cache, self.heldout_scenes, heldout_objects=self.heldout, image_wise=False, **common)
+        nan_none = lambda v: None if v != v else v  # noqa: E731
+        return {"val_top1": nan_none(accuracy(val.image_wise, 1)), "val_topk": nan_none(accuracy(val.image_wise, k)),
+                "heldout_top1": nan_none(accuracy(held.object_wise, 1)), "heldout_topk": nan_none(accuracy(held.object_wise, k)),
+                "val_images": len(val.image_wise), "heldout_images": len(held.object_wise)}
+
+    def _meta(self, epoch: int, metrics: dict) -> dict:
+        return {"network": self.cfg.network, "input_channels": 1, "parameters": count_parameters(self.model),
+                "normalisation": {"mode": self.cfg.normalisation, "offset_m": self.cfg.metric_offset_m},
+                "width_scale_px": self.cfg.width_scale_px, "crop_size": self.cfg.crop_size,
+                "postprocess": dataclasses.asdict(self.post), "epoch": epoch, "metrics": metrics, "dataset": str(self.dataset),
+                "split": SPLIT_NAME, "train": self.cfg.to_dict(), "versions": {"bingrasp": __version__, "torch": torch.__version__}}
+
+    def run(self, resume: bool = False) -> dict:
+        """Train to ``epochs`` (or the time limit); returns the best epoch's record."""
+        cfg, out = self.cfg, self.out
+        out.mkdir(parents=True, exist_ok=True)
+        write_split(out, self.split)
+        write_json_atomic(out / "config.json", {"format": "bingrasp.ggcnn_train_config", "dataset": str(self.dataset), "train": cfg.to_dict()})
+        start, best, history, finished = 0, None, [], False
+        if (out / LAST).is_file():
+            state = load_state(out / LAST, map_location=self.device)
+            self.model.load_state_dict(state["model"])
+            self.optimizer.load_state_dict(state["optimizer"])
+            self.scheduler.load_state_dict(state["scheduler"])
+            start, finished = int(state["epoch"]) + 1, bool(state.get("finished", False))
+            history = [h for h in json.loads((out / "history.json").read_text()) if h["epoch"] < start] if (out / "history.json").is_file() else []
+            best = max(history, key=lambda h: (h.get("val_top1") or 0.0, -(h.get("val_loss") or 0.0)), default=None)
+            if start >= cfg.epochs or (finished and not resume):
+                log.info("%s: training already complete (epoch %d); pass --resume with more --epochs to continue", out, start)
+                return self._report(best, history, skipped=True)
+            log.info("%s: resuming at epoch %d", out, start)
+        rng_val = derive_rng(cfg.seed, "val")
+        val_ids = self.split["val_scenes"]
+        val_samples = self._samples(rng_val, cfg.val_samples, val_ids, self.eval_cache, augment=False) if val_ids and cfg.val_samples else []
+        val_batches = [_batch(val_samples[i : i + cfg.batch_size]) for i in range(0, len(val_samples), cfg.batch_size)]
+        print(f"GG-CNN training: network {cfg.network} ({count_parameters(self.model):,} parameters), {len(self.split['train_scenes'])} train / "
+              f"{len(val_ids)} val scenes, held-out objects {list(self.heldout) or 'none'}, device {self.device}, {self.threads} threads, {cfg.precision}")
+        t0 = time.perf_counter()
+        steps = max(cfg.samples_per_epoch // cfg.batch_size, 1)
+        for epoch in range(start, cfg.epochs):
+            rng = derive_rng(cfg.seed, "epoch", epoch)
+            self.model.train()
+            losses, seen = [], 0
+            bar = range(steps)
+            if self.progress:
+                from tqdm import tqdm
+
+                bar = tqdm(bar, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", leave=False)
+            t_epoch = time.perf_counter()
+            for _ in bar:
+                x, y, w = _batch(self._samples(rng, cfg.batch_size, self.split["train_scenes"], self.train_cache, True, self.heldout))
+                loss, _ = self._forward(x, y, w)
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                self.optimizer.step()
+                losses.append(float(loss.detach()))
+                seen += len(x)
+                if self.progress:
+                    bar.set_postfix(loss=f"{np.mean(losses[-10:]):.4f}")
+                if cfg.time_limit_s and time.perf_counter() - t0 > cfg.time_limit_s:
+                    break
+            train_s = time.perf_counter() - t_epoch
+            self.scheduler.step()
+            record = {"epoch": epoch, "train_loss": float(np.mean(losses)), "val_loss": self._val_loss(val_batches),
+                      "lr": self.optimizer.param_groups[0]["lr"], "train_images_per_s": seen / max(train_s, 1e-9), **self._accuracy(),
+                      "elapsed_s": time.perf_counter() - t0}
+            history.append(record)
+            score = lambda h: (h.get("val_top1") or 0.0, -(h.get("val_loss") or 0.0))  # noqa: E731
+            if best is None or score(record) > score(best):
+                best = record
+                save_model(out, self.model, self._meta(epoch, record))
+            stop = bool(cfg.time_limit_s and time.perf_counter() - t0 > cfg.time_limit_s)
+            finished = stop or epoch + 1 >= cfg.epochs
+            save_state(out / LAST, {"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
+                                    "scheduler": self.scheduler.state_dict(), "epoch": epoch, "finished": finished})
+            write_json_atomic(out / "history.json", history)
+            plot_history(history, out / "curves.png")
+            print(_epoch_line(record, cfg.top_k))
+            if stop:
+                print(f"time limit of {cfg.time_limit_s:.0f} s reached after epoch {epoch + 1}")
+                break
+        return self._report(best, history)
+
+    def _report(self, best, history, skipped: bool = False) -> dict:
+        return {"out": str(self.out), "best": best, "epochs_run": len(history), "skipped": skipped, "heldout_objects": list(self.heldout)}
+
+
+def _fmt(v) -> str:
+    return "  n/a" if v is None else f"{100 * v:5.1f}"
+
+
+def _epoch_line(r: dict, k: int) -> str:
+    val = "n/a" if r["val_loss"] is None else f"{r['val_loss']:.4f}"
+    return (f"epoch {r['epoch'] + 1:3d}: loss {r['train_loss']:.4f} val {val} | IoU acc. val top-1 {_fmt(r['val_top1'])} % top-{k} {_fmt(r['val_topk'])} % "
+            f"| held-out objects top-1 {_fmt(r['heldout_top1'])} % | {r['train_images_per_s']:.1f} img/s")
+
+
+def train(dataset, out, cfg: TrainConfig, resume: bool = False, restart: bool = False, progress: bool = True) -> dict:
+    """Train (or continue) a GG-CNN; see the module docstring for what is written."""
+    return Trainer(dataset, out, cfg, restart=restart, progress=progress).run(resume=resume)
+
+
+__all__ = ["train", "Trainer", "format_summary"]
