@@ -1,0 +1,291 @@
+"""A PyBullet carrier filled with objects, a depth camera above it, and the Panda hand.
+
+World frame: z up, the carrier floor's top face at z = 0, its centre at the origin.
+The camera looks straight down from ``camera_height_m`` with image +u along world +x
+(OpenCV camera frame: x right, y down, z forward). The hand is the same generated
+URDF as the grasp trials (sim/gripper.py), floating and moved by a constraint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+from scipy.spatial.transform import Rotation
+
+from ...common.frames import invert, make_transform
+from ..gripper import PANDA, GripperSpec
+from .objects import ObjectSpec
+
+FINGERS = (0, 1)
+G = 9.81
+
+
+@dataclass(frozen=True)
+class PickingConfig:
+    """Carrier, camera, physics and motion of the benchmark (m, kg, N, s, pixels)."""
+
+    carrier_inner_m: tuple = (0.36, 0.26, 0.12)  # inner length x width x height
+    wall_m: float = 0.01
+    camera_height_m: float = 0.9  # above the carrier floor
+    fx: float = 457.0
+    fy: float = 457.0
+    cx: float = 320.0
+    cy: float = 240.0
+    width: int = 640
+    height: int = 480
+    near_m: float = 0.1
+    far_m: float = 2.0
+    depth_noise_m: float = 0.0  # std of Gaussian depth noise; 0 = ideal sensor
+    dropout: float = 0.0  # share of pixels lost like a real sensor's holes
+    hz: int = 240
+    solver_iterations: int = 50
+    settle_steps: int = 480
+    fit_width_m: float = 0.065  # objects are scaled so their smallest horizontal extent fits the stroke
+    force_n: float = 40.0
+    pregrasp_offset_m: float = 0.10
+    lift_m: float = 0.25
+    lateral_friction: float = 0.8
+    gripper: GripperSpec = field(default=PANDA)
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def T_world_cam(self) -> np.ndarray:
+        # looking down: camera z = world -z, camera x = world +x, camera y = world -y
+        return make_transform(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, self.camera_height_m])
+
+
+def _pose(T):
+    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
+
+
+class PickingWorld:
+    """One DIRECT client: carrier, hand, and the objects of the current round."""
+
+    def __init__(self, config: PickingConfig, urdf_dir: str | Path):
+        from ..gripper import write_urdf
+
+        self.config = config
+        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        c = self.client
+        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / config.hz, numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1)
+        c.setGravity(0, 0, -G)
+        self._build_carrier()
+        self.hand = c.loadURDF(str(write_urdf(config.gripper, urdf_dir)), basePosition=[0, 0, 2.0], useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        for j in FINGERS:
+            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
+        self.hand_cid = c.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 2.0])
+        gear = c.createConstraint(self.hand, FINGERS[0], self.hand, FINGERS[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
+        c.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=2 * config.gripper.force_peak_n)
+        self.objects: dict = {}  # body id -> ObjectSpec
+
+    def close(self):
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    # -- scene ---------------------------------------------------------------
+    def _build_carrier(self):
+        c, cfg = self.client, self.config
+        L, W, H = cfg.carrier_inner_m
+        t = cfg.wall_m
+        parts = [
+            ((L / 2 + t, W / 2 + t, t / 2), (0, 0, -t / 2)),  # floor, top face at z = 0
+            ((t / 2, W / 2 + t, H / 2), (L / 2 + t / 2, 0, H / 2)),
+            ((t / 2, W / 2 + t, H / 2), (-L / 2 - t / 2, 0, H / 2)),
+            ((L / 2 + t, t / 2, H / 2), (0, W / 2 + t / 2, H / 2)),
+            ((L / 2 + t, t / 2, H / 2), (0, -W / 2 - t / 2, H / 2)),
+        ]
+        shapes = c.createCollisionShapeArray(shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], collisionFramePositions=[p[1] for p in parts])
+        visual = c.createVisualShapeArray(shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], visualFramePositions=[p[1] for p in parts])
+        self.carrier = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shapes, baseVisualShapeIndex=visual)
+        c.changeDynamics(self.carrier, -1, lateralFriction=cfg.lateral_friction)
+
+    def clear_objects(self):
+        for body in list(self.objects):
+            self.client.removeBody(body)
+        self.objects.clear()
+
+    def _create(self, spec: ObjectSpec, position, orientation) -> int:
+        c, cfg = self.client, self.config
+        if spec.urdf:
+            body = c.loadURDF(spec.urdf, basePosition=position, baseOrientation=orientation)
+            lo, hi = (np.array(v) for v in c.getAABB(body))
+            extent = hi - lo
+            if min(extent[0], extent[1]) > cfg.fit_width_m:
+                scale = 0.9 * cfg.fit_width_m / min(extent[0], extent[1])
+                c.removeBody(body)
+                body = c.loadURDF(spec.urdf, basePosition=position, baseOrientation=orientation, globalScaling=float(scale))
+                lo, hi = (np.array(v) for v in c.getAABB(body))
+                extent = hi - lo
+        elif spec.primitive == "box":
+            half = [s / 2 for s in spec.size_m]
+            col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+            vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.8, 0.4, 0.2, 1])
+            body = c.createMultiBody(baseMass=spec.mass_kg, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis, basePosition=position, baseOrientation=orientation)
+            extent = np.array(spec.size_m)
+        elif spec.primitive == "cylinder":
+            radius, height = spec.size_m
+            col = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height)
+            vis = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height, rgbaColor=[0.2, 0.5, 0.8, 1])
+            body = c.createMultiBody(baseMass=spec.mass_kg, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis, basePosition=position, baseOrientation=orientation)
+            extent = np.array([2 * radius, 2 * radius, height])
+        else:
+            raise ValueError(f"object {spec.name}: needs a urdf or a primitive ('box' or 'cylinder')")
+        # realistic mass properties: a solid box of the object's extents (random_urdfs' own inertias are not)
+        ex, ey, ez = np.maximum(extent, 1e-3)
+        m = spec.mass_kg
+        inertia = [m * (ey * ey + ez * ez) / 12, m * (ex * ex + ez * ez) / 12, m * (ex * ex + ey * ey) / 12]
+        c.changeDynamics(body, -1, mass=m, localInertiaDiagonal=inertia, lateralFriction=cfg.lateral_friction, spinningFriction=0.001, rollingFriction=0.0)
+        self.objects[body] = spec
+        return body
+
+    def settle(self, max_steps: int | None = None, speed_m_s: float = 0.01):
+        """Step until every object moves slower than ``speed_m_s`` (or the step cap)."""
+        c = self.client
+        for step in range(max_steps or self.config.settle_steps):
+            c.stepSimulation()
+            if step % 24 == 23 and all(np.linalg.norm(c.getBaseVelocity(b)[0]) < speed_m_s for b in self.objects):
+                break
+
+    def fill(self, specs: list, mode: str, rng: np.random.Generator):
+        """Place ``specs`` in the carrier: "pile" drops them in a heap, "packed" stands them side by side."""
+        self.clear_objects()
+        L, W, H = self.config.carrier_inner_m
+        if mode == "pile":
+            for k, spec in enumerate(specs):
+                xy = rng.uniform([-L / 6, -W / 6], [L / 6, W / 6])
+                orientation = Rotation.random(random_state=int(rng.integers(2**31))).as_quat().tolist()
+                self._create(spec, [float(xy[0]), float(xy[1]), H + 0.05 + 0.04 * k], orientation)
+                self.settle(max_steps=120)
+        elif mode == "packed":
+            n = len(specs)
+            cols = int(math.ceil(math.sqrt(n * L / W)))
+            rows = int(math.ceil(n / cols))
+            cells = [(i, j) for j in range(rows) for i in range(cols)]
+            for spec, (i, j) in zip(specs, cells):
+                x = (i + 0.5) / cols * L * 0.8 - 0.4 * L + rng.uniform(-0.005, 0.005)
+                y = (j + 0.5) / rows * W * 0.8 - 0.4 * W + rng.uniform(-0.005, 0.005)
+                yaw = rng.uniform(-math.pi, math.pi)
+                self._create(spec, [x, y, 0.06], Rotation.from_euler("z", yaw).as_quat().tolist())
+            self.settle()
+        else:
+            raise ValueError(f"mode {mode!r}: use 'pile' or 'packed'")
+        self.settle()
+        self.remove_outside()
+
+    def remove_outside(self) -> int:
+        """Drop objects that ended outside the carrier (they cannot be picked); returns how many."""
+        L, W, _ = self.config.carrier_inner_m
+        gone = [b for b in self.objects if not self.inside_carrier(b, L, W)]
+        for b in gone:
+            self.client.removeBody(b)
+            del self.objects[b]
+        return len(gone)
+
+    def inside_carrier(self, body, L, W) -> bool:
+        p = self.client.getBasePositionAndOrientation(body)[0]
+        return abs(p[0]) < L / 2 and abs(p[1]) < W / 2 and -0.02 < p[2] < self.config.carrier_inner_m[2] + 0.1
+
+    # -- camera --------------------------------------------------------------
+    def render_depth(self, rng: np.random.Generator | None = None) -> np.ndarray:
+        """z-depth (m) of the OpenCV camera frame from PyBullet's tiny renderer, with optional sensor noise."""
+        c, cfg = self.client, self.config
+        n, f = cfg.near_m, cfg.far_m
+        w, h = cfg.width, cfg.height
+        proj = [
+            2 * cfg.fx / w, 0, 0, 0,
+            0, 2 * cfg.fy / h, 0, 0,
+            1 - 2 * cfg.cx / w, 2 * cfg.cy / h - 1, -(f + n) / (f - n), -1,
+            0, 0, -2 * f * n / (f - n), 0,
+        ]
+        T_cam_world_gl = np.diag([1.0, -1.0, -1.0, 1.0]) @ invert(cfg.T_world_cam)  # OpenGL camera looks down its -z
+        view = T_cam_world_gl.T.reshape(-1).tolist()
+        _, _, _, zbuf, _ = c.getCameraImage(w, h, viewMatrix=view, projectionMatrix=proj, renderer=pybullet.ER_TINY_RENDERER)
+        zbuf = np.asarray(zbuf, dtype=np.float64).reshape(h, w)
+        depth = (f * n / (f - (f - n) * zbuf)).astype(np.float32)
+        depth[zbuf >= 1.0] = 0.0
+        if rng is not None and cfg.depth_noise_m > 0:
+            depth = np.where(depth > 0, depth + rng.normal(0, cfg.depth_noise_m, depth.shape).astype(np.float32), 0)
+        if rng is not None and cfg.dropout > 0:
+            depth[rng.random(depth.shape) < cfg.dropout] = 0.0
+        return depth
+
+    # -- grasping --------------------------------------------------------------
+    def _hand_target(self, T_world_hand, max_force=200.0):
+        pos, orn = _pose(T_world_hand)
+        self.client.changeConstraint(self.hand_cid, pos, orn, maxForce=max_force)
+
+    def _move(self, T_from, T_to, seconds: float):
+        steps = max(1, int(seconds * self.config.hz))
+        for i in range(steps):
+            s = 0.5 - 0.5 * math.cos(math.pi * (i + 1) / steps)
+            T = T_from.copy()
+            T[:3, 3] = (1 - s) * T_from[:3, 3] + s * T_to[:3, 3]
+            self._hand_target(T)
+            self.client.stepSimulation()
+
+    def _touching(self, finger, body) -> bool:
+        return len(self.client.getContactPoints(self.hand, body, finger, -1)) > 0
+
+    def execute(self, T_world_grasp: np.ndarray, width_m: float) -> tuple:
+        """Approach from above, close, lift; returns (success, picked body id or None).
+
+        Success: after the lift an object is held between both fingers, above the rim.
+        """
+        c, cfg, gripper = self.client, self.config, self.config.gripper
+        T_grasp_hand = invert(gripper.T_hand_grasp)
+        T_world_hand = T_world_grasp @ T_grasp_hand
+        approach = T_world_grasp[:3, 2]
+        T_pre = T_world_hand.copy()
+        T_pre[:3, 3] -= approach * cfg.pregrasp_offset_m
+        T_start = T_pre.copy()
+        T_start[2, 3] = max(T_pre[2, 3], cfg.carrier_inner_m[2] + 0.25)
+        q_open = gripper.stroke_m / 2
+        pos, orn = _pose(T_start)
+        c.resetBasePositionAndOrientation(self.hand, pos, orn)
+        c.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
+        for j in FINGERS:
+            c.resetJointState(self.hand, j, q_open, 0.0)
+            c.setJointMotorControl2(self.hand, j, pybullet.POSITION_CONTROL, targetPosition=q_open, force=gripper.force_peak_n)
+        self._hand_target(T_start)
+        self._move(T_start, T_pre, 0.3)
+        self._move(T_pre, T_world_hand, 0.4)
+        for j in FINGERS:
+            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=-gripper.finger_speed_m_s, force=cfg.force_n)
+        for _ in range(int(0.5 * cfg.hz)):
+            c.stepSimulation()
+        T_lift = T_world_hand.copy()
+        T_lift[2, 3] += cfg.lift_m
+        self._move(T_world_hand, T_lift, 0.8)
+        for _ in range(int(0.25 * cfg.hz)):
+            c.stepSimulation()
+        rim = cfg.carrier_inner_m[2]
+        held = [b for b in self.objects if self._touching(0, b) and self._touching(1, b) and c.getBasePositionAndOrientation(b)[0][2] > rim]
+        self._park()
+        if not held:
+            self.settle(max_steps=240)
+            return False, None
+        body = held[0]
+        c.removeBody(body)
+        del self.objects[body]
+        self.settle(max_steps=240)
+        return True, body
+
+    def _park(self):
+        """Open the hand and move it out of the scene."""
+        c = self.client
+        for j in FINGERS:
+            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
+            c.resetJointState(self.hand, j, self.config.gripper.stroke_m / 2, 0.0)
+        T = make_transform(translation=[0, 0, 2.0])
+        pos, orn = _pose(T)
+        c.resetBasePositionAndOrientation(self.hand, pos, orn)
+        self._hand_target(T)

@@ -1,0 +1,95 @@
+"""The picking benchmark's PyBullet world on cases whose answer is known."""
+
+import numpy as np
+import pytest
+
+from bingrasp.common.frames import make_transform, project_points, transform_points, invert
+from bingrasp.sim.picking.bench import run_round
+from bingrasp.sim.picking.objects import ObjectSpec, random_urdf_test_split
+from bingrasp.sim.picking.world import PickingConfig, PickingWorld
+
+
+@pytest.fixture
+def world(tmp_path):
+    w = PickingWorld(PickingConfig(width=160, height=120, fx=114.25, fy=114.25, cx=80.0, cy=60.0), tmp_path)
+    yield w
+    w.close()
+
+
+def place_box(world, xyz, size=(0.05, 0.03, 0.04), yaw=0.0):
+    from scipy.spatial.transform import Rotation
+
+    body = world._create(ObjectSpec("box", primitive="box", size_m=size, mass_kg=0.1), list(xyz), Rotation.from_euler("z", yaw).as_quat().tolist())
+    world.settle()
+    return body
+
+
+def top_down(world, xyz, yaw=0.0):
+    """T_world_grasp: approach straight down (grasp z = world -z), closing axis at ``yaw`` from world x."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    y = np.array([c, s, 0.0])
+    z = np.array([0.0, 0.0, -1.0])
+    return make_transform(np.column_stack([np.cross(y, z), y, z]), xyz)
+
+
+def test_depth_matches_the_camera_model(world):
+    depth = world.render_depth()
+    cfg = world.config
+    assert depth[60, 80] == pytest.approx(cfg.camera_height_m, abs=2e-3)  # the floor under the camera
+    place_box(world, (0.06, -0.04, 0.03))
+    depth = world.render_depth()
+    top = np.array([[0.06, -0.04, 0.04]])  # top face centre in the world
+    p_cam = transform_points(invert(cfg.T_world_cam), top)
+    (u, v), = project_points(cfg.K, p_cam)
+    assert depth[int(v), int(u)] == pytest.approx(p_cam[0, 2], abs=3e-3)
+    assert u > 80 and v > 60  # +x is right in the image, world -y is down
+
+
+def test_centred_grasp_picks_the_box(world):
+    place_box(world, (0.0, 0.0, 0.03))
+    success, body = world.execute(top_down(world, (0.0, 0.0, 0.025), yaw=np.pi / 2), 0.03)
+    assert success and body is not None
+    assert world.objects == {}
+
+
+def test_grasp_beside_the_box_fails(world):
+    place_box(world, (0.0, 0.0, 0.03))
+    success, body = world.execute(top_down(world, (0.12, 0.08, 0.02)), 0.03)
+    assert not success and body is None and len(world.objects) == 1
+
+
+def test_round_with_a_scripted_planner(world):
+    cfg = world.config
+
+    def oracle(depth, K, rng):
+        # grasp the first object's centre from above, closing along world y
+        if not world.objects:
+            return []
+        body = next(iter(world.objects))
+        p = np.array(world.client.getBasePositionAndOrientation(body)[0])
+        T_world_grasp = top_down(world, p + [0, 0, 0.0], yaw=np.pi / 2)
+        return [(invert(cfg.T_world_cam) @ T_world_grasp, 0.04)]
+
+    log = run_round(world, oracle, "packed", round_index=0, seed=3, objects_per_round=3)
+    assert log.placed >= 2
+    assert log.attempts and log.successes >= 1
+    assert log.end_reason in {"cleared", "two failures in a row", "attempt limit"}
+
+
+def test_same_seed_same_scene(tmp_path):
+    positions = []
+    for _ in range(2):
+        w = PickingWorld(PickingConfig(width=64, height=48, fx=45.7, fy=45.7, cx=32, cy=24), tmp_path)
+        from bingrasp.common.seeding import derive_rng
+        from bingrasp.sim.picking.objects import sample_objects
+
+        rng = derive_rng(5, "picking", "pile", 1)
+        w.fill(sample_objects(4, rng), "pile", rng)
+        positions.append(sorted(tuple(np.round(w.client.getBasePositionAndOrientation(b)[0], 6)) for b in w.objects))
+        w.close()
+    assert positions[0] == positions[1]
+
+
+def test_test_split_is_every_tenth_random_urdf():
+    paths = random_urdf_test_split()
+    assert len(paths) == 100 and paths[0].endswith("000/000.urdf") and paths[1].endswith("010/010.urdf")
