@@ -1,8 +1,10 @@
-"""Baseline planners: a planner maps (depth in metres, intrinsics K, rng) to ranked PixelGrasps.
+"""Baseline planners: (depth in metres, intrinsics K, rng, workspace mask) to ranked PixelGrasps.
 
-Depth is the z-depth of the OpenCV camera frame, 0 or NaN where nothing was seen.
-The foreground is everything clearly above the carrier floor: pixels nearer to the
-camera than the floor depth (the far end of the depth histogram) by ``margin_m``.
+Depth is the z-depth of the OpenCV camera frame, 0 or NaN where nothing was seen. The
+workspace mask (None: the whole image) marks the pixels over the carrier's inside.
+The foreground is everything in the workspace clearly above the carrier floor: pixels
+nearer to the camera than the floor depth (the far end of the workspace's depth
+histogram) by ``margin_m``.
 """
 
 from __future__ import annotations
@@ -14,9 +16,11 @@ import numpy as np
 from .grasps import PixelGrasp
 
 
-def foreground_mask(depth: np.ndarray, margin_m: float = 0.01) -> np.ndarray:
-    """Pixels at least ``margin_m`` nearer than the floor (the 95th depth percentile)."""
+def foreground_mask(depth: np.ndarray, margin_m: float = 0.01, workspace: np.ndarray | None = None) -> np.ndarray:
+    """Workspace pixels at least ``margin_m`` nearer than the floor (the 95th depth percentile)."""
     valid = np.isfinite(depth) & (depth > 0)
+    if workspace is not None:
+        valid &= workspace
     if not valid.any():
         return valid
     floor = np.percentile(depth[valid], 95)
@@ -38,8 +42,8 @@ class RandomForegroundPlanner:
 
     name = "random"
 
-    def __call__(self, depth, K, rng: np.random.Generator) -> list:
-        mask = foreground_mask(depth, self.margin_m)
+    def __call__(self, depth, K, rng: np.random.Generator, workspace=None) -> list:
+        mask = foreground_mask(depth, self.margin_m, workspace)
         rows, cols = np.nonzero(mask)
         if rows.size == 0:
             return []
@@ -64,10 +68,10 @@ class HighestPointPlanner:
 
     name = "highest"
 
-    def __call__(self, depth, K, rng: np.random.Generator) -> list:
+    def __call__(self, depth, K, rng: np.random.Generator, workspace=None) -> list:
         from scipy import ndimage
 
-        mask = foreground_mask(depth, self.margin_m)
+        mask = foreground_mask(depth, self.margin_m, workspace)
         if not mask.any():
             return []
         masked = np.where(mask, depth, np.inf)

@@ -1,6 +1,8 @@
 """Rounds of closed-loop picking: render depth, ask the planner, execute the best grasp, repeat.
 
-A round ends when the carrier is empty, the planner proposes nothing, two grasps fail
+A planner is ``planner(depth_m, K, rng, workspace_mask) -> [(T_cam_grasp, width_m), ...]``,
+best first; ``workspace_mask`` marks the pixels over the carrier's inside (the same crop
+for every planner). A round ends when the carrier is empty, the planner proposes nothing, two grasps fail
 in a row, or ``max_attempts`` is reached. Scenes are fixed by the seed of the round,
 so every planner faces the same scenes.
 """
@@ -57,7 +59,7 @@ def run_round(world: PickingWorld, planner, mode: str, round_index: int, seed: i
             log.end_reason = "attempt limit"
             break
         depth = world.render_depth(sensor_rng)
-        proposals = planner(depth, world.config.K, planner_rng)
+        proposals = planner(depth, world.config.K, planner_rng, world.workspace_mask(depth))
         if not proposals:
             log.end_reason = "no proposal"
             break

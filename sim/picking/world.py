@@ -48,6 +48,7 @@ class PickingConfig:
     fit_width_m: float = 0.065  # objects are scaled so their smallest horizontal extent fits the stroke
     force_n: float = 40.0
     pregrasp_offset_m: float = 0.10
+    opening_margin_m: float = 0.02  # the hand opens to the planned width plus this (capped at the stroke)
     lift_m: float = 0.25
     lateral_friction: float = 0.8
     gripper: GripperSpec = field(default=PANDA)
@@ -211,12 +212,23 @@ class PickingWorld:
         _, _, _, zbuf, _ = c.getCameraImage(w, h, viewMatrix=view, projectionMatrix=proj, renderer=pybullet.ER_TINY_RENDERER)
         zbuf = np.asarray(zbuf, dtype=np.float64).reshape(h, w)
         depth = (f * n / (f - (f - n) * zbuf)).astype(np.float32)
-        depth[zbuf >= 1.0] = 0.0
+        depth[depth >= 0.999 * f] = 0.0  # nothing hit before the far plane
         if rng is not None and cfg.depth_noise_m > 0:
             depth = np.where(depth > 0, depth + rng.normal(0, cfg.depth_noise_m, depth.shape).astype(np.float32), 0)
         if rng is not None and cfg.dropout > 0:
             depth[rng.random(depth.shape) < cfg.dropout] = 0.0
         return depth
+
+    def workspace_mask(self, depth: np.ndarray, margin_m: float = 0.005) -> np.ndarray:
+        """Pixels whose surface point lies over the carrier's inner footprint (the workspace crop)."""
+        cfg = self.config
+        h, w = depth.shape
+        u, v = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+        p_cam = np.stack([(u - cfg.cx) * depth / cfg.fx, (v - cfg.cy) * depth / cfg.fy, depth], axis=-1)
+        T = cfg.T_world_cam
+        p_world = p_cam @ T[:3, :3].T + T[:3, 3]
+        L, W, _ = cfg.carrier_inner_m
+        return (depth > 0) & (np.abs(p_world[..., 0]) < L / 2 - margin_m) & (np.abs(p_world[..., 1]) < W / 2 - margin_m)
 
     # -- grasping --------------------------------------------------------------
     def _hand_target(self, T_world_hand, max_force=200.0):
@@ -236,11 +248,16 @@ class PickingWorld:
         return len(self.client.getContactPoints(self.hand, body, finger, -1)) > 0
 
     def execute(self, T_world_grasp: np.ndarray, width_m: float) -> tuple:
-        """Approach from above, close, lift; returns (success, picked body id or None).
+        """Approach from above with the jaw opened to ``width_m`` + margin, close, lift.
+
+        Returns (success, picked body id or None).
 
         Success: after the lift an object is held between both fingers, above the rim.
         """
         c, cfg, gripper = self.client, self.config, self.config.gripper
+        # a guarded descent: the controller stops the pads just above the carrier floor
+        T_world_grasp = np.array(T_world_grasp, dtype=float)
+        T_world_grasp[2, 3] = max(T_world_grasp[2, 3], gripper.pad_length_m / 2 + 0.002)
         T_grasp_hand = invert(gripper.T_hand_grasp)
         T_world_hand = T_world_grasp @ T_grasp_hand
         approach = T_world_grasp[:3, 2]
@@ -248,7 +265,7 @@ class PickingWorld:
         T_pre[:3, 3] -= approach * cfg.pregrasp_offset_m
         T_start = T_pre.copy()
         T_start[2, 3] = max(T_pre[2, 3], cfg.carrier_inner_m[2] + 0.25)
-        q_open = gripper.stroke_m / 2
+        q_open = min(gripper.stroke_m, width_m + cfg.opening_margin_m) / 2
         pos, orn = _pose(T_start)
         c.resetBasePositionAndOrientation(self.hand, pos, orn)
         c.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])

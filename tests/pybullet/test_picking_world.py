@@ -61,7 +61,7 @@ def test_grasp_beside_the_box_fails(world):
 def test_round_with_a_scripted_planner(world):
     cfg = world.config
 
-    def oracle(depth, K, rng):
+    def oracle(depth, K, rng, workspace):
         # grasp the first object's centre from above, closing along world y
         if not world.objects:
             return []

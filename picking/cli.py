@@ -1,0 +1,126 @@
+"""``python -m bingrasp.picking bench``: closed-loop picking with GG-CNN and two baselines.
+
+Every planner faces the same scenes (fixed by ``--seed``): for each mode ("pile",
+"packed") and round, the carrier is filled with held-out objects (pybullet_data's
+random_urdfs ending in 0 and primitives of new sizes) and emptied by the planner.
+Depth comes from PyBullet's renderer with the intrinsics of the training dataset
+(``--dataset``) or ``--intrinsics fx,fy,cx,cy,width,height``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ..common.dataset_layout import load_annotation, scene_dirs
+from ..common.seeding import derive_rng
+from .figures import RoundResult, markdown_table, summarise
+from .planners import HighestPointPlanner, RandomForegroundPlanner
+from .planning import CameraPlanner
+from .report import attempts_picture, write_results
+
+
+def intrinsics_from_dataset(dataset: Path) -> dict:
+    """fx, fy, cx, cy, width, height of the first scene of a bingrasp dataset."""
+    dirs = scene_dirs(dataset)
+    if not dirs:
+        raise SystemExit(f"{dataset}: no complete scene to read the camera intrinsics from")
+    cam = load_annotation(dirs[0])["camera"]
+    K = cam["K"]
+    return {"fx": K[0][0], "fy": K[1][1], "cx": K[0][2], "cy": K[1][2], "width": int(cam["width"]), "height": int(cam["height"])}
+
+
+def parse_intrinsics(text: str) -> dict:
+    try:
+        fx, fy, cx, cy, w, h = (float(v) for v in text.split(","))
+    except ValueError:
+        raise SystemExit(f"--intrinsics {text!r}: give fx,fy,cx,cy,width,height in pixels") from None
+    return {"fx": fx, "fy": fy, "cx": cx, "cy": cy, "width": int(w), "height": int(h)}
+
+
+def build_planners(names, checkpoint, offset_m):
+    planners = {}
+    for name in names:
+        if name == "ggcnn":
+            if not checkpoint:
+                raise SystemExit("planner 'ggcnn' needs --checkpoint (a model trained with python -m bingrasp.model train)")
+            from .ggcnn_planner import GGCNNPlanner
+
+            planners[name] = CameraPlanner(GGCNNPlanner(checkpoint), offset_m, name)
+        elif name == "random":
+            planners[name] = CameraPlanner(RandomForegroundPlanner(), offset_m, name)
+        elif name == "highest":
+            planners[name] = CameraPlanner(HighestPointPlanner(), offset_m, name)
+        else:
+            raise SystemExit(f"unknown planner {name!r}; choose from ggcnn, random, highest")
+    return planners
+
+
+def bench(args) -> int:
+    from ..sim.picking.bench import run_round
+    from ..sim.picking.world import PickingConfig, PickingWorld
+
+    config = PickingConfig(depth_noise_m=args.depth_noise, dropout=args.dropout)
+    if args.dataset:
+        config = replace(config, **intrinsics_from_dataset(Path(args.dataset)))
+    elif args.intrinsics:
+        config = replace(config, **parse_intrinsics(args.intrinsics))
+    planners = build_planners(args.planners, args.checkpoint, args.grasp_depth)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results, shown = {}, []
+    start = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="bingrasp_picking_") as urdf_dir:
+        world = PickingWorld(config, urdf_dir)
+        try:
+            total = len(planners) * len(args.modes) * args.rounds
+            with tqdm(total=total, desc="picking rounds", unit="round") as bar:
+                for pname, planner in planners.items():
+                    for mode in args.modes:
+                        rounds = []
+                        for i in range(args.rounds):
+                            log = run_round(world, planner, mode, i, args.seed, args.objects)
+                            rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
+                            shown += [(f"{pname} {mode} r{i}", a) for a in log.attempts[:1]]
+                            bar.set_postfix_str(f"{pname}/{mode}: {log.removed}/{log.placed} picked")
+                            bar.update(1)
+                        results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
+        finally:
+            world.close()
+    meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
+            "checkpoint": str(args.checkpoint) if args.checkpoint else None, "depth_noise_m": args.depth_noise,
+            "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start}
+    write_results(out, results, meta)
+    attempts_picture(out / "attempts.png", shown, config.K)
+    print(markdown_table(results))
+    print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bingrasp.picking", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("bench", help="run the closed-loop picking benchmark")
+    b.add_argument("--checkpoint", help="GG-CNN checkpoint (model.pt from python -m bingrasp.model train)")
+    b.add_argument("--planners", nargs="+", default=["ggcnn", "random", "highest"])
+    b.add_argument("--modes", nargs="+", default=["pile", "packed"], choices=["pile", "packed"])
+    b.add_argument("--rounds", type=int, default=10)
+    b.add_argument("--objects", type=int, default=5, help="objects per round")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--dataset", help="read the camera intrinsics from this bingrasp dataset (the training data)")
+    b.add_argument("--intrinsics", help="fx,fy,cx,cy,width,height (pixels) instead of --dataset")
+    b.add_argument("--depth-noise", type=float, default=0.0, help="std of depth noise in metres (0: ideal sensor)")
+    b.add_argument("--dropout", type=float, default=0.0, help="share of depth pixels lost (0..1)")
+    b.add_argument("--grasp-depth", type=float, default=0.015, help="grasp centre below the seen surface (m)")
+    b.add_argument("--out", default="outputs/picking")
+    args = parser.parse_args(argv)
+    if args.rounds < 1 or args.objects < 1:
+        parser.error("--rounds and --objects must be at least 1")
+    return bench(args)
