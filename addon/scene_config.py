@@ -1,0 +1,302 @@
+"""The scene config: one dataclass per section, read from TOML and ``--set`` overrides (no bpy).
+
+Every random quantity is an interval ``[low, high]`` or a choice list, so the rules
+of a scene are explicit. Units: metres, kilograms, watts, kelvin; angles in degrees
+in the config (``_deg`` keys), radians inside. :func:`load_config` reads a file,
+applies overrides and presets and validates; :func:`config_to_toml` writes the
+resolved config next to the output.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import sensors
+from .config_fields import (
+    ConfigError,
+    build_section,
+    choice,
+    choices,
+    dumps_toml,
+    flag,
+    int_interval,
+    integer,
+    interval,
+    number,
+    parse_override,
+    section_to_dict,
+    strings,
+    table_of_int_intervals,
+    text,
+    vectors,
+)
+
+LIGHT_TYPES = ("AREA", "POINT", "SPOT", "SUN")
+ENGINES = ("CYCLES", "EEVEE", "WORKBENCH", "NONE")
+
+
+@dataclass(frozen=True)
+class CarrierConfig:
+    """The load carrier (small load carrier box) or a user's carrier mesh."""
+
+    source: str = choice("procedural", ("procedural", "mesh"), "procedural box or a mesh file")
+    mesh_path: str = text("", "carrier mesh (OBJ/STL/PLY), z up, floor at its lowest point")
+    mesh_scale_to_m: float = number(1.0, lo=1e-6, help="scale of the carrier mesh to metres")
+    mesh_wall_m: float = number(0.005, lo=0.0, help="wall thickness of the mesh carrier (for the inside rule)")
+    mesh_floor_m: float = number(0.005, lo=0.0, help="floor thickness of the mesh carrier")
+    footprints_m: tuple = vectors(((0.3, 0.2), (0.4, 0.3), (0.6, 0.4)), 2, lo=0.05, hi=3.0, help="outer length x width choices")
+    height_m: tuple = interval((0.12, 0.28), lo=0.03, hi=2.0)
+    wall_thickness_m: tuple = interval((0.003, 0.005), lo=0.0005, hi=0.05)
+    floor_thickness_m: tuple = interval((0.003, 0.006), lo=0.0005, hi=0.05)
+    draft_deg: tuple = interval((1.0, 3.0), lo=0.0, hi=10.0, help="wall draft angle")
+    rim_width_m: tuple = interval((0.006, 0.012), lo=0.0, hi=0.05, help="outward lip at the top")
+    rim_height_m: tuple = interval((0.006, 0.012), lo=0.0, hi=0.05)
+    colors: tuple = vectors(((0.05, 0.18, 0.55), (0.45, 0.47, 0.5), (0.08, 0.08, 0.09), (0.75, 0.3, 0.05), (0.1, 0.4, 0.15)), 3, lo=0.0, hi=1.0, help="linear RGB choices")
+    value_jitter: tuple = interval((0.85, 1.15), lo=0.0, hi=3.0, help="brightness factor on the chosen colour")
+    roughness: tuple = interval((0.3, 0.6), lo=0.0, hi=1.0)
+    ground_colors: tuple = vectors(((0.35, 0.35, 0.33), (0.2, 0.2, 0.22), (0.5, 0.45, 0.4)), 3, lo=0.0, hi=1.0, help="floor under the carrier")
+
+    def validate(self):
+        if self.source == "mesh" and not self.mesh_path:
+            raise ConfigError("[carrier] mesh_path: source = 'mesh' needs a mesh file; set mesh_path or use source = 'procedural'")
+        for length, width in self.footprints_m:
+            if min(length, width) <= 2 * (self.wall_thickness_m[1] + self.rim_width_m[1]) + 0.02:
+                raise ConfigError(f"[carrier] footprints_m: {length} x {width} m leaves no room inside the walls and rim")
+
+
+@dataclass(frozen=True)
+class ObjectsConfig:
+    """Which library objects, how many, their materials, and the settling rules."""
+
+    object_ids: tuple = strings((), "library objects to use (empty: all)")
+    count_per_object: tuple = int_interval((0, 3), lo=0, hi=200, help="instances of each object")
+    counts: dict = table_of_int_intervals("per-object overrides: object_id = [low, high]")
+    total_count: tuple = int_interval((1, 12), lo=1, hi=500, help="instances in the scene in all")
+    drop_height_m: tuple = interval((0.03, 0.25), lo=0.0, hi=2.0, help="release height above the rim")
+    orientation: str = choice("random", ("random", "upright"))
+    density_kg_m3: tuple = interval((300.0, 1200.0), lo=1.0, hi=30000.0)
+    friction: tuple = interval((0.4, 0.8), lo=0.0, hi=2.0)
+    restitution: tuple = interval((0.0, 0.2), lo=0.0, hi=1.0)
+    collision_shape: str = choice("CONVEX_HULL", ("CONVEX_HULL", "MESH"))
+    colors: tuple = vectors(((0.8, 0.1, 0.1), (0.1, 0.5, 0.8), (0.9, 0.75, 0.1), (0.2, 0.7, 0.25), (0.85, 0.85, 0.85), (0.5, 0.3, 0.6)), 3, lo=0.0, hi=1.0)
+    value_jitter: tuple = interval((0.8, 1.2), lo=0.0, hi=3.0)
+    roughness: tuple = interval((0.2, 0.8), lo=0.0, hi=1.0)
+    metallic: tuple = interval((0.0, 0.3), lo=0.0, hi=1.0)
+    rim_margin_m: float = number(0.01, lo=0.0, help="how far an object may stick out above the rim")
+    inside_tolerance_m: float = number(0.002, lo=0.0, help="slack of the inside-the-carrier rule")
+    penetration_tolerance_m: float = number(0.003, lo=0.0, help="deepest allowed interpenetration")
+    max_attempts: int = integer(6, lo=1, hi=100, help="resamples of a scene that breaks a rule")
+
+    def validate(self):
+        if self.total_count[1] < 1:
+            raise ConfigError("[objects] total_count: the high end must be at least 1")
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Blender rigid-body settling: stop on low velocity or at the frame cap."""
+
+    fps: int = integer(24, lo=1, hi=1000)
+    substeps: int = integer(10, lo=1, hi=100, help="substeps per frame (5 lets small objects tunnel through 1 cm walls)")
+    solver_iterations: int = integer(10, lo=1, hi=200)
+    frame_cap: int = integer(160, lo=2, hi=5000)
+    min_frames: int = integer(12, lo=1, hi=5000, help="frames before the velocity check starts")
+    settle_speed_m_s: float = number(0.01, lo=0.0)
+    settle_angular_rad_s: float = number(0.2, lo=0.0)
+    settle_frames: int = integer(4, lo=1, hi=1000, help="consecutive slow frames that count as settled")
+    collision_margin_m: float = number(0.0005, lo=0.0, hi=0.05)
+    sleep_speed_m_s: float = number(0.03, lo=0.0, help="Bullet puts a body to sleep below this speed (after its own delay)")
+    sleep_angular_rad_s: float = number(0.2, lo=0.0)
+    carrier_proxy_m: float = number(0.03, lo=0.0, hi=0.5, help="thickness of the box proxies the procedural carrier collides with (0: its mesh)")
+
+
+@dataclass(frozen=True)
+class PackagingConfig:
+    """Packaging material simulated with the objects: loose fill ("flips") and crumpled paper."""
+
+    kinds: tuple = choices(("flips", "crumpled"), ("flips", "crumpled"), "kinds that may appear")
+    flips_count: tuple = int_interval((0, 30), lo=0, hi=2000)
+    flip_size_m: tuple = interval((0.025, 0.04), lo=0.005, hi=0.2)
+    flips_colors: tuple = vectors(((0.92, 0.92, 0.88), (0.85, 0.78, 0.6), (0.35, 0.65, 0.35), (0.9, 0.6, 0.7)), 3, lo=0.0, hi=1.0)
+    crumpled_count: tuple = int_interval((0, 3), lo=0, hi=200)
+    crumpled_size_m: tuple = interval((0.06, 0.11), lo=0.01, hi=0.5)
+    crumpled_colors: tuple = vectors(((0.55, 0.4, 0.25), (0.85, 0.85, 0.8), (0.7, 0.68, 0.62)), 3, lo=0.0, hi=1.0)
+    density_kg_m3: tuple = interval((15.0, 60.0), lo=0.1, hi=2000.0)
+    roughness: tuple = interval((0.6, 0.95), lo=0.0, hi=1.0)
+    blocks_grasps: bool = flag(True, "packaging in the gripper's way rejects a grasp")
+
+
+@dataclass(frozen=True)
+class LightsConfig:
+    count: tuple = int_interval((1, 3), lo=0, hi=32)
+    types: tuple = choices(("AREA", "POINT", "SPOT"), LIGHT_TYPES)
+    power_w: tuple = interval((15.0, 80.0), lo=0.0, help="watts (sun: irradiance W/m^2 / 100)")
+    temperature_k: tuple = interval((3000.0, 6500.0), lo=1000.0, hi=40000.0)
+    height_m: tuple = interval((0.8, 1.8), lo=0.05, hi=50.0, help="above the carrier floor")
+    radius_m: tuple = interval((0.0, 0.8), lo=0.0, hi=50.0, help="horizontal distance from the carrier centre")
+    size_m: tuple = interval((0.2, 0.8), lo=0.0, hi=10.0, help="area light edge / point and spot radius")
+    spot_angle_deg: tuple = interval((50.0, 90.0), lo=1.0, hi=180.0)
+    ambient: tuple = interval((0.05, 0.25), lo=0.0, hi=10.0, help="world background strength")
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """A bird's-eye camera with height and tilt jitter; intrinsics by sensor preset or given."""
+
+    intrinsics: str = choice("realsense_l515", (*sensors.PRESET_NAMES, "custom"))
+    fx: float = number(600.0, lo=1.0)
+    fy: float = number(600.0, lo=1.0)
+    cx: float = number(320.0)
+    cy: float = number(240.0)
+    width: int = integer(640, lo=8, hi=16384)
+    height: int = integer(480, lo=8, hi=16384)
+    resolution_scale: float = number(1.0, lo=0.05, hi=4.0, help="render at this fraction of the sensor resolution")
+    height_m: tuple = interval((0.75, 1.1), lo=0.1, hi=20.0, help="camera above the carrier floor")
+    tilt_deg: tuple = interval((0.0, 6.0), lo=0.0, hi=60.0, help="away from looking straight down")
+    yaw_deg: tuple = interval((-4.0, 4.0), lo=-180.0, hi=180.0, help="turn about vertical, 0 = image x along the carrier length")
+    xy_jitter_m: tuple = interval((0.0, 0.02), lo=0.0, hi=5.0, help="offset of the look-at point from the carrier centre")
+    fit_carrier: flag = flag(True, "raise the camera until the carrier's top opening is in view")
+    fit_margin_px: int = integer(4, lo=0, hi=1000)
+    clip_start_m: float = number(0.05, lo=1e-4)
+    clip_end_m: float = number(10.0, lo=0.01)
+
+    def validate(self):
+        if self.intrinsics == "custom" and not (0 <= self.cx <= self.width and 0 <= self.cy <= self.height):
+            raise ConfigError("[camera] cx, cy: the principal point must lie inside the width x height image")
+        if self.clip_end_m <= self.clip_start_m:
+            raise ConfigError("[camera] clip_end_m: must be larger than clip_start_m")
+
+    def base_intrinsics(self) -> sensors.Intrinsics:
+        if self.intrinsics == "custom":
+            return sensors.Intrinsics(self.fx, self.fy, self.cx, self.cy, self.width, self.height)
+        return sensors.preset_intrinsics(self.intrinsics)
+
+    def render_intrinsics(self) -> sensors.Intrinsics:
+        base = self.base_intrinsics()
+        return base if self.resolution_scale == 1.0 else base.scaled(self.resolution_scale)
+
+
+RENDER_PRESETS = {
+    "quick": {"engine": "CYCLES", "samples": 8, "denoise": True, "denoise_quality": "FAST", "denoise_prefilter": "FAST", "max_bounces": 4},
+    "final": {"engine": "CYCLES", "samples": 32, "denoise": True, "denoise_quality": "HIGH", "denoise_prefilter": "ACCURATE", "max_bounces": 8},
+    "eevee": {"engine": "EEVEE", "eevee_samples": 16},
+    "preview": {"engine": "WORKBENCH"},
+    "labels": {"engine": "NONE"},
+}
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """RGB rendering. Depth and masks never come from the renderer (exact ray casts)."""
+
+    preset: str = choice("", ("", *RENDER_PRESETS), "quick, final, eevee, preview or labels (no RGB); explicit keys win")
+    engine: str = choice("CYCLES", ENGINES)
+    device: str = choice("CPU", ("CPU", "GPU"))
+    samples: int = integer(32, lo=1, hi=65536)
+    denoise: bool = flag(True)
+    denoiser: str = choice("OPENIMAGEDENOISE", ("OPENIMAGEDENOISE", "OPTIX"))
+    denoise_quality: str = choice("HIGH", ("HIGH", "BALANCED", "FAST"))
+    denoise_prefilter: str = choice("ACCURATE", ("ACCURATE", "FAST", "NONE"))
+    max_bounces: int = integer(8, lo=0, hi=1024)
+    eevee_samples: int = integer(16, lo=1, hi=65536)
+    threads: int = integer(0, lo=0, hi=1024, help="0: all cores")
+    view_transform: str = choice("Standard", ("Standard", "AgX", "Filmic"))
+    depth_png_scale_m: float = number(0.001, lo=1e-6, help="metres per count of depth_mm.png")
+    png_compression: int = integer(3, lo=0, hi=9, help="zlib level of the 16-bit PNGs")
+
+
+@dataclass(frozen=True)
+class ReachabilityConfig:
+    """Gripper geometry (Franka Panda hand by default, grasp frame of the library schema) and checks."""
+
+    cone_half_angle_deg: float = number(45.0, lo=0.0, hi=180.0, help="approach must lie within this angle of straight down")
+    pregrasp_distance_m: float = number(0.1, lo=0.0, hi=2.0, help="start of the straight approach, back along the approach axis")
+    stroke_m: float = number(0.08, lo=0.001, help="largest opening")
+    min_width_m: float = number(0.0, lo=0.0)
+    opening_margin_m: float = number(0.01, lo=0.0, help="fingers open to width + margin (capped at the stroke)")
+    finger_width_m: float = number(0.02, lo=0.001, help="finger size along grasp x (the jaw size)")
+    finger_thickness_m: float = number(0.012, lo=0.0005, help="finger size along the closing axis y")
+    finger_length_m: float = number(0.05, lo=0.001, help="from the hand's face to the fingertip, along z")
+    pad_length_m: float = number(0.018, lo=0.001, help="pad length along z; the grasp origin is at the pad centre")
+    palm_size_m: tuple = vectors(((0.06, 0.2, 0.08),), 3, lo=0.0, help="hand body x, y, z behind the fingers ([[0,0,0]]: no hand check)")
+    rays_per_side: int = integer(3, lo=2, hi=16, help="ray grid per finger cross-section side")
+    use_library_gripper: flag = flag(True, "take stroke and finger size from the library object when it lists them")
+
+
+SECTIONS = {
+    "carrier": CarrierConfig,
+    "objects": ObjectsConfig,
+    "physics": PhysicsConfig,
+    "packaging": PackagingConfig,
+    "lights": LightsConfig,
+    "camera": CameraConfig,
+    "render": RenderConfig,
+    "reachability": ReachabilityConfig,
+}
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    carrier: CarrierConfig = dataclasses.field(default_factory=CarrierConfig)
+    objects: ObjectsConfig = dataclasses.field(default_factory=ObjectsConfig)
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    packaging: PackagingConfig = dataclasses.field(default_factory=PackagingConfig)
+    lights: LightsConfig = dataclasses.field(default_factory=LightsConfig)
+    camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    render: RenderConfig = dataclasses.field(default_factory=RenderConfig)
+    reachability: ReachabilityConfig = dataclasses.field(default_factory=ReachabilityConfig)
+
+    def to_dict(self) -> dict:
+        return {name: section_to_dict(getattr(self, name)) for name in SECTIONS}
+
+
+def config_from_dict(tables: dict, source: str = "<config>") -> SceneConfig:
+    """A validated :class:`SceneConfig` from ``{section: {key: value}}``; the render preset fills unset keys."""
+    tables = {k: dict(v) if isinstance(v, dict) else v for k, v in (tables or {}).items()}
+    for name, table in tables.items():
+        if name not in SECTIONS:
+            raise ConfigError(f"{source}: unknown section [{name}]; known: {', '.join('[' + s + ']' for s in SECTIONS)}")
+        if not isinstance(table, dict):
+            raise ConfigError(f"{source}: '{name}' must be a section [{name}], not a value")
+    render = tables.get("render", {})
+    preset = render.get("preset", "")
+    if preset:
+        if preset not in RENDER_PRESETS:
+            raise ConfigError(f"[render] preset: {preset!r} is not one of {', '.join(RENDER_PRESETS)}")
+        tables["render"] = {**RENDER_PRESETS[preset], **render}
+    try:
+        sections = {name: build_section(cls, tables.get(name), name) for name, cls in SECTIONS.items()}
+    except ConfigError as err:
+        raise ConfigError(f"{source}: {err}") from None
+    return SceneConfig(**sections)
+
+
+def load_config(path: str | Path | None = None, overrides=(), preset: str | None = None) -> SceneConfig:
+    """Read a TOML config (``None``: defaults), apply ``section.key=value`` overrides and a render preset."""
+    tables: dict = {}
+    source = "<defaults>"
+    if path:
+        path = Path(path).expanduser()
+        source = str(path)
+        try:
+            tables = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: config file not found; check --config or leave it out for the defaults") from None
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{path}: not valid TOML ({err})") from None
+    for item in overrides:
+        section, key, value = parse_override(item)
+        tables.setdefault(section, {})
+        if not isinstance(tables[section], dict):
+            raise ConfigError(f"--set {item}: {section} is not a section")
+        tables[section][key] = value
+    if preset:
+        tables.setdefault("render", {})["preset"] = preset
+    return config_from_dict(tables, source)
+
+
+def config_to_toml(config: SceneConfig, header: str = "bingrasp scene config (resolved: every key, presets applied)") -> str:
+    return dumps_toml(config.to_dict(), header)

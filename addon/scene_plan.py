@@ -1,0 +1,109 @@
+"""The plain description of one scene (no bpy): what Blender builds, simulates and renders.
+
+Frames: world z up, carrier outer bottom at z = 0; ``T_world_cam`` is the OpenCV
+camera (x right, y down, z forward); a light shines along its local -z.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .carrier_geometry import CarrierSpec
+from .sensors import Intrinsics
+
+
+@dataclass
+class InstanceSpec:
+    """One body in the scene: a library object, a packaging piece or the carrier."""
+
+    instance_id: int
+    category: str  # "object" | "packaging" | "carrier"
+    kind: str  # object id, "flips", "crumpled" or "carrier"
+    object_id: str | None
+    class_id: int
+    vertices: np.ndarray  # (N, 3) metres in the instance frame
+    faces: np.ndarray
+    T_world_obj: np.ndarray  # 4x4; the drop pose before physics, the settled pose after
+    mass_kg: float = 0.0
+    friction: float = 0.5
+    restitution: float = 0.0
+    material: dict = field(default_factory=dict)
+    dynamic: bool = True
+
+    @property
+    def radius(self) -> float:
+        return float(np.linalg.norm(self.vertices, axis=1).max())
+
+    def world_vertices(self) -> np.ndarray:
+        T = self.T_world_obj
+        return self.vertices @ T[:3, :3].T + T[:3, 3]
+
+
+@dataclass(frozen=True)
+class LightSpec:
+    light_type: str
+    T_world_light: np.ndarray
+    power_w: float
+    temperature_k: float
+    color: tuple
+    size_m: float
+    spot_angle_rad: float
+
+    def to_dict(self) -> dict:
+        return {
+            "type": self.light_type,
+            "T_world_light": np.asarray(self.T_world_light).tolist(),
+            "power_w": self.power_w,
+            "temperature_k": self.temperature_k,
+            "color": list(self.color),
+            "size_m": self.size_m,
+            "spot_angle_rad": self.spot_angle_rad if self.light_type == "SPOT" else None,
+        }
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    intrinsics: Intrinsics
+    T_world_cam: np.ndarray  # OpenCV camera frame
+    preset: str | None
+    clip_start_m: float
+    clip_end_m: float
+    tilt_rad: float = 0.0
+    yaw_rad: float = 0.0
+
+    @property
+    def K(self) -> np.ndarray:
+        return self.intrinsics.K
+
+    def to_dict(self) -> dict:
+        i = self.intrinsics
+        return {
+            "K": i.K.tolist(),
+            "width": i.width,
+            "height": i.height,
+            "T_world_cam": np.asarray(self.T_world_cam).tolist(),
+            "preset": self.preset,
+            "clip_m": [self.clip_start_m, self.clip_end_m],
+            "tilt_rad": self.tilt_rad,
+            "yaw_rad": self.yaw_rad,
+        }
+
+
+@dataclass
+class ScenePlan:
+    """Everything sampled for one scene attempt."""
+
+    carrier: CarrierSpec
+    carrier_instance: InstanceSpec
+    instances: list  # InstanceSpec of objects and packaging (dynamic)
+    lights: list
+    camera: CameraSpec
+    ambient: float
+    ground_color: tuple
+    attempt: int = 0
+    settle: object = None  # bl_physics.SettleResult once simulated
+
+    def all_instances(self) -> list:
+        return [self.carrier_instance, *self.instances]
