@@ -168,7 +168,9 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     title = f"bingrasp dataset report: {dataset.root.name}"
     when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     rows = _summary_rows(s)
-    sheet_rel = os.path.relpath(contact_sheet, out) if contact_sheet else None
+    # without one from this run, link where `pictures DATASET` puts it (it may come later)
+    sheet = Path(contact_sheet) if contact_sheet else dataset.root / "pictures" / "contact_sheet.png"
+    sheet_rel = os.path.relpath(sheet, out)
     md = [f"# {title}", "", f"Dataset `{dataset.root}`, {when}, from `index.sqlite`.", "", "| | |", "|---|---|"]
     md += [f"| {k} | {v} |" for k, v in rows]
     md += ["", "## Bias warnings", ""]
@@ -177,8 +179,10 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
         md += ["", f"_Note: {s['library_note']}_"]
     for heading, key in SECTIONS:
         md += ["", f"## {heading}", "", f"![{heading}]({files[key]})"]
-    if sheet_rel:
-        md += ["", "## Contact sheet", "", f"![contact sheet]({sheet_rel})"]
+    md += ["", "## Contact sheet", ""]
+    if not sheet.is_file():
+        md += [f"_Not made yet: run `python -m bingrasp.dataset pictures {dataset.root}`._", ""]
+    md += [f"![contact sheet]({sheet_rel})"]
     md_path = write_text_atomic(out / "report.md", "\n".join(md) + "\n")
     esc = html.escape
     body = [f"<h1>{esc(title)}</h1>", f"<p>Dataset <code>{esc(str(dataset.root))}</code>, {esc(when)}.</p>", "<table>"]
@@ -187,8 +191,7 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     body.append("</ul>")
     for heading, key in SECTIONS:
         body.append(f'<h2>{esc(heading)}</h2><img src="{esc(files[key])}" alt="{esc(heading)}">')
-    if sheet_rel:
-        body.append(f'<h2>Contact sheet</h2><img src="{esc(sheet_rel)}" alt="contact sheet">')
+    body.append(f'<h2>Contact sheet</h2><img src="{esc(sheet_rel)}" alt="contact sheet (run the pictures command)">')
     style = "body{font-family:sans-serif;max-width:1250px;margin:auto}img{max-width:100%}.warn{color:#a00}th{text-align:left;padding-right:1em}"
     html_path = write_text_atomic(out / "report.html", f"<!doctype html><meta charset=utf-8><title>{esc(title)}</title><style>{style}</style>" + "".join(body))
     write_json_atomic(out / "stats.json", {"warnings": warnings, **{k: _jsonable(v) for k, v in s.items()}})
