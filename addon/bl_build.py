@@ -61,8 +61,7 @@ def from_matrix(M) -> np.ndarray:
 def make_material(spec: dict):
     mat = bpy.data.materials.new(spec.get("name", "bingrasp"))
     mat[TAG] = True
-    if hasattr(mat, "use_nodes") and not mat.use_nodes:
-        mat.use_nodes = True
+    bl_compat.ensure_nodes(mat)
     bsdf = next((n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED"), None)
     if bsdf is None:
         bsdf = mat.node_tree.nodes.new("ShaderNodeBsdfPrincipled")
@@ -166,8 +165,7 @@ def build_camera(spec: CameraSpec):
 def build_world(strength: float) -> None:
     scene = bpy.context.scene
     world = bpy.data.worlds.new("bingrasp_world")
-    if hasattr(world, "use_nodes") and not world.use_nodes:
-        world.use_nodes = True
+    bl_compat.ensure_nodes(world)
     bg = next((n for n in world.node_tree.nodes if n.type == "BACKGROUND"), None)
     if bg is not None:
         bg.inputs[0].default_value = (0.8, 0.8, 0.8, 1.0)

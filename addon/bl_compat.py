@@ -56,3 +56,9 @@ def principled_inputs(node) -> dict:
     """Names of the Principled BSDF inputs used here (stable from 4.0 on)."""
     names = {s.name for s in node.inputs}
     return {"base": "Base Color", "rough": "Roughness", "metal": "Metallic", "spec": "Specular IOR Level" if "Specular IOR Level" in names else None}
+
+
+def ensure_nodes(idblock) -> None:
+    """Node-based material/world: ``use_nodes`` is needed before 5.0 and deprecated (always on) from 5.0."""
+    if bpy.app.version < (5, 0, 0) and not idblock.use_nodes:
+        idblock.use_nodes = True

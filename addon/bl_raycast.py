@@ -147,13 +147,15 @@ class SceneRays:
 
     # ------------------------------------------------------------ interpenetration
     def penetration_depth(self, a: int, b: int) -> float:
-        """Deepest vertex of one body inside the other (metres, 0 if none); needs closed, outward meshes."""
+        """Deepest vertex or face centre of one body inside the other (metres, 0 if none); needs closed, outward meshes."""
         ta, tb = self.body_tree(a), self.body_tree(b)
         if not ta.overlap(tb):
             return 0.0
         worst = 0.0
         for src, tree in ((a, tb), (b, ta)):
-            for v in self.bodies[src][0].tolist():
+            w, f = self.bodies[src]
+            samples = np.vstack([w, w[f].mean(axis=1)])
+            for v in samples.tolist():
                 loc, nrm, _, dist = tree.find_nearest(Vector(v))
                 if loc is not None and (Vector(v) - loc).dot(nrm) < 0:
                     worst = max(worst, dist)
