@@ -24,7 +24,8 @@ image border (3x canvas); ``mask_visib`` is the instance mask of the scene (exac
 depth tolerance needed); ``px_count_valid`` counts mask pixels with depth > 0;
 ``visib_fract`` = px_count_visib / px_count_all; bboxes are [x, y, x_max - x_min,
 y_max - y_min] from the canvas silhouette and the visible mask (-1s when invisible).
-A rerun skips a BOP scene whose sources are unchanged.
+A rerun skips a BOP scene whose sources are unchanged. Models are the library meshes
+times ``scale_to_m``: their vertices must be in the object frame that ``T_cam_obj`` poses.
 """
 
 from __future__ import annotations
