@@ -1,1 +1,6 @@
-"""bingrasp.model"""
+"""bingrasp.model: GG-CNN (Morrison et al. 2018) on bingrasp depth images and grasp rectangles.
+
+Pure numpy modules (usable without torch): rect, metric, maps, postprocess, splits,
+config, data, augment, depth_io, evaluate, synthetic, overlay. torch lives in
+networks, engine, checkpoint, train and predict. Command line: ``python -m bingrasp.model``.
+"""

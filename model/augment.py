@@ -73,7 +73,10 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
     centre = np.clip(centre, [min(half, w / 2), min(half, h / 2)], [max(w - half, w / 2), max(h - half, h / 2)])
     c, si = np.cos(angle) * zoom, np.sin(angle) * zoom
     L = np.array([[c, -si], [si, c]])
-    return np.hstack([L, (np.array([s / 2, s / 2]) - L @ centre)[:, None]])
+    t = np.array([s / 2, s / 2]) - L @ centre
+    if not augment:
+        t = np.round(t)  # a plain crop: whole-pixel shift, no resampling
+    return np.hstack([L, t[:, None]])
 
 
 def warp_rects(rects, A: np.ndarray) -> np.ndarray:

@@ -51,6 +51,8 @@ def save_model(folder: str | Path, model: torch.nn.Module, meta: dict) -> None:
 def read_sidecar(path: str | Path) -> tuple[Path, dict]:
     """(weights path, sidecar) of a model folder, a model.json or a .pt with a model.json beside it."""
     path = Path(path).expanduser()
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such model folder or file; pass a folder written by `python -m bingrasp.model train`")
     sidecar = path / SIDECAR if path.is_dir() else path if path.suffix == ".json" else path.parent / SIDECAR
     try:
         meta = json.loads(sidecar.read_text(encoding="utf-8"))

@@ -43,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--device", default="cpu")
     e.add_argument("--threads", type=int, default=0)
     e.add_argument("--overlays", type=int, default=8, help="overlay pictures to write (0: none)")
-    e.add_argument("--quality-target", help="override the training quality target's ground-truth filter (one/success_rate/quality)")
+    e.add_argument("--min-quality", type=float, help="ground truth: drop grasps below this quality (default: as trained)")
+    e.add_argument("--all-grasps", action="store_true", help="ground truth: unreachable grasps count too")
     e.add_argument("--no-progress", action="store_true")
 
     r = sub.add_parser("predict", help="top-k grasps on depth images", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -110,12 +111,16 @@ def _evaluate(args) -> int:
     split = read_split(folder)
     dataset = args.dataset or Path(meta["dataset"])
     tc = meta.get("train", {})
-    filt = GraspFilter(reachable_only=tc.get("reachable_only", True), min_quality=tc.get("min_quality", 0.0),
-                       quality_target=args.quality_target or tc.get("quality_target", "one"), objects=tuple(tc.get("objects", ())))
+    filt = GraspFilter(reachable_only=tc.get("reachable_only", True) and not args.all_grasps,
+                       min_quality=tc.get("min_quality", 0.0) if args.min_quality is None else args.min_quality,
+                       quality_target=tc.get("quality_target", "one"), objects=tuple(tc.get("objects", ())))
     infos = list_scenes(dataset)
     ids = {s.scene_id for s in infos}
-    chosen = {"val": split["val_scenes"], "train": split["train_scenes"], "all": sorted(ids)}[args.split]
-    chosen = [s for s in chosen if s in ids]
+    wanted = {"val": split["val_scenes"], "train": split["train_scenes"], "all": sorted(ids)}[args.split]
+    chosen = [s for s in wanted if s in ids]
+    if len(chosen) < len(wanted):
+        print(f"warning: {len(wanted) - len(chosen)} of the {len(wanted)} {args.split} scenes of the split are not in {dataset}; "
+              "evaluating another dataset? use --split all", file=sys.stderr)
     heldout = split["heldout_objects"]
     held_scenes = sorted(s.scene_id for s in infos if set(s.objects) & set(heldout))
     cache = SceneCache(infos, filt)

@@ -62,7 +62,8 @@ class Predictor:
         elif backend == "bf16":
             model = model.to(dtype=torch.bfloat16, memory_format=torch.channels_last)
         elif backend == "torchscript":
-            with torch.no_grad():
+            with torch.no_grad(), warnings.catch_warnings():
+                warnings.simplefilter("ignore", FutureWarning)  # torch.jit is deprecated upstream but still the frozen fp32 path
                 h, w = (-(-d // self.multiple) * self.multiple for d in example_hw)
                 traced = torch.jit.trace(model, torch.zeros(1, 1, h, w, device=self.device))
                 model = torch.jit.optimize_for_inference(torch.jit.freeze(traced))

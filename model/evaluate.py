@@ -2,13 +2,14 @@
 
 Image-wise: each scene's top-k predictions over the whole image against all its
 ground-truth rectangles. Object-wise: for each instance of a held-out object, the
-top-k predictions inside its (grown) instance mask against that instance's
-rectangles. Writes a per-image CSV table, a summary JSON and overlay pictures.
+top-k predictions inside its (grown) instance mask (no quality threshold: the
+object is already chosen) against that instance's rectangles. Writes a per-image CSV table, a summary JSON and overlay pictures.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import logging
 from dataclasses import dataclass, field
@@ -82,7 +83,8 @@ def evaluate_scenes(predict, cache: SceneCache, scene_ids, *, normaliser: Normal
             if not keep.any() or scene.instance_mask is None:
                 continue
             mask = _grown(scene.instance_mask == inst, object_margin_px)
-            opred, oqual = grasps_from_maps(maps, post, mask=mask)
+            # the robot has chosen this object: its best peaks count whatever their quality
+            opred, oqual = grasps_from_maps(maps, dataclasses.replace(post, threshold=0.0), mask=mask)
             key = f"{sid}/{inst}"
             res = evaluate_image(key, opred, scene.rects[keep], metric)
             result.object_wise.append(res)

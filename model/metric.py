@@ -97,5 +97,5 @@ def summary(results, ks=(1, 5)) -> dict:
     scored = [r for r in results if r.n_ground_truth > 0]
     out = {"images": len(scored), "skipped_without_ground_truth": len(results) - len(scored)}
     for k in ks:
-        out[f"top{k}"] = accuracy(results, k)
+        out[f"top{k}"] = accuracy(results, k) if scored else None  # None (JSON null) when nothing was scored
     return out

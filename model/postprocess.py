@@ -100,12 +100,10 @@ class DecodedMaps:
 def decode(q_raw, cos_raw, sin_raw, width_raw, width_scale: float, config: PostprocessConfig = PostprocessConfig()) -> DecodedMaps:
     """Smoothed quality, angle and width (pixels) from the raw heads (each (H, W))."""
     q = gaussian_filter(q_raw, config.quality_sigma)
-    angle = 0.5 * np.arctan2(np.asarray(sin_raw, np.float32), np.asarray(cos_raw, np.float32))
-    if config.angle_sigma > 0:
-        # smooth the double-angle vector, not the wrapped angle
-        c = gaussian_filter(np.cos(2 * angle), config.angle_sigma)
-        s = gaussian_filter(np.sin(2 * angle), config.angle_sigma)
-        angle = 0.5 * np.arctan2(s, c)
+    # smooth the double-angle vector (cos 2a, sin 2a), never the wrapped angle itself
+    c = gaussian_filter(cos_raw, config.angle_sigma)
+    s = gaussian_filter(sin_raw, config.angle_sigma)
+    angle = 0.5 * np.arctan2(s, c)
     width = gaussian_filter(np.asarray(width_raw, np.float32) * width_scale, config.width_sigma)
     return DecodedMaps(quality=q, angle=wrap_angle(angle).astype(np.float32), width=np.maximum(width, 0).astype(np.float32))
 

@@ -1,0 +1,193 @@
+"""GG-CNN speed and accuracy parity on the CPU (or a GPU when present): prints its figures.
+
+    .venv/bin/python benchmarks/bench_ggcnn.py                 # random weights for speed, trains a quick model for parity
+    .venv/bin/python benchmarks/bench_ggcnn.py --model M --dataset D   # parity with your trained model
+
+Figures: inference ms per 300x300 image at batch 1 and images/s at batch 32 for each
+backend beside plain eager fp32 (same run, ratios), the fp32 backends' largest output
+difference from eager (must be < 1e-4), training images/s (network step alone and
+with augmentation), and the rectangle-metric accuracy of each backend with trained
+weights (reduced precision must stay within one point of fp32 eager).
+Timings on a busy 2-core machine are pessimistic; compare ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # a checkout without the editable install
+
+from bingrasp.model.engine import BACKENDS, Predictor, set_threads  # noqa: E402
+from bingrasp.model.networks import build, compute_loss  # noqa: E402
+
+
+def _time(fn, reps: int, warmup: int = 3) -> float:
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def bench_inference(model, backends, reps: int, batch: int):
+    x1 = np.random.default_rng(0).uniform(-1, 1, (1, 1, 300, 300)).astype(np.float32)
+    xb = np.random.default_rng(1).uniform(-1, 1, (batch, 1, 300, 300)).astype(np.float32)
+    ref1 = Predictor(model, "eager")(x1)
+    rows = []
+    for b in backends:
+        try:
+            p = Predictor(model, b)
+        except Exception as err:  # e.g. onnx not installed
+            print(f"  {b:14s} unavailable: {err}")
+            continue
+        ms = 1000 * _time(lambda: p(x1), reps)
+        ips = batch / _time(lambda: p(xb), max(reps // 5, 3), warmup=1)
+        diff = float(np.abs(p(x1) - ref1).max())
+        rows.append((b, ms, ips, diff))
+    eager_ms, eager_ips = rows[0][1], rows[0][2]
+    print(f"\ninference, 300x300, {torch.get_num_threads()} threads ({'random' if not getattr(model, '_trained', False) else 'trained'} weights)")
+    print(f"  {'backend':14s} {'ms @ batch 1':>12s} {'speed-up':>9s} {'img/s @ ' + str(batch):>12s} {'speed-up':>9s} {'max |diff| vs eager':>20s}")
+    for b, ms, ips, diff in rows:
+        note = "" if b == "eager" else ("  ok (< 1e-4)" if diff < 1e-4 else "  (reduced precision)" if b == "bf16" else "  MISMATCH")
+        print(f"  {b:14s} {ms:12.2f} {eager_ms / ms:8.2f}x {ips:12.1f} {ips / eager_ips:8.2f}x {diff:20.2e}{note}")
+    best = min(rows, key=lambda r: r[1])
+    print(f"  fastest at batch 1: {best[0]} {best[1]:.2f} ms (target < 8 ms: {'met' if best[1] < 8 else 'not met'})")
+    return rows
+
+
+def bench_training(network: str, steps: int, dataset: Path | None):
+    print(f"\ntraining, batch 8 of 300x300 crops, {torch.get_num_threads()} threads")
+    x = torch.rand(8, 1, 300, 300) * 2 - 1
+    y = torch.rand(8, 4, 300, 300) * 0.1
+    for name, cl, bf16 in (("eager fp32", False, False), ("channels-last fp32", True, False), ("bf16 autocast, channels-last", True, True)):
+        torch.manual_seed(0)
+        model = build(network)
+        if cl:
+            model = model.to(memory_format=torch.channels_last)
+        opt = torch.optim.Adam(model.parameters(), 1e-3)
+        xx = x.contiguous(memory_format=torch.channels_last) if cl else x
+
+        def step():
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                out = model(xx)
+            loss, _ = compute_loss(out, y)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+        s = _time(step, steps, warmup=2)
+        print(f"  {name:30s} {8 / s:8.1f} img/s (network step only)")
+    if dataset is not None:
+        from bingrasp.model.augment import AugmentConfig, make_sample
+        from bingrasp.model.data import GraspFilter, SceneCache, list_scenes
+        from bingrasp.model.depth_io import Normaliser
+
+        infos = list_scenes(dataset)
+        cache = SceneCache(infos, GraspFilter())
+        rng = np.random.default_rng(0)
+        cfg, norm = AugmentConfig(), Normaliser()
+        for s in infos:
+            cache.get(s.scene_id)
+        t = time.perf_counter()
+        n = 64
+        for i in range(n):
+            make_sample(cache.get(infos[i % len(infos)].scene_id), rng, cfg, norm, 150.0)
+        per = (time.perf_counter() - t) / n
+        print(f"  augmentation + target maps: {1000 * per:.1f} ms per crop ({1 / per:.0f} crops/s, single thread)")
+
+
+def bench_accuracy(model_dir: Path, dataset: Path, backends):
+    from bingrasp.model.checkpoint import load_model
+    from bingrasp.model.data import GraspFilter, SceneCache, list_scenes
+    from bingrasp.model.depth_io import Normaliser
+    from bingrasp.model.evaluate import evaluate_scenes
+    from bingrasp.model.metric import accuracy
+    from bingrasp.model.postprocess import PostprocessConfig
+    from bingrasp.model.splits import read_split
+
+    model, meta = load_model(model_dir)
+    split = read_split(model_dir)
+    infos = list_scenes(dataset)
+    cache = SceneCache(infos, GraspFilter(quality_target=meta["train"].get("quality_target", "one")))
+    ids = [s.scene_id for s in infos]
+    held_scenes = [s.scene_id for s in infos if set(s.objects) & set(split["heldout_objects"])]
+    post = PostprocessConfig(**{**meta["postprocess"], "top_k": 5})
+    norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
+    print(f"\naccuracy with trained weights ({model_dir}), all {len(ids)} scenes of {dataset}; held-out objects {split['heldout_objects']}")
+    print(f"  {'backend':14s} {'image top-1':>11s} {'image top-5':>11s} {'object top-1':>12s} {'same top-1 grasp':>17s}")
+    ref_top = None
+    for b in backends:
+        try:
+            p = Predictor(model, b)
+        except Exception as err:
+            print(f"  {b:14s} unavailable: {err}")
+            continue
+        common = dict(normaliser=norm, width_scale=meta["width_scale_px"], post=post)
+        img = evaluate_scenes(p, cache, ids, **common)
+        obj = evaluate_scenes(p, cache, held_scenes, heldout_objects=split["heldout_objects"], image_wise=False, **common)
+        tops = [r.matched[:1] for r in img.image_wise]
+        if ref_top is None:
+            ref_top, ref_acc = tops, accuracy(img.image_wise, 1)
+        same = np.mean([a == b for a, b in zip(tops, ref_top)])
+        acc1 = accuracy(img.image_wise, 1)
+        o1 = accuracy(obj.object_wise, 1) if obj.object_wise else float("nan")
+        print(f"  {b:14s} {100 * acc1:10.1f}% {100 * accuracy(img.image_wise, 5):10.1f}% {100 * o1:11.1f}% {100 * same:16.1f}%"
+              f"   (top-1 {100 * (acc1 - ref_acc):+.1f} points vs eager)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--network", default="ggcnn", choices=["ggcnn", "ggcnn2"])
+    ap.add_argument("--threads", type=int, default=0, help="0: all usable cores")
+    ap.add_argument("--reps", type=int, default=30)
+    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--train-steps", type=int, default=6)
+    ap.add_argument("--model", type=Path, help="trained model folder for the accuracy parity")
+    ap.add_argument("--dataset", type=Path, help="dataset for the parity (default: the model's)")
+    ap.add_argument("--train-seconds", type=float, default=150.0, help="without --model: train a quick model this long for the parity")
+    ap.add_argument("--skip-accuracy", action="store_true")
+    args = ap.parse_args(argv)
+    n = set_threads(args.threads)
+    print(f"torch {torch.__version__}, {n} threads, CPU bf16 via oneDNN: {torch.backends.mkldnn.is_available()}")
+    torch.manual_seed(0)
+    model = build(args.network).eval()
+    bench_inference(model, list(BACKENDS), args.reps, args.batch)
+    with tempfile.TemporaryDirectory(prefix="bench_ggcnn_") as tmp:
+        dataset = args.dataset
+        if dataset is None and (args.model is None or not args.skip_accuracy):
+            from bingrasp.model.synthetic import SynthConfig, make_dataset
+
+            dataset = make_dataset(Path(tmp) / "ds", SynthConfig(scenes=14, seed=0)) if args.model is None else None
+        bench_training(args.network, args.train_steps, dataset)
+        if args.skip_accuracy:
+            return 0
+        model_dir = args.model
+        if model_dir is None:
+            from bingrasp.model.config import load_config
+            from bingrasp.model.train import train
+
+            model_dir = Path(tmp) / "model"
+            print(f"\ntraining a quick model for the parity check ({args.train_seconds:.0f} s) ...")
+            train(dataset, model_dir, load_config("quick", None, {"network": args.network, "time_limit_s": args.train_seconds, "epochs": 40,
+                                                                  "threads": n}), progress=False)
+        if dataset is None:
+            import json
+
+            dataset = Path(json.loads((model_dir / "model.json").read_text())["dataset"])
+        bench_accuracy(model_dir, dataset, ["eager", "channels_last", "bf16", "torchscript", "onnx"])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

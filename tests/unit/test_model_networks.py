@@ -1,0 +1,92 @@
+"""GG-CNN networks, inference backends and checkpoints (model/networks.py, engine.py, checkpoint.py)."""
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from bingrasp.model.checkpoint import load_model, load_state, save_model, save_state  # noqa: E402
+from bingrasp.model.engine import Predictor  # noqa: E402
+from bingrasp.model.networks import build, compute_loss, count_parameters, pad_to_multiple  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def net():
+    torch.manual_seed(0)
+    return build("ggcnn").eval()
+
+
+@pytest.mark.parametrize("name, params", [("ggcnn", 62_420), ("ggcnn2", 66_676)])
+def test_parameter_counts_and_output_shape(name, params):
+    model = build(name)
+    assert count_parameters(model) == params
+    with torch.no_grad():
+        out = model(torch.zeros(2, 1, 300, 300))
+    assert len(out) == 4 and all(o.shape == (2, 1, 300, 300) for o in out)
+
+
+def test_unknown_network_is_named():
+    with pytest.raises(ValueError, match="ggcnn2"):
+        build("resnet")
+
+
+def test_padding_makes_any_size_fit():
+    x = torch.arange(7 * 10, dtype=torch.float32).reshape(1, 1, 7, 10)
+    y, hw = pad_to_multiple(x, 12)
+    assert y.shape == (1, 1, 12, 12) and hw == (7, 10)
+    assert torch.equal(y[..., :7, :10], x) and torch.equal(y[..., 11, :10], x[..., 6, :])
+
+
+def _inputs():
+    rng = np.random.default_rng(0)
+    return rng.uniform(-1, 1, (1, 1, 300, 300)).astype(np.float32), rng.uniform(-1, 1, (150, 200)).astype(np.float32)
+
+
+@pytest.mark.parametrize("backend", ["channels_last", "torchscript", "onnx"])
+def test_fp32_backends_match_eager(net, backend):
+    if backend == "onnx":
+        pytest.importorskip("onnx")
+        pytest.importorskip("onnxruntime")
+    eager = Predictor(net, backend="eager")
+    fast = Predictor(net, backend=backend)
+    for x in _inputs():
+        ref = eager(x)
+        got = fast(x)
+        assert got.shape == ref.shape == (1, 4, *x.shape[-2:])
+        assert np.abs(got - ref).max() < 1e-4
+
+
+def test_bf16_backend_is_close(net):
+    x = _inputs()[0]
+    ref = Predictor(net, backend="eager")(x)
+    got = Predictor(net, backend="bf16")(x)
+    assert np.abs(got - ref).max() < 0.05 * max(np.abs(ref).max(), 1e-3)
+
+
+def test_weighted_loss_ignores_zero_weight():
+    out = [torch.zeros(1, 1, 4, 4) for _ in range(4)]
+    target = torch.zeros(1, 4, 4, 4)
+    target[:, :, 0, 0] = 5.0
+    w = torch.ones(1, 1, 4, 4)
+    w[..., 0, 0] = 0
+    loss, parts = compute_loss(out, target, w)
+    assert float(loss) == 0.0
+    loss, parts = compute_loss(out, target)
+    assert float(loss) == pytest.approx(4 * 25 / 16) and parts["quality"] == pytest.approx(25 / 16)
+
+
+def test_model_round_trip_with_weights_only(tmp_path, net):
+    save_model(tmp_path, net, {"network": "ggcnn", "normalisation": {"mode": "minmax"}, "width_scale_px": 150.0})
+    model, meta = load_model(tmp_path)
+    assert meta["network"] == "ggcnn" and json.loads((tmp_path / "model.json").read_text())["format"] == "bingrasp.ggcnn_model"
+    for a, b in zip(model.state_dict().values(), net.state_dict().values()):
+        assert torch.equal(a, b)
+    save_state(tmp_path / "s.pt", {"epoch": 3, "model": net.state_dict()})
+    assert load_state(tmp_path / "s.pt")["epoch"] == 3
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="bad.pt"):
+        load_state(tmp_path / "bad.pt")
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        load_model(tmp_path / "nowhere")
