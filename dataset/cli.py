@@ -68,6 +68,8 @@ def _parser() -> argparse.ArgumentParser:
         _flag(q, "--thumb-width", int, "contact sheet thumbnail width in pixels")
         _flag(q, "--show-rejected", bool, "draw rejected grasps (faint, with their reason)")
         _flag(q, "--max-grasps", int, "grasps drawn per scene, best first")
+        if name == "report":
+            _flag(q, "--rebuild-index", bool, "rebuild index.sqlite from the annotations first")
 
     i = sub.add_parser("index", help="rebuild DATASET/index.sqlite from the annotations")
     i.add_argument("dataset")
@@ -159,7 +161,7 @@ def _run(args) -> int:
         return _report_errors(dataset.errors + result["errors"])
     from .stats import write_report
 
-    scfg = build(StatsConfig, read_section(args.config, "stats"), {}, args.config or "command line")
+    scfg = build(StatsConfig, read_section(args.config, "stats"), {"rebuild_index": args.rebuild_index}, args.config or "command line")
     folder = Path(args.out) if args.out else dataset.root / "report"
     pictures = write_pictures(dataset, folder / "pictures", pcfg, progress=_progress("pictures"))
     result = write_report(dataset, folder, scfg, contact_sheet=pictures["contact_sheet"])

@@ -27,10 +27,14 @@ from .reader import Dataset
 
 
 def ensure_index(dataset: Dataset, rebuild: bool = False) -> Path:
-    """The index path, rebuilt from the annotations when missing, stale (other scene count) or asked for."""
+    """The index path, rebuilt from the annotations when missing, stale (older than an annotation, other scene count) or asked for."""
     path = dataset.root / INDEX_NAME
-    n_dirs = len(dataset.scene_dirs())
+    dirs = dataset.scene_dirs()
+    n_dirs = len(dirs)
     stale = not path.is_file()
+    if not stale:
+        newest = max((d / "annotation.json").stat().st_mtime for d in dirs) if dirs else 0.0
+        stale = newest > path.stat().st_mtime
     if not stale and not rebuild:
         try:
             conn = dataset_index.open_index(path)
