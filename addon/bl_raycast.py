@@ -29,7 +29,9 @@ def _tree(vertices: np.ndarray, faces: np.ndarray) -> BVHTree:
 class SceneRays:
     """Ray queries against the settled scene. ``bodies``: list of (instance id, vertices, faces, T_world)."""
 
-    def __init__(self, bodies, transparent_ids=()):
+    def __init__(self, bodies, transparent_ids=(), ground_id=None):
+        """``ground_id``: a body that is a horizontal square (the floor): pixels that can see nothing
+        else are intersected with its plane in numpy instead of being ray cast (same answer, faster)."""
         verts, faces, owner = [], [], []
         self.bodies = {}
         offset = 0
@@ -47,6 +49,7 @@ class SceneRays:
         self.tree = _tree(self.vertices, self.faces)
         self.transparent = frozenset(int(i) for i in transparent_ids)
         self._trees = {}
+        self.ground_id = ground_id
 
     def body_tree(self, inst_id: int) -> BVHTree:
         if inst_id not in self._trees:
@@ -100,6 +103,22 @@ class SceneRays:
         dirs = (d / norm[:, None]) @ T[:3, :3].T
         return T[:3, 3], dirs, 1.0 / norm  # z-depth = distance * (1 / |d|)
 
+    def _cast_mask(self, camera) -> np.ndarray | None:
+        """Pixels whose ray may hit a body other than the ground (inside the bodies' projected box); None: all."""
+        if self.ground_id is None:
+            return None
+        intr = camera.intrinsics
+        others = np.vstack([w for i, (w, _) in self.bodies.items() if i != self.ground_id] or [np.zeros((0, 3))])
+        T_cam_world = np.linalg.inv(camera.T_world_cam)
+        p = others @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+        if len(p) == 0 or np.any(p[:, 2] <= 1e-6):
+            return None
+        uv = (p @ intr.K.T)[:, :2] / p[:, 2:3]
+        u0, v0 = np.floor(uv.min(axis=0)) - 1
+        u1, v1 = np.ceil(uv.max(axis=0)) + 1
+        v, u = np.mgrid[0 : intr.height, 0 : intr.width]
+        return ((u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)).ravel()
+
     def render_depth(self, camera):
         """(depth float32 (H, W) metres along the optical axis, 0 = nothing; instance ids uint16 (H, W))."""
         intr = camera.intrinsics
@@ -110,13 +129,29 @@ class SceneRays:
         n = len(dirs)
         dist = np.zeros(n)
         index = np.full(n, -1, dtype=np.int64)
-        for k, d in enumerate(dirs.tolist()):
+        owner_of = np.full(n, -1, dtype=np.int64)
+        cast = self._cast_mask(camera)
+        if cast is not None:  # the rest can only meet the ground plane: intersect it in numpy
+            gw, _ = self.bodies[self.ground_id]
+            gz, lo, hi = gw[0, 2], gw.min(axis=0), gw.max(axis=0)
+            rest = ~cast
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (gz - origin[2]) / dirs[rest, 2]
+            pts = origin + dirs[rest] * t[:, None]
+            ok = (t > 0) & (t <= far) & np.all((pts[:, :2] >= lo[:2]) & (pts[:, :2] <= hi[:2]), axis=1)
+            dist[np.flatnonzero(rest)[ok]] = t[ok]
+            owner_of[np.flatnonzero(rest)[ok]] = self.ground_id
+            todo = np.flatnonzero(cast)
+        else:
+            todo = np.arange(n)
+        for k, d in zip(todo.tolist(), dirs[todo].tolist()):
             _, _, idx, t = ray_cast(o, Vector(d), far)
             if idx is not None:
                 dist[k], index[k] = t, idx
+        owner_of = np.where(index >= 0, self.owner[np.maximum(index, 0)], owner_of)
         depth = dist * zfac
-        hit = (index >= 0) & (depth >= camera.clip_start_m) & (depth <= camera.clip_end_m)
-        ids = np.where(hit, self.owner[np.maximum(index, 0)], 0)
+        hit = (owner_of >= 0) & (depth >= camera.clip_start_m) & (depth <= camera.clip_end_m)
+        ids = np.where(hit, owner_of, 0)
         depth = np.where(hit, depth, 0.0)
         shape = (intr.height, intr.width)
         return depth.reshape(shape).astype(np.float32), ids.reshape(shape).astype(np.uint16)

@@ -110,7 +110,7 @@ def _scene_rays(plan, blocks: bool) -> bl_raycast.SceneRays:
     gv, gf = bl_build.ground_mesh()
     bodies = [(0, gv, gf, np.eye(4))] + [(i.instance_id, i.vertices, i.faces, i.T_world_obj) for i in plan.all_instances()]
     transparent = [] if blocks else [i.instance_id for i in plan.instances if i.category == "packaging"]
-    return bl_raycast.SceneRays(bodies, transparent_ids=transparent)
+    return bl_raycast.SceneRays(bodies, transparent_ids=transparent, ground_id=0)
 
 
 def _settle(plan, objects, cfg):

@@ -164,3 +164,17 @@ def test_unoccluded_pixels_count_an_object_hidden_behind_another():
     # alone, the lower cube covers exactly the unoccluded count
     alone = bl_raycast.SceneRays([(0, pv, pf, np.eye(4)), (2, bv, bf, lower)])
     assert int((alone.render_depth(cam)[1] == 2).sum()) == full
+
+
+def test_ground_shortcut_gives_the_same_depth_and_masks_as_casting_every_pixel():
+    spec = CarrierSpec("procedural", 0.3, 0.2, 0.12, 0.004, 0.004, np.radians(2), 0.008, 0.008, (0.2, 0.2, 0.2), 0.5)
+    cv, cf = carrier_mesh(spec)
+    bv, bf = shapes.box((CUBE, CUBE, CUBE))
+    pv, pf = bl_build.ground_mesh()
+    bodies = [(0, pv, pf, np.eye(4)), (1, cv, cf, np.eye(4)), (2, bv, bf, frames.make_transform(None, (0.05, 0.02, 0.03)))]
+    cam = _camera(height=0.6, tilt=np.radians(15))
+    full = bl_raycast.SceneRays(bodies).render_depth(cam)
+    fast = bl_raycast.SceneRays(bodies, ground_id=0).render_depth(cam)
+    np.testing.assert_allclose(fast[0], full[0], atol=1e-6)
+    np.testing.assert_array_equal(fast[1], full[1])
+    assert (full[1] == 0).any() and (full[1] == 1).any() and (full[1] == 2).any()
