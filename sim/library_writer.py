@@ -1,0 +1,135 @@
+"""Writing a grasp library (the reader is common/library.py): object files, mesh copies, the index.
+
+Every document is validated against its JSON Schema (schemas/grasp_library_*.json)
+when jsonschema is installed, then written atomically. Layout::
+
+    LIBRARY/index.json
+    LIBRARY/objects/<object_id>.json
+    LIBRARY/meshes/<object_id>.obj      (metres, object frame)
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from .. import __version__
+from ..common import schemas
+from ..common.atomic import write_bytes_atomic, write_json_atomic
+from ..common.library import INDEX_FORMAT, INDEX_NAME, OBJECT_FORMAT, LibraryError, read_json
+from .meshes import file_sha256
+
+OBJECTS_DIR = "objects"
+MESHES_DIR = "meshes"
+
+
+def generator_info() -> dict:
+    return {"name": "bingrasp.sim", "version": __version__}
+
+
+def _validate(doc: dict, name: str, source: str) -> None:
+    try:
+        import jsonschema  # noqa: F401
+    except ImportError:  # validation is optional at run time; the tests always validate
+        return
+    schemas.validate(doc, name, source)
+
+
+def _round(value, digits: int = 6):
+    return np.round(np.asarray(value, dtype=float), digits).tolist()
+
+
+def write_mesh_copy(root: Path, object_id: str, mesh: trimesh.Trimesh) -> tuple[str, str]:
+    """Export ``mesh`` (metres) as OBJ under meshes/; returns (relative path, sha256 of the file)."""
+    rel = f"{MESHES_DIR}/{object_id}.obj"
+    data = trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_texture=False, header=None)
+    path = write_bytes_atomic(Path(root) / rel, data.encode("utf-8"))
+    return rel, file_sha256(path)
+
+
+def grasp_record(candidate, trials: list[dict], stats: dict, quality: float) -> dict:
+    """One grasp entry of an object file."""
+    return {
+        "grasp_id": candidate.grasp_id,
+        "centre_index": int(candidate.centre_index),
+        "approach": {
+            "azimuth_rad": round(candidate.azimuth_rad, 6),
+            "elevation_rad": round(candidate.elevation_rad, 6),
+            "roll_rad": round(candidate.roll_rad, 6),
+        },
+        "depth_offset_m": round(candidate.depth_offset_m, 6),
+        "T_obj_grasp": _round(candidate.T_obj_grasp, 7),
+        "width_m": round(float(candidate.width_m), 6),
+        "open_width_m": round(float(candidate.open_width_m), 6),
+        "contacts": [
+            {"point": _round(p), "normal": _round(n, 5)}
+            for p, n in zip(candidate.contact_points, candidate.contact_normals)
+        ],
+        "antipodal_angle_rad": round(float(candidate.antipodal_angle_rad), 5),
+        "trials": trials,
+        "stats": stats,
+        "quality": round(float(quality), 5),
+    }
+
+
+def write_object(root: Path, doc: dict) -> Path:
+    """Validate and atomically write one object document; returns its path."""
+    path = Path(root) / OBJECTS_DIR / f"{doc['object_id']}.json"
+    _validate(doc, schemas.GRASP_LIBRARY_OBJECT, str(path))
+    write_json_atomic(path, doc, indent=None)
+    return path
+
+
+def read_existing_object(root: Path, object_id: str) -> dict | None:
+    """The object's document if a complete, readable one exists (else None)."""
+    path = Path(root) / OBJECTS_DIR / f"{object_id}.json"
+    if not path.is_file():
+        return None
+    try:
+        return read_json(path, OBJECT_FORMAT)
+    except LibraryError:
+        return None
+
+
+def index_entry(doc: dict) -> dict:
+    q = [g["quality"] for g in doc["grasps"]]
+    return {
+        "object_id": doc["object_id"],
+        "name": doc["name"],
+        "file": f"{OBJECTS_DIR}/{doc['object_id']}.json",
+        "num_grasps": len(doc["grasps"]),
+        "mean_quality": round(float(np.mean(q)), 5) if q else None,
+        "mesh_sha256": doc["mesh"]["sha256"],
+        "source": doc["mesh"].get("source", ""),
+    }
+
+
+def write_index(root: Path, failed: list[dict] | None = None) -> Path:
+    """Rebuild index.json from the object files present (failures of this run listed); atomic."""
+    root = Path(root)
+    entries = []
+    for path in sorted((root / OBJECTS_DIR).glob("*.json")):
+        try:
+            doc = read_json(path, OBJECT_FORMAT)
+        except LibraryError:
+            continue
+        entries.append(index_entry(doc))
+    failed_ids = {e["source"] for e in entries}
+    index = {
+        "format": INDEX_FORMAT,
+        "version": schemas.FORMAT_VERSION[schemas.GRASP_LIBRARY_INDEX],
+        "generator": generator_info(),
+        "objects": entries,
+        "failed": [f for f in (failed or []) if f["source"] not in failed_ids],
+    }
+    path = root / INDEX_NAME
+    _validate(index, schemas.GRASP_LIBRARY_INDEX, str(path))
+    write_json_atomic(path, index)
+    return path
+
+
+def dumps_compact(doc: dict) -> str:
+    return json.dumps(doc, separators=(",", ":"))

@@ -1,0 +1,225 @@
+"""The PyBullet world of the grasp trials: one client, one floating gripper, one object at a time.
+
+One :class:`GraspWorld` per worker process, reused across all trials (poses are
+reset, nothing is reloaded between trials of one object). World frame: z up,
+gravity -z. The gripper hangs with its approach axis (+z of the grasp frame)
+pointing down, as when picking from a bin, so gravity pulls the object out of the
+fingers along the approach axis and off-centre masses turn about the closing axis.
+
+A trial: reset the object and the open gripper (with the trial's pose error),
+close both fingers with the trial's force (no gravity yet), switch gravity on,
+lift, shake, hold, and succeed if the object still touches both pads and stays
+between them. Units: m, kg, N, s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+from scipy.spatial.transform import Rotation
+
+from ..common.frames import invert, make_transform
+from .config import PhysicsConfig
+from .gripper import GripperSpec
+from .parameters import G, TrialParams
+
+FINGERS = (0, 1)
+T_WORLD_GRASP0 = make_transform(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, 1.0])
+"""Nominal grasp pose in the world: approach (+z) pointing down, 1 m above the origin."""
+
+
+@dataclass(frozen=True)
+class ObjectBody:
+    """What the world needs of an object: convex part files and mass properties per kg (object frame)."""
+
+    key: str
+    part_files: tuple
+    T_obj_com: np.ndarray  # centre of mass and principal axes in the object frame
+    inertia_per_kg: tuple  # principal moments of inertia divided by the mass (m^2)
+    radius_m: float  # bounding radius about the centre of mass
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    success: bool
+    failure: str | None
+
+
+def _pose(T: np.ndarray):
+    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
+
+
+def pose_error_transform(error) -> np.ndarray:
+    """The 4x4 of a pose error (dx, dy, dz, rx, ry, rz) in the grasp frame."""
+    e = np.asarray(error, dtype=float)
+    return make_transform(Rotation.from_rotvec(e[3:6]).as_matrix(), e[:3])
+
+
+class GraspWorld:
+    """Owns one PyBullet DIRECT client with the gripper loaded once."""
+
+    def __init__(self, gripper: GripperSpec, physics: PhysicsConfig, urdf_path: str):
+        self.gripper = gripper
+        self.physics = physics
+        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        c = self.client
+        c.setPhysicsEngineParameter(
+            fixedTimeStep=1.0 / physics.hz,
+            numSolverIterations=physics.solver_iterations,
+            numSubSteps=0,
+            deterministicOverlappingPairs=1,
+            enableSAT=int(physics.sat_contacts),
+        )
+        self._sat_flag = pybullet.URDF_INITIALIZE_SAT_FEATURES if physics.sat_contacts else 0
+        self.hand = c.loadURDF(str(urdf_path), useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE | self._sat_flag)
+        info = c.getDynamicsInfo(self.hand, -1)
+        if np.linalg.norm(info[3]) > 1e-9:
+            raise RuntimeError(f"{urdf_path}: the hand's inertial origin must be at the link origin")
+        for j in FINGERS:
+            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
+        self.hand_cid = c.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 1])
+        gear = c.createConstraint(self.hand, FINGERS[0], self.hand, FINGERS[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
+        c.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=2 * gripper.force_peak_n)
+        self.T_hand_grasp = gripper.T_hand_grasp
+        self.T_grasp_hand = invert(self.T_hand_grasp)
+        self.body: ObjectBody | None = None
+        self._squeeze = [0.0, 0.0]
+        self.obj = None
+
+    def close(self):
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    # -- objects -----------------------------------------------------------
+    def load_object(self, body: ObjectBody) -> None:
+        """Make ``body`` the object of the next trials (no-op if it already is)."""
+        if self.body is not None and self.body.key == body.key:
+            return
+        c = self.client
+        if self.obj is not None:
+            c.removeBody(self.obj)
+            self.obj = None
+        files = [str(f) for f in body.part_files]
+        if len(files) == 1:
+            shape = c.createCollisionShape(pybullet.GEOM_MESH, fileName=files[0], flags=self._sat_flag)
+        else:
+            shape = c.createCollisionShapeArray(
+                shapeTypes=[pybullet.GEOM_MESH] * len(files), fileNames=files, meshScales=[[1, 1, 1]] * len(files),
+                flags=[self._sat_flag] * len(files),
+            )
+        if shape < 0:
+            raise RuntimeError(f"PyBullet could not load the collision parts {files}")
+        com, quat = _pose(body.T_obj_com)
+        self.obj = c.createMultiBody(
+            baseMass=0.1, baseCollisionShapeIndex=shape, basePosition=[0, 0, -5],
+            baseInertialFramePosition=com, baseInertialFrameOrientation=quat,
+        )
+        self.body = body
+
+    # -- helpers -----------------------------------------------------------
+    def _touching(self, finger: int) -> bool:
+        return len(self.client.getContactPoints(self.hand, self.obj, finger, -1)) > 0
+
+    def _step(self):
+        """One physics step with the fingers pressing with the trial's force (torques last one step)."""
+        self.client.setJointMotorControlArray(self.hand, FINGERS, pybullet.TORQUE_CONTROL, forces=self._squeeze)
+        self.client.stepSimulation()
+
+    def _set_hand_target(self, T_world_hand: np.ndarray):
+        pos, orn = _pose(T_world_hand)
+        self.client.changeConstraint(self.hand_cid, pos, orn, maxForce=self.physics.hand_max_force_n)
+
+    def object_in_grasp_frame(self) -> np.ndarray:
+        """The object's centre of mass in the current (moving) grasp frame."""
+        c = self.client
+        p_obj, _ = c.getBasePositionAndOrientation(self.obj)
+        p_h, q_h = c.getBasePositionAndOrientation(self.hand)
+        T_wh = make_transform(Rotation.from_quat(q_h).as_matrix(), p_h)
+        T_wg = T_wh @ self.T_hand_grasp
+        return invert(T_wg)[:3, :3] @ np.asarray(p_obj) + invert(T_wg)[:3, 3]
+
+    # -- the trial ---------------------------------------------------------
+    def run_trial(self, T_obj_grasp: np.ndarray, open_width_m: float, width_m: float, params: TrialParams) -> TrialOutcome:
+        """One trial of the grasp ``T_obj_grasp`` (object frame) with the draws in ``params``."""
+        if self.body is None:
+            raise RuntimeError("load_object() first")
+        c, ph, body = self.client, self.physics, self.body
+        dt = 1.0 / ph.hz
+        T_world_obj = T_WORLD_GRASP0 @ invert(T_obj_grasp)
+        pos, orn = _pose(T_world_obj @ body.T_obj_com)
+        c.resetBasePositionAndOrientation(self.obj, pos, orn)
+        c.resetBaseVelocity(self.obj, [0, 0, 0], [0, 0, 0])
+        m = params.mass_kg
+        c.changeDynamics(
+            self.obj, -1, mass=m, localInertiaDiagonal=[m * v for v in body.inertia_per_kg],
+            lateralFriction=params.lateral_friction, spinningFriction=params.spinning_friction, rollingFriction=0.0,
+        )
+        T_world_hand = T_WORLD_GRASP0 @ pose_error_transform(params.pose_error) @ self.T_grasp_hand
+        pos, orn = _pose(T_world_hand)
+        c.resetBasePositionAndOrientation(self.hand, pos, orn)
+        c.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
+        q_open = min(open_width_m / 2, self.gripper.stroke_m / 2)
+        for j in FINGERS:
+            c.resetJointState(self.hand, j, q_open, 0.0)
+            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=-self.gripper.finger_speed_m_s, force=params.force_n)
+        self._set_hand_target(T_world_hand)
+
+        # close without gravity (the object floats where the grasp found it): fingers move at the
+        # gripper's speed until both touch, then press with the trial's force (a velocity motor
+        # would only push as hard as its damping allows, not with the commanded force)
+        c.setGravity(0, 0, 0)
+        travel = max(q_open - width_m / 2, 0.0)
+        n_move = int(math.ceil((travel / self.gripper.finger_speed_m_s) * ph.hz * 1.5)) + 2
+        for _ in range(n_move):
+            c.stepSimulation()
+            if self._touching(FINGERS[0]) and self._touching(FINGERS[1]):
+                break
+        for _ in range(max(1, int(round(ph.align_s * ph.hz)))):  # slow push: the object turns onto the pads
+            c.stepSimulation()
+        for j in FINGERS:
+            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
+        n_settle = max(1, int(round(ph.settle_s * ph.hz)))
+        n_ramp = max(1, n_settle // 2)
+        for i in range(n_settle):  # the force ramps up over the first half, as a real gripper's does
+            f = params.force_n * min(1.0, (i + 1) / n_ramp)
+            self._squeeze = [-f, -f]
+            self._step()
+        if not (self._touching(FINGERS[0]) and self._touching(FINGERS[1])):
+            return TrialOutcome(False, "no_grip")
+
+        # lift and shake against gravity
+        c.setGravity(0, 0, -G)
+        start = T_world_hand[:3, 3].copy()
+        n_lift = max(1, int(round(ph.lift_s * ph.hz)))
+        n_shake = int(round(ph.shake_cycles / ph.shake_hz * ph.hz))
+        n_hold = int(round(ph.hold_s * ph.hz))
+        omega = 2 * math.pi * ph.shake_hz
+        T = T_world_hand.copy()
+        step = 0
+        for phase, n in (("lift", n_lift), ("shake", n_shake), ("hold", n_hold)):
+            for i in range(n):
+                if phase == "lift":
+                    s = 0.5 - 0.5 * math.cos(math.pi * (i + 1) / n)
+                    T[:3, 3] = start + [0.0, 0.0, ph.lift_m * s]
+                elif phase == "shake":
+                    t = (i + 1) * dt
+                    T[:3, 3] = start + [ph.shake_amplitude_m * math.sin(omega * t), 0.0,
+                                        ph.lift_m + 0.5 * ph.shake_amplitude_m * math.sin(2 * omega * t)]
+                else:
+                    T[:3, 3] = start + [0.0, 0.0, ph.lift_m]
+                self._set_hand_target(T)
+                self._step()
+                step += 1
+                if step % ph.check_every == 0 and not (self._touching(FINGERS[0]) or self._touching(FINGERS[1])):
+                    return TrialOutcome(False, f"dropped_{phase}")
+        if not (self._touching(FINGERS[0]) and self._touching(FINGERS[1])):
+            return TrialOutcome(False, "slipped")
+        p = self.object_in_grasp_frame()
+        if np.linalg.norm(p) > body.radius_m + 0.02:
+            return TrialOutcome(False, "slipped")
+        return TrialOutcome(True, None)
