@@ -137,12 +137,12 @@ def evaluate_poses(mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpe
     travel = np.zeros((N, 2))
     valid = np.ones(N, bool)
     for s, (d, pts, nrm, entering, _) in enumerate(side_data):
-        hit = np.isfinite(d) & (d <= S + 2 * eps)
-        inside = hit & ~entering
+        inside = np.isfinite(d) & ~entering  # the first surface met is an exit: the ray starts inside
+        hit = np.isfinite(d) & (d <= S + 2 * eps) & entering
+        for i in np.where(inside.any(axis=1))[0]:
+            out[i]["reason"] = "inside"
         for i in np.where(~hit.any(axis=1))[0]:
             out[i]["reason"] = out[i]["reason"] or "no_contact"
-        for i in np.where(inside.any(axis=1))[0]:
-            out[i]["reason"] = out[i]["reason"] or "inside"
         valid &= hit.any(axis=1) & ~inside.any(axis=1)
         travel[:, s] = np.where(hit, d, np.inf).min(axis=1)
     travel[~valid] = 0.0
