@@ -36,13 +36,14 @@ class AugmentConfig:
     edge_dropout: float = 0.3  # probability that a pixel on a depth edge is lost
     edge_threshold_m: float = 0.01
     heldout_margin_px: int = 5  # held-out objects' masks grown by this before they leave the loss
+    positive_weight: float = 1.0  # loss weight of grasp pixels relative to the rest (1: GG-CNN's plain MSE)
 
     def __post_init__(self):
         if self.crop_size < 12 or self.crop_size % 12:
             raise ValueError(f"crop_size must be a positive multiple of 12 (GG-CNN's strides), got {self.crop_size}")
         if not 0 < self.zoom_min <= self.zoom_max:
             raise ValueError(f"need 0 < zoom_min <= zoom_max, got {self.zoom_min}, {self.zoom_max}")
-        for name in ("rotation_rad", "noise_std_m", "noise_quadratic", "hole_radius_px", "edge_threshold_m"):
+        for name in ("rotation_rad", "noise_std_m", "noise_quadratic", "hole_radius_px", "edge_threshold_m", "positive_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"augmentation {name} must be >= 0, got {getattr(self, name)}")
         if not (0 <= self.focus_grasps <= 1 and 0 <= self.edge_dropout <= 1):
@@ -152,4 +153,6 @@ def make_sample(scene: Scene, rng: np.random.Generator, cfg: AugmentConfig, norm
             held = cv2.dilate(held, np.ones((k, k), np.uint8))
         held = cv2.warpAffine(held, B, (s, s), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
         weight[held.astype(bool)] = 0.0
+    if cfg.positive_weight != 1.0:
+        weight[maps.quality > 0] *= cfg.positive_weight
     return Sample(x=x, y=maps.stack(width_scale), weight=weight, rects=rects[inside])

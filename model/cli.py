@@ -36,7 +36,7 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("model", type=Path, help="model folder (or model.pt / model.json)")
     e.add_argument("dataset", type=Path, nargs="?", help="dataset (default: the one the model was trained on)")
     e.add_argument("--split", default="val", choices=["val", "train", "all"], help="scenes for the image-wise figure")
-    e.add_argument("--out", type=Path, help="report folder (default MODEL/eval_<split>)")
+    e.add_argument("--out", type=Path, help="report folder (default MODEL/evaluation, MODEL/evaluation_<split> for other splits)")
     e.add_argument("--top-k", type=int, default=5)
     e.add_argument("--backend", default="channels_last", choices=BACKEND_CHOICES)
     e.add_argument("--compare-backend", choices=BACKEND_CHOICES, help="also evaluate with this backend and print the difference")
@@ -127,7 +127,7 @@ def _evaluate(args) -> int:
     saved = {k: v for k, v in meta.get("postprocess", {}).items() if k in {f.name for f in dataclasses.fields(PostprocessConfig)}}
     post = PostprocessConfig(**{**saved, "top_k": args.top_k})
     norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
-    out = args.out or folder / f"eval_{args.split}"
+    out = args.out or folder / ("evaluation" if args.split == "val" else f"evaluation_{args.split}")
     backends = [args.backend] + ([args.compare_backend] if args.compare_backend else [])
     summaries = {}
     for i, backend in enumerate(backends):
@@ -176,14 +176,16 @@ def _export(args) -> int:
 
     from ..common.atomic import write_bytes_atomic
     from .checkpoint import load_model
-    from .engine import Predictor, export_onnx
+    from .engine import export_onnx, torchscript_module
 
     model, meta = load_model(args.model)
     folder = args.model if args.model.is_dir() else args.model.parent
     if args.format in ("torchscript", "both"):
-        ts = Predictor(model, backend="torchscript", example_hw=tuple(args.size)).model
-        path = folder / "model.torchscript.pt"
-        torch.jit.save(ts, str(path))
+        import io
+
+        buf = io.BytesIO()
+        torch.jit.save(torchscript_module(model, tuple(args.size), model.multiple), buf)
+        path = write_bytes_atomic(folder / "model.torchscript.pt", buf.getvalue())
         print(f"wrote {path}")
     if args.format in ("onnx", "both"):
         path = write_bytes_atomic(folder / "model.onnx", export_onnx(model, tuple(args.size), getattr(model, "multiple", 1)))

@@ -62,11 +62,7 @@ class Predictor:
         elif backend == "bf16":
             model = model.to(dtype=torch.bfloat16, memory_format=torch.channels_last)
         elif backend == "torchscript":
-            with torch.no_grad(), warnings.catch_warnings():
-                warnings.simplefilter("ignore", FutureWarning)  # torch.jit is deprecated upstream but still the frozen fp32 path
-                h, w = (-(-d // self.multiple) * self.multiple for d in example_hw)
-                traced = torch.jit.trace(model, torch.zeros(1, 1, h, w, device=self.device))
-                model = torch.jit.optimize_for_inference(torch.jit.freeze(traced))
+            model = torchscript_module(model, example_hw, self.multiple, optimize=True)
         elif backend == "onnx":
             if self.device.type != "cpu":
                 raise ValueError("the onnx backend runs on the CPU here; use --device cpu or another backend")
@@ -92,6 +88,18 @@ class Predictor:
             heads = self.model(x)
             out = torch.cat([o.float() for o in heads], dim=1)[:, :, :h, :w]
         return out.cpu().numpy()
+
+
+def torchscript_module(model: torch.nn.Module, example_hw=(300, 300), multiple: int = 12, optimize: bool = False):
+    """The network traced and frozen (fp32). ``optimize`` adds torch.jit.optimize_for_inference (faster, in memory
+    only: its oneDNN-specific graph does not survive torch.jit.save/load)."""
+    model = model.eval()
+    device = next(model.parameters()).device
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # torch.jit is deprecated upstream but still the frozen fp32 path
+        h, w = (-(-d // multiple) * multiple for d in example_hw)
+        frozen = torch.jit.freeze(torch.jit.trace(model, torch.zeros(1, 1, h, w, device=device)))
+        return torch.jit.optimize_for_inference(frozen) if optimize else frozen
 
 
 def export_onnx(model: torch.nn.Module, example_hw: tuple[int, int] = (300, 300), multiple: int = 12) -> bytes:

@@ -44,7 +44,8 @@ RUN_KEYS_FREE = {"epochs", "time_limit_s", "device", "threads", "eval_backend", 
 
 def augment_config(cfg: TrainConfig) -> AugmentConfig:
     return AugmentConfig(crop_size=cfg.crop_size, rotation_rad=math.radians(cfg.rotation_deg), zoom_min=cfg.zoom_min, zoom_max=cfg.zoom_max,
-                         noise_std_m=cfg.noise_std_m, noise_quadratic=cfg.noise_quadratic, holes_max=cfg.holes_max, edge_dropout=cfg.edge_dropout)
+                         noise_std_m=cfg.noise_std_m, noise_quadratic=cfg.noise_quadratic, holes_max=cfg.holes_max, edge_dropout=cfg.edge_dropout,
+                         positive_weight=cfg.positive_weight)
 
 
 def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
@@ -179,6 +180,8 @@ class Trainer:
             self.model.load_state_dict(state["model"])
             self.optimizer.load_state_dict(state["optimizer"])
             self.scheduler.load_state_dict(state["scheduler"])
+            if isinstance(self.scheduler, torch.optim.lr_scheduler.CosineAnnealingLR):
+                self.scheduler.T_max = cfg.epochs  # --resume with more epochs stretches the schedule
             start, finished = int(state["epoch"]) + 1, bool(state.get("finished", False))
             history = [h for h in json.loads((out / "history.json").read_text()) if h["epoch"] < start] if (out / "history.json").is_file() else []
             best = max(history, key=lambda h: (h.get("val_top1") or 0.0, -(h.get("val_loss") or 0.0)), default=None)
