@@ -184,7 +184,11 @@ def _export(args) -> int:
         import io
 
         buf = io.BytesIO()
-        torch.jit.save(torchscript_module(model, tuple(args.size), model.multiple), buf)
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            torch.jit.save(torchscript_module(model, tuple(args.size), model.multiple), buf)
         path = write_bytes_atomic(folder / "model.torchscript.pt", buf.getvalue())
         print(f"wrote {path}")
     if args.format in ("onnx", "both"):

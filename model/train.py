@@ -22,6 +22,7 @@ import torch
 
 from .. import __version__
 from ..common.atomic import write_json_atomic
+from ..common.dataset_layout import DatasetError
 from ..common.seeding import derive_int_seed, derive_rng
 from .augment import AugmentConfig, make_sample
 from .checkpoint import LAST, SIDECAR, WEIGHTS, load_state, save_model, save_state
@@ -77,6 +78,7 @@ class Trainer:
         self.out = Path(out).expanduser().resolve()
         self.cfg = cfg
         self.progress = progress
+        self.bad_scenes: set[str] = set()
         if restart and self.out.exists():
             for name in (WEIGHTS, SIDECAR, "config.json", SPLIT_NAME, "history.json", "curves.png"):
                 (self.out / name).unlink(missing_ok=True)
@@ -112,14 +114,28 @@ class Trainer:
         """Median jaw/width of the training rectangles: the jaw size predictions are drawn with."""
         ratios = []
         for sid in self.split["train_scenes"][:50]:
-            r = self.train_cache.get(sid).rects
+            try:
+                r = self.train_cache.get(sid).rects
+            except DatasetError as err:
+                log.warning("leaving scene %s out of training: %s", sid, err)
+                self.bad_scenes.add(sid)
+                continue
             ratios.extend((r[:, 4] / np.maximum(r[:, 3], 1e-6)).tolist())
         return float(np.clip(np.median(ratios), 0.05, 2.0)) if ratios else 0.5
 
     def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
         out = []
-        for _ in range(n):
-            scene = cache.get(scene_ids[int(rng.integers(len(scene_ids)))])
+        while len(out) < n:
+            usable = [s for s in scene_ids if s not in self.bad_scenes]
+            if not usable:
+                raise DatasetError(f"{self.dataset}: none of the scenes of this split can be read (see the warnings above)")
+            sid = usable[int(rng.integers(len(usable)))]
+            try:
+                scene = cache.get(sid)
+            except DatasetError as err:
+                log.warning("leaving scene %s out of training: %s", sid, err)
+                self.bad_scenes.add(sid)
+                continue
             out.append(make_sample(scene, rng, self.aug, self.normaliser, self.cfg.width_scale_px, scene.instances_of(exclude), augment))
         return out
 

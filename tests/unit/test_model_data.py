@@ -224,3 +224,26 @@ def test_scene_cache_bounds_memory(dataset):
     for s in infos:
         cache.get(s.scene_id)
     assert len(cache._scenes) == 2
+
+
+def test_numpy_modules_do_not_import_torch():
+    import subprocess
+    import sys
+
+    code = ("import sys\nimport bingrasp.model.evaluate, bingrasp.model.metric, bingrasp.model.postprocess, bingrasp.model.maps, "
+            "bingrasp.model.augment, bingrasp.model.config, bingrasp.model.synthetic, bingrasp.model.splits, bingrasp.model.cli\n"
+            "assert 'torch' not in sys.modules, 'torch was imported'\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_broken_scene_is_skipped_by_the_reader(dataset, tmp_path):
+    import shutil
+
+    copy = tmp_path / "ds"
+    shutil.copytree(dataset, copy)
+    (copy / "scenes" / "scene_000002" / "annotation.json").write_text("{not json")
+    ids = [s.scene_id for s in list_scenes(copy)]
+    assert "scene_000002" not in ids and len(ids) == 4
+    (copy / "scenes" / "scene_000003" / "depth.npy").unlink()
+    with pytest.raises(ValueError, match="depth.npy"):
+        load_scene(copy / "scenes" / "scene_000003")

@@ -140,3 +140,30 @@ def test_ground_truth_fed_back_scores_100_percent(tmp_path):
         for i in range(len(scene.rects)):
             results.append(evaluate_image(f"{scene.scene_id}/{i}", scene.rects[i : i + 1], scene.rects))
     assert accuracy(results, 1) == 1.0
+
+
+def test_ground_truth_maps_through_the_evaluation_score_100_percent(tmp_path):
+    """Rasterised ground truth as the network's heads: image-wise and object-wise top-1 are 100 %."""
+    from bingrasp.model.data import GraspFilter, SceneCache, list_scenes
+    from bingrasp.model.depth_io import Normaliser
+    from bingrasp.model.evaluate import evaluate_scenes
+    from bingrasp.model.maps import rasterise
+    from bingrasp.model.postprocess import PostprocessConfig
+    from bingrasp.model.synthetic import SynthConfig, make_dataset
+
+    ds = make_dataset(tmp_path / "ds", SynthConfig(scenes=3, width=256, height=192, focal_px=300.0, camera_height_m=0.55, seed=5))
+    infos = list_scenes(ds)
+    cache = SceneCache(infos, GraspFilter())
+    ids = [s.scene_id for s in infos]
+    order = iter(ids * 2)
+
+    def oracle(_x):
+        scene = cache.get(next(order))
+        return rasterise(scene.rects, scene.shape, scene.targets).stack(150.0)[None]
+
+    objects = sorted({o for s in infos for o in s.objects})
+    post = PostprocessConfig(jaw_ratio=0.4)
+    img = evaluate_scenes(oracle, cache, ids, normaliser=Normaliser(), width_scale=150.0, post=post)
+    obj = evaluate_scenes(oracle, cache, ids, normaliser=Normaliser(), width_scale=150.0, post=post, heldout_objects=objects, image_wise=False)
+    assert len(img.image_wise) == 3 and accuracy(img.image_wise, 1) == 1.0
+    assert len(obj.object_wise) >= 6 and accuracy(obj.object_wise, 1) == 1.0
