@@ -1,31 +1,28 @@
 """The Blender side of bingrasp: bin composition, reachability, rendering and the UI.
 
-Only this package and headless/ import bpy. Registration is symmetric: every class in
-:data:`CLASSES` is registered by :func:`register` and removed by :func:`unregister`,
-together with the ``Scene.bingrasp`` settings and the grasp overlay.
+Only this package and headless/ import bpy, and only in the modules that need it
+(``bl_*``, operators, panels, properties): the pure modules here (scene config,
+sampling, reachability, annotations, the simulation subprocess) import without bpy.
+Registration lives in :mod:`.registration`; this file loads it only when Blender
+calls :func:`register`.
 """
-
-import bpy
-
-from . import operators, panels, preferences, properties, session
-
-CLASSES = (
-    preferences.BINGRASP_AP_preferences,
-    *properties.CLASSES,
-    *operators.CLASSES,
-    *panels.CLASSES,
-)
-
-_register_classes, _unregister_classes = bpy.utils.register_classes_factory(CLASSES)
 
 
 def register():
-    _register_classes()
-    properties.register_scene_property()
-    session.start()
+    from .registration import register as _register
+
+    _register()
 
 
 def unregister():
-    session.stop()
-    properties.unregister_scene_property()
-    _unregister_classes()
+    from .registration import unregister as _unregister
+
+    _unregister()
+
+
+def __getattr__(name):
+    if name == "CLASSES":
+        from .registration import CLASSES
+
+        return CLASSES
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -68,7 +68,7 @@ class BINGRASP_PG_settings(bpy.types.PropertyGroup):
     )
     sim_files_dir: StringProperty(name="Mesh Folder", subtype="DIR_PATH", description="Folder of OBJ/STL/PLY/GLB/URDF files to simulate")
     sim_unit: EnumProperty(name="Unit", items=[("m", "m", ""), ("cm", "cm", ""), ("mm", "mm", ""), ("in", "in", "")], default="m", description="Unit of the mesh files")
-    sim_preset: EnumProperty(name="Preset", items=[("quick", "Quick", "Few approaches, 10 trials each"), ("default", "Default", "The thorough default")], default="quick")
+    sim_preset: EnumProperty(name="Preset", items=[("quick", "Quick", "Fewer approach directions, 10+ trials each"), ("full", "Full", "The thorough default of bingrasp.sim")], default="quick")
     sim_workers: IntProperty(name="Workers", min=1, max=64, default=2)
     sim_seed: IntProperty(name="Seed", min=0, default=0)
     sim_running: BoolProperty(name="Running", default=False)

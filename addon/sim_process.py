@@ -67,8 +67,10 @@ def apply_event(status: SimulationStatus, event: dict) -> None:
         status.errors.append(f"{name or 'simulation'}: {error}")
     if event.get("message"):
         status.message = str(event["message"])
+    elif event.get("event") == "finished":
+        status.message = f"{event.get('objects_done', 0)} objects done, {event.get('objects_failed', 0)} failed"
     elif name:
-        status.message = f"{event.get('event', 'working')}: {name}"
+        status.message = f"{name}: {event.get('stage') or event.get('event', 'working')}"
 
 
 class SimulationProcess:

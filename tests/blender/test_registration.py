@@ -9,7 +9,7 @@ import bpy
 import pytest
 
 import bingrasp
-from bingrasp.addon import CLASSES
+from bingrasp.addon.registration import CLASSES
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -51,7 +51,7 @@ sys.meta_path.insert(0, Block())
 import bpy, numpy
 import bingrasp
 bingrasp.register()
-from bingrasp.addon import CLASSES
+from bingrasp.addon.registration import CLASSES
 ok = all(c.is_registered for c in CLASSES)
 bingrasp.unregister()
 print("RESULT " + json.dumps({"ok": ok, "loaded": sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)}))

@@ -89,3 +89,25 @@ def test_process_cancel(tmp_path):
 def test_missing_interpreter(tmp_path):
     with pytest.raises(FileNotFoundError, match="preferences"):
         SimulationProcess(SimulationRequest(python=str(tmp_path / "nope"), library_dir=str(tmp_path)))
+
+
+PURE_MODULES = ("interpreter", "sim_process", "glyphs", "grasp_filter", "scene_config", "sensors", "reachability", "annotation", "scene_sampling", "carrier_geometry")
+
+NO_BPY_SCRIPT = r"""
+import importlib, importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("bpy", "mathutils", "bmesh", "gpu"):
+            raise ImportError(name + " is blocked")
+sys.meta_path.insert(0, Block())
+for name in sys.argv[1:]:
+    importlib.import_module("bingrasp.addon." + name)
+print("ok")
+"""
+
+
+def test_pure_addon_modules_import_without_bpy():
+    import subprocess
+
+    proc = subprocess.run([sys.executable, "-c", NO_BPY_SCRIPT, *PURE_MODULES], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-2000:]

@@ -121,3 +121,14 @@ def test_unsupported_major_version(tmp_path):
     write_library(tmp_path, index=index)
     with pytest.raises(LibraryError, match="not supported"):
         GraspLibrary(tmp_path)
+
+
+def test_atomic_write_uses_normal_permissions(tmp_path):
+    import os
+
+    umask = os.umask(0o022)
+    try:
+        path = atomic.write_text_atomic(tmp_path / "b.txt", "hello")
+    finally:
+        os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o644
