@@ -10,6 +10,7 @@ BF16 several times faster, accuracy checked against fp32 by the benchmark and by
 
 from __future__ import annotations
 
+import copy
 import io
 import os
 import warnings
@@ -55,7 +56,7 @@ class Predictor:
         self.backend = backend
         self.device = resolve_device(device) if isinstance(device, str) else device
         self.multiple = getattr(model, "multiple", 1)
-        model = model.eval().to(self.device)
+        model = copy.deepcopy(model).eval().to(self.device)  # .to() works in place: never change the caller's network
         self._ort = None
         if backend == "channels_last":
             model = model.to(memory_format=torch.channels_last)
@@ -110,7 +111,7 @@ def export_onnx(model: torch.nn.Module, example_hw: tuple[int, int] = (300, 300)
         raise RuntimeError("ONNX export needs the 'onnx' package: pip install 'onnx==1.23.2' -c <(echo 'numpy<2')") from None
     h, w = (-(-d // multiple) * multiple for d in example_hw)
     buf = io.BytesIO()
-    cpu_model = model.to("cpu").float().eval()
+    cpu_model = copy.deepcopy(model).to("cpu").float().eval()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         torch.onnx.export(cpu_model, (torch.zeros(1, 1, h, w),), buf, dynamo=False, input_names=["depth"],

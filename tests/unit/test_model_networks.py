@@ -58,11 +58,13 @@ def test_fp32_backends_match_eager(net, backend):
         assert np.abs(got - ref).max() < 1e-4
 
 
-def test_bf16_backend_is_close(net):
+def test_bf16_backend_is_close_and_leaves_the_network_alone(net):
     x = _inputs()[0]
     ref = Predictor(net, backend="eager")(x)
     got = Predictor(net, backend="bf16")(x)
     assert np.abs(got - ref).max() < 0.05 * max(np.abs(ref).max(), 1e-3)
+    assert all(p.dtype == torch.float32 for p in net.parameters())  # the caller's network is not converted
+    np.testing.assert_array_equal(Predictor(net, backend="eager")(x), ref)
 
 
 def test_weighted_loss_ignores_zero_weight():
