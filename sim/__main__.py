@@ -17,11 +17,12 @@ GLB/GLTF or URDF files, or ``builtin:NAME``.
 prints one JSON object per line on stdout instead of progress bars::
 
     {"event": "start", "objects_total": 6}
-    {"event": "object", "object": "cube", "object_index": 0, "objects_total": 6, "done": 12, "total": 60, "stage": "trials"}
+    {"event": "object", "object": "cube", "object_index": 0, "objects_total": 6, "done": 12, "total": 60, "stage": "trials", "fraction": 0.03}
     {"event": "error", "object": "broken", "source": "/path/broken.obj", "reason": "..."}
     {"event": "finished", "objects_done": 5, "objects_failed": 1, "library": "/abs/LIBRARY", "seconds": 95.2}
 
-``stage`` is ``prepare``, ``trials``, ``skipped`` (already complete) or ``written``.
+``stage`` is ``prepare``, ``trials``, ``skipped`` (already complete) or ``written``;
+``done``/``total`` count the object's candidates, ``fraction`` is the whole run's progress.
 Exit status: 0 when every object was written or skipped, 1 when some failed, 2 on
 a usage or configuration error.
 """

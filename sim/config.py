@@ -31,9 +31,12 @@ class ObjectsConfig:
     min_size_m: float = 0.004
     fill_holes_max_faces: int = 64  # only holes bounded by few edges are filled
     decompose: str = "coacd"  # coacd | vhacd | hull
-    decompose_threshold: float = 0.05  # CoACD concavity threshold
+    decompose_threshold: float = 0.08  # CoACD concavity threshold
+    decompose_resolution: int = 1000  # CoACD sampling resolution
+    decompose_mcts_iterations: int = 80  # CoACD search effort (its default 150 is several times slower)
     convex_ratio: float = 0.97  # volume / hull volume above which an object counts as convex
-    max_parts: int = 24
+    max_parts: int = 16
+    max_hull_vertices: int = 64  # per convex part: fewer vertices, faster contacts
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ JSON lines (``--progress-json``), one object per line on stdout, flushed:
 
 * ``{"event": "start", "objects_total": N}``
 * ``{"event": "object", "object": NAME, "object_index": i, "objects_total": N, "done": d, "total": t, "stage": S}``
-  with ``stage`` one of ``prepare``, ``trials``, ``skipped``, ``written``
+  with ``stage`` one of ``prepare``, ``trials``, ``skipped``, ``written`` and ``fraction`` the
+  overall progress in [0, 1]
 * ``{"event": "error", "object": NAME, "source": PATH, "reason": TEXT}``
 * ``{"event": "finished", "objects_done": n, "objects_failed": m, "library": PATH, "seconds": s}``
 """
@@ -37,8 +38,10 @@ class Progress:
 
     def object(self, name: str, index: int, done: int, total: int, stage: str) -> None:
         if self.json_lines:
+            part = 1.0 if stage in ("written", "skipped") else (done / total if total else 0.0)
+            fraction = (index + part) / self.total_objects if self.total_objects else 1.0
             self._emit({"event": "object", "object": name, "object_index": index, "objects_total": self.total_objects,
-                        "done": done, "total": total, "stage": stage})
+                        "done": done, "total": total, "stage": stage, "fraction": round(fraction, 4)})
             return
         bar = self._bars.get(name)
         if bar is None and stage == "trials":

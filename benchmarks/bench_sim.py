@@ -1,0 +1,135 @@
+"""Grasp simulation benchmark: trials per second per core, 2-worker scaling, fidelity, whole-object time.
+
+    python benchmarks/bench_sim.py [--trials 600] [--agreement 400] [--skip-ring]
+
+Prints, for the built-in cube and pybullet_data's random_urdfs/000:
+* trials/s on one core with the default (fast) physics settings, on the object's real
+  candidates with randomised parameters;
+* the ratio of 2 worker processes to 1 (same total work);
+* agreement of the fast settings with a high-fidelity reference (240 Hz, 50 solver
+  iterations) on the same trials (same candidates and parameters);
+and the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
+Timings on a shared 2-core machine are pessimistic; compare ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import multiprocessing
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository's parent, so `bingrasp` imports from source
+
+from bingrasp.sim.candidates import generate_candidates  # noqa: E402
+from bingrasp.sim.config import build_config  # noqa: E402
+from bingrasp.sim.decompose import convex_parts  # noqa: E402
+from bingrasp.sim.gripper import write_urdf  # noqa: E402
+from bingrasp.sim.parameters import derive_intervals, sample_params  # noqa: E402
+from bingrasp.sim.pipeline import ObjectJob, load_job_mesh, mass_properties, run  # noqa: E402
+from bingrasp.sim.progress import Progress  # noqa: E402
+from bingrasp.sim.skeleton import skeletonize  # noqa: E402
+from bingrasp.sim.world import GraspWorld, ObjectBody  # noqa: E402
+
+
+def setup(name: str, cfg, work: Path):
+    """Body, candidates and parameter intervals of a built-in object."""
+    obj = load_job_mesh(ObjectJob(name, f"builtin:{name}"), cfg)
+    parts = convex_parts(obj.mesh, cfg.objects, work / "cache")
+    T_com, inertia, radius = mass_properties(obj)
+    body = ObjectBody(name, tuple(str(p) for p in parts), T_com, inertia, radius)
+    skel = skeletonize(obj.mesh, cfg.skeleton, cfg.gripper.finger_width_m, np.random.default_rng(0))
+    cands, _ = generate_candidates(obj.mesh, skel.centres, cfg.gripper, cfg.candidates, np.random.default_rng(0))
+    intervals = derive_intervals(obj.volume_m3(), cfg.gripper, cfg.trials)
+    return body, [(c.T_obj_grasp, c.open_width_m, c.width_m) for c in cands], intervals
+
+
+def make_trials(cands, intervals, n, seed=0):
+    rng = np.random.default_rng(seed)
+    params = sample_params(intervals, rng, n)
+    return [(cands[i % len(cands)], params[i]) for i in range(n)]
+
+
+def run_trials(args):
+    """Worker: run trials in a fresh world; returns (outcomes, seconds of stepping)."""
+    body, trials, gripper, physics, urdf = args
+    world = GraspWorld(gripper, physics, urdf)
+    world.load_object(body)
+    world.run_trial(trials[0][0][0], trials[0][0][1], trials[0][0][2], trials[0][1])  # warm-up
+    t0 = time.perf_counter()
+    out = [world.run_trial(c[0], c[1], c[2], p).success for c, p in trials]
+    dt = time.perf_counter() - t0
+    world.close()
+    return out, dt
+
+
+def bench_object(name, cfg, work, urdf, n_trials, n_agree):
+    body, cands, intervals = setup(name, cfg, work)
+    trials = make_trials(cands, intervals, n_trials)
+    outcomes, dt = run_trials((body, trials, cfg.gripper, cfg.physics, urdf))
+    rate1 = n_trials / dt
+    # 2 workers, same total work; time the parallel section only (after each world is built)
+    half = n_trials // 2
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(2) as pool:
+        pool.map(run_trials, [(body, trials[:2], cfg.gripper, cfg.physics, urdf)] * 2)  # start and import
+        t0 = time.perf_counter()
+        pool.map(run_trials, [(body, trials[:half], cfg.gripper, cfg.physics, urdf), (body, trials[half:2 * half], cfg.gripper, cfg.physics, urdf)])
+        wall2 = time.perf_counter() - t0
+    rate2 = 2 * half / wall2
+    ref_physics = dataclasses.replace(cfg.physics, hz=240.0, solver_iterations=50)
+    agree_trials = trials[:n_agree]
+    fast, _ = run_trials((body, agree_trials, cfg.gripper, cfg.physics, urdf))
+    ref, dt_ref = run_trials((body, agree_trials, cfg.gripper, ref_physics, urdf))
+    agreement = float(np.mean(np.array(fast) == np.array(ref)))
+    print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
+          f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
+    print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz/{cfg.physics.solver_iterations} it vs 240 Hz/50 it: {agreement:.1%} "
+          f"of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
+    return rate1, rate2 / rate1, agreement
+
+
+def bench_ring(cfg, work):
+    cfg10 = dataclasses.replace(cfg, trials=dataclasses.replace(cfg.trials, min_trials=10, max_trials=10))
+    t0 = time.perf_counter()
+    import io
+
+    run([ObjectJob("ring", "builtin:ring")], cfg10, work / "ring_lib", workers=2, seed=0,
+        cache_dir=work / "ring_cache", progress=Progress(1, json_lines=True, stream=io.StringIO()))
+    wall = time.perf_counter() - t0
+    from bingrasp.common.library import GraspLibrary
+
+    doc = GraspLibrary(work / "ring_lib").load_object("ring")
+    n = len(doc["grasps"])
+    t = doc["timings"]
+    print(f"ring whole object on 2 workers: {wall:.1f} s ({n} candidates x 10 trials; decomposition {t['decomposition_s']:.1f} s, "
+          f"skeleton {t['skeleton_s']:.2f} s, candidates {t['candidates_s']:.2f} s, worker start included)")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=600)
+    ap.add_argument("--agreement", type=int, default=400)
+    ap.add_argument("--preset", default="full")
+    ap.add_argument("--skip-ring", action="store_true")
+    args = ap.parse_args(argv)
+    cfg = build_config(args.preset)
+    print(f"bingrasp sim benchmark: {os.cpu_count()} CPUs, physics {cfg.physics.hz:.0f} Hz / {cfg.physics.solver_iterations} iterations, "
+          f"SAT contacts {cfg.physics.sat_contacts}")
+    with tempfile.TemporaryDirectory(prefix="bench_sim_") as tmp:
+        work = Path(tmp)
+        urdf = str(write_urdf(cfg.gripper, work))
+        for name in ("cube", "random_000"):
+            bench_object(name, cfg, work, urdf, args.trials, args.agreement)
+        if not args.skip_ring:
+            bench_ring(cfg, work)
+
+
+if __name__ == "__main__":
+    main()
