@@ -2,7 +2,9 @@
 
 Every datablock made here is tagged ``obj["bingrasp"] = True`` so :func:`clear_scene`
 can remove exactly what bingrasp made when the user's file must survive (the UI);
-the farm resets to an empty factory scene instead, which also frees memory.
+the farm resets to an empty factory scene instead, which also frees memory. The UI
+builds into a collection of its own (``collection`` arguments); ``None`` is the
+scene's master collection.
 """
 
 from __future__ import annotations
@@ -19,18 +21,35 @@ TAG = "bingrasp"
 GROUND_SIZE_M = 8.0
 
 
-def reset_scene(mode: str = "factory") -> None:
-    """Start from nothing: ``factory`` reloads an empty factory scene; ``purge`` removes bingrasp's data only."""
+RESET_MODES = ("factory", "purge", "collection")
+
+
+def reset_scene(mode: str = "factory", collection: str | None = None) -> None:
+    """Start from nothing.
+
+    ``factory`` reloads an empty factory scene (the farm); ``purge`` removes bingrasp's
+    data from the whole file and purges orphans; ``collection`` removes bingrasp's
+    objects in the collection named ``collection`` only and keeps the rest of the
+    user's file, orphans included (the UI).
+    """
+    if mode not in RESET_MODES:
+        raise ValueError(f"reset mode {mode!r}: use one of {', '.join(RESET_MODES)}")
     if mode == "factory":
         bpy.ops.wm.read_factory_settings(use_empty=True)
+    elif mode == "collection":
+        coll = bpy.data.collections.get(collection or "")
+        if coll is not None:
+            clear_scene(coll)
+        return
     else:
         clear_scene()
     purge_orphans()
 
 
-def clear_scene() -> None:
-    """Remove every tagged object and its data from the file."""
-    for obj in [o for o in bpy.data.objects if o.get(TAG)]:
+def clear_scene(collection=None) -> None:
+    """Remove tagged objects (all of the file's, or only those in ``collection``) and their unused data."""
+    pool = bpy.data.objects if collection is None else collection.all_objects
+    for obj in [o for o in pool if o.get(TAG)]:
         data = obj.data
         bpy.data.objects.remove(obj, do_unlink=True)
         if data is not None and data.users == 0:
@@ -40,6 +59,22 @@ def clear_scene() -> None:
                     coll.remove(data)
     for mat in [m for m in bpy.data.materials if m.get(TAG) and m.users == 0]:
         bpy.data.materials.remove(mat)
+    for world in [w for w in bpy.data.worlds if w.get(TAG) and w.users == 0]:
+        bpy.data.worlds.remove(world)
+
+
+def target_collection(name: str | None, scene=None):
+    """The collection named ``name`` (created and linked to ``scene`` if needed), or None for the master collection."""
+    if not name:
+        return None
+    scene = scene or bpy.context.scene
+    coll = bpy.data.collections.get(name)
+    if coll is None:
+        coll = bpy.data.collections.new(name)
+        coll[TAG] = True
+    if coll.name not in scene.collection.children:
+        scene.collection.children.link(coll)
+    return coll
 
 
 def purge_orphans() -> None:
@@ -85,7 +120,7 @@ def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, T_world: np.
         mesh.materials.append(material)
     obj = bpy.data.objects.new(name, mesh)
     obj[TAG] = True
-    (collection or bpy.context.scene.collection).objects.link(obj)
+    (collection if collection is not None else bpy.context.scene.collection).objects.link(obj)
     obj.matrix_world = to_matrix(T_world)
     return obj
 
@@ -97,23 +132,23 @@ def ground_mesh() -> tuple[np.ndarray, np.ndarray]:
     return v, np.array([[0, 1, 2], [0, 2, 3]])
 
 
-def build_bodies(plan: ScenePlan) -> dict:
+def build_bodies(plan: ScenePlan, collection=None) -> dict:
     """Carrier, ground and every instance as Blender objects; returns {instance id: object} (0 = ground)."""
     objects = {}
     gv, gf = ground_mesh()
-    objects[0] = mesh_object("ground", gv, gf, np.eye(4), make_material({"name": "ground", "base_color": plan.ground_color, "roughness": 0.8}))
+    objects[0] = mesh_object("ground", gv, gf, np.eye(4), make_material({"name": "ground", "base_color": plan.ground_color, "roughness": 0.8}), collection)
     materials = {}
     for inst in plan.all_instances():
         key = (inst.material.get("name"), tuple(inst.material.get("base_color", ())), inst.material.get("roughness"), inst.material.get("metallic"))
         if key not in materials:
             materials[key] = make_material(inst.material)
         name = f"{inst.instance_id:04d}_{inst.kind}"
-        objects[inst.instance_id] = mesh_object(name, inst.vertices, inst.faces, inst.T_world_obj, materials[key])
+        objects[inst.instance_id] = mesh_object(name, inst.vertices, inst.faces, inst.T_world_obj, materials[key], collection)
         objects[inst.instance_id].pass_index = inst.instance_id
     return objects
 
 
-def build_light(spec: LightSpec, index: int):
+def build_light(spec: LightSpec, index: int, collection=None):
     data = bpy.data.lights.new(f"light_{index}", spec.light_type)
     data.color = spec.color
     if spec.light_type == "SUN":
@@ -128,14 +163,15 @@ def build_light(spec: LightSpec, index: int):
     if spec.light_type == "SPOT":
         data.spot_size = spec.spot_angle_rad
         data.spot_blend = 0.3
+    data[TAG] = True
     obj = bpy.data.objects.new(f"light_{index}", data)
     obj[TAG] = True
-    bpy.context.scene.collection.objects.link(obj)
+    (collection if collection is not None else bpy.context.scene.collection).objects.link(obj)
     obj.matrix_world = to_matrix(spec.T_world_light)
     return obj
 
 
-def build_camera(spec: CameraSpec):
+def build_camera(spec: CameraSpec, collection=None):
     """A Blender camera whose image matches the pinhole ``K`` (OpenCV pixel convention) exactly."""
     scene = bpy.context.scene
     intr = spec.intrinsics
@@ -156,7 +192,7 @@ def build_camera(spec: CameraSpec):
     data.clip_start, data.clip_end = spec.clip_start_m, spec.clip_end_m
     obj = bpy.data.objects.new("camera", data)
     obj[TAG] = True
-    scene.collection.objects.link(obj)
+    (collection if collection is not None else scene.collection).objects.link(obj)
     obj.matrix_world = to_matrix(np.asarray(spec.T_world_cam) @ frames.T_BLENDERCAM_OPENCV)  # OpenCV -> Blender camera axes
     scene.camera = obj
     return obj
@@ -165,6 +201,7 @@ def build_camera(spec: CameraSpec):
 def build_world(strength: float) -> None:
     scene = bpy.context.scene
     world = bpy.data.worlds.new("bingrasp_world")
+    world[TAG] = True
     bl_compat.ensure_nodes(world)
     bg = next((n for n in world.node_tree.nodes if n.type == "BACKGROUND"), None)
     if bg is not None:
@@ -174,10 +211,10 @@ def build_world(strength: float) -> None:
     scene.world = world
 
 
-def build_lighting(plan: ScenePlan) -> None:
+def build_lighting(plan: ScenePlan, collection=None) -> None:
     for k, light in enumerate(plan.lights):
-        build_light(light, k)
-    build_camera(plan.camera)
+        build_light(light, k, collection)
+    build_camera(plan.camera, collection)
     build_world(plan.ambient)
     bpy.context.view_layer.update()
 

@@ -6,6 +6,11 @@ Blender, drop and settle the bodies, check the rules (resampling a broken scene
 with the next attempt's stream), cast depth, masks and reachability rays, render
 RGB, and write the scene atomically. Scene *i* always gets the same numbers, so
 shards and reruns produce the same scenes.
+
+The UI shares these steps: ``prepare_context`` (a run without an output folder),
+``build_scene`` (compose, settle, light: what "Compose Bin" puts in the file),
+``observe`` (depth, masks, visibility) and ``reachability_records`` (the verdict of
+every grasp of every object instance, also for poses an artist changed by hand).
 """
 
 from __future__ import annotations
@@ -37,19 +42,44 @@ class SceneRejected(RuntimeError):
 
 @dataclass
 class RunContext:
-    """What every scene of a run shares (no module-level state: one context per run)."""
+    """What every scene of a run shares (no module-level state: one context per run).
+
+    ``store`` is None for a run without an output folder (the UI's Compose Bin);
+    ``collection`` names the collection scenes are built into (None: the scene's own).
+    """
 
     config: SceneConfig
     library_root: Path
     objects: list
     class_names: list
     run_seed: int
-    store: DatasetStore
     library_info: dict
     versions: dict
+    store: DatasetStore | None = None
     carrier_mesh: tuple | None = None
     reset_mode: str = "factory"
+    collection: str | None = None
     warnings: list = field(default_factory=list)
+
+
+@dataclass
+class BuiltScene:
+    """A composed, settled and lit scene in Blender: the plan, its objects by instance id and the ray caster."""
+
+    plan: object
+    objects: dict
+    rays: object
+    attempts: int
+
+
+@dataclass
+class Observation:
+    """What the camera sees: depth (m), instance mask, per-instance pixel stats, ids with visible pixels."""
+
+    depth: np.ndarray
+    instance_mask: np.ndarray
+    stats: dict
+    visible_ids: set
 
 
 @dataclass
@@ -70,28 +100,38 @@ def _library_digest(root: Path, objects) -> str:
     return h.hexdigest()
 
 
-def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scene_count: int = 0, reset_mode: str = "factory", warn=print) -> RunContext:
-    """Open the grasp library and the dataset folder (writes dataset.json and config.toml)."""
+def prepare_context(config: SceneConfig, library_root, run_seed: int, reset_mode: str = "factory", collection: str | None = None,
+                    warn=print) -> RunContext:
+    """Open the grasp library (and a mesh carrier) for a run; no output folder is touched."""
     library_root = Path(library_root).expanduser().resolve()
     library = GraspLibrary(library_root)
     objects, class_names = load_scene_objects(library, config.objects.object_ids, mesh_reader=_mesh_reader, warn=warn)
-    store = DatasetStore(out_root)
-    try:
-        lib_path = str(library_root.relative_to(store.root))
-    except ValueError:
-        lib_path = str(library_root)
     simulated = library.index.get("generator", {}).get("simulated", True)
-    library_info = {"path": lib_path, "simulated": bool(simulated), "objects": {o.object_id: o.mesh_sha256 for o in objects}}
+    library_info = {"path": str(library_root), "simulated": bool(simulated), "objects": {o.object_id: o.mesh_sha256 for o in objects}}
     versions = {"bingrasp": __version__, "blender": bpy.app.version_string, "annotation": ann.FORMAT_VERSION[ann.SCENE_ANNOTATION]}
     carrier_mesh = None
     if config.carrier.source == "mesh":
         v, f = _mesh_reader(Path(config.carrier.mesh_path).expanduser())
         carrier_mesh = carrier_geometry.prepare_mesh(v * config.carrier.mesh_scale_to_m, f)
-    config_text = config_to_toml(config)
-    meta = {"format": "bingrasp.dataset", "seed": int(run_seed), "library": library_info, "library_sha256": _library_digest(library_root, objects),
-            "versions": versions, "scene_count": int(scene_count), "classes": class_names}
-    store.open_run(meta, config_text)
-    return RunContext(config, library_root, objects, class_names, int(run_seed), store, library_info, versions, carrier_mesh, reset_mode)
+    return RunContext(config, library_root, objects, class_names, int(run_seed), library_info, versions,
+                      carrier_mesh=carrier_mesh, reset_mode=reset_mode, collection=collection)
+
+
+def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scene_count: int = 0, reset_mode: str = "factory",
+                warn=print, collection: str | None = None) -> RunContext:
+    """Open the grasp library and the dataset folder (writes dataset.json and config.toml)."""
+    ctx = prepare_context(config, library_root, run_seed, reset_mode, collection, warn)
+    store = DatasetStore(out_root)
+    try:
+        ctx.library_info["path"] = str(ctx.library_root.relative_to(store.root))
+    except ValueError:
+        pass
+    meta = {"format": "bingrasp.dataset", "seed": int(run_seed), "library": ctx.library_info,
+            "library_sha256": _library_digest(ctx.library_root, ctx.objects), "versions": ctx.versions, "scene_count": int(scene_count),
+            "classes": ctx.class_names}
+    store.open_run(meta, config_to_toml(config))
+    ctx.store = store
+    return ctx
 
 
 def _mesh_reader(path: Path):
@@ -101,8 +141,8 @@ def _mesh_reader(path: Path):
 def _compose(ctx: RunContext, index: int, attempt: int):
     rng = seeding.derive_rng(ctx.run_seed, "scene", index, "attempt", attempt)
     plan = scene_sampling.sample_plan(ctx.config, ctx.objects, rng, attempt, ctx.carrier_mesh)
-    bl_build.reset_scene(ctx.reset_mode)
-    objects = bl_build.build_bodies(plan)
+    bl_build.reset_scene(ctx.reset_mode, ctx.collection)
+    objects = bl_build.build_bodies(plan, bl_build.target_collection(ctx.collection))
     return plan, objects
 
 
@@ -145,26 +185,58 @@ def build_settled_scene(ctx: RunContext, index: int, timings: dict):
                         "lower [objects] total_count or [packaging] counts, or raise [objects] max_attempts")
 
 
-def _reachability(ctx: RunContext, plan, rays, visible_ids):
-    cfg = ctx.config.reachability
-    by_id = {i.instance_id: i for i in plan.all_instances()}
-    classifier = reachability.HitClassifier({k: v.category for k, v in by_id.items()}, plan.carrier.floor_z, plan.carrier_instance.instance_id)
-    objects = {o.object_id: o for o in ctx.objects}
-    T_cam_world = frames.invert(plan.camera.T_world_cam)
+def build_scene(ctx: RunContext, index: int, timings: dict | None = None) -> BuiltScene:
+    """Scene ``index`` composed, settled and lit in Blender (lights, camera, world): the farm's and the UI's one path."""
+    timings = {} if timings is None else timings
+    plan, objects, rays, attempts = build_settled_scene(ctx, index, timings)
+    t0 = time.perf_counter()
+    bl_build.build_lighting(plan, bl_build.target_collection(ctx.collection))
+    timings["compose"] = timings.get("compose", 0.0) + time.perf_counter() - t0
+    return BuiltScene(plan, objects, rays, attempts)
+
+
+def observe(rays, camera, instances) -> Observation:
+    """Depth and instance mask by ray casting from ``camera``; per-instance stats and the visible ids."""
+    depth, inst_mask = rays.render_depth(camera)
+    ids = [i.instance_id for i in instances]
+    visible_now = set(np.unique(inst_mask).tolist()) - {0}
+    unoccluded = {i: rays.unoccluded_pixels(camera, i) for i in ids if i in visible_now}
+    stats = ann.instance_stats(inst_mask, ids, unoccluded)
+    visible_ids = {i for i in ids if stats[i]["visible_pixels"] > 0}
+    return Observation(depth, inst_mask, stats, visible_ids)
+
+
+def reachability_records(cfg, scene_objects: dict, instances, categories: dict, floor_z: float, carrier_id: int, camera, rays,
+                         visible_ids) -> list:
+    """Annotation records of every grasp of every object instance, with its reachability verdict.
+
+    ``cfg``: ReachabilityConfig; ``scene_objects``: object id -> SceneObject (``grasps``,
+    ``gripper``); ``instances``: InstanceSpec with current ``T_world_obj``;
+    ``categories``: instance id -> category of every body the rays can hit;
+    ``floor_z``: world height of the carrier's inner floor.
+    """
+    classifier = reachability.HitClassifier(categories, floor_z, carrier_id)
+    T_cam_world = frames.invert(camera.T_world_cam)
     records = []
-    for inst in plan.instances:
-        if inst.category != "object":
+    for inst in instances:
+        if inst.category != "object" or inst.object_id not in scene_objects:
             continue
-        obj = objects[inst.object_id]
+        obj = scene_objects[inst.object_id]
         g = obj.grasps
         if not len(g.grasp_ids):
             continue
         gripper = reachability.Gripper.from_config(cfg, obj.gripper)
         T_world_grasp = np.einsum("ij,njk->nik", inst.T_world_obj, g.T_obj_grasp)
         verdict = reachability.classify_grasps(T_world_grasp, g.width_m, np.full(len(g.width_m), inst.instance_id), visible_ids,
-                                               rays.cast, classifier, gripper, cfg, plan.camera)
-        records += ann.grasp_records(T_cam_world, inst, g, T_world_grasp, verdict, plan.camera.K, gripper.finger_width)
+                                               rays.cast, classifier, gripper, cfg, camera)
+        records += ann.grasp_records(T_cam_world, inst, g, T_world_grasp, verdict, camera.K, gripper.finger_width)
     return records
+
+
+def _reachability(ctx: RunContext, plan, rays, visible_ids):
+    categories = {i.instance_id: i.category for i in plan.all_instances()}
+    return reachability_records(ctx.config.reachability, {o.object_id: o for o in ctx.objects}, plan.instances, categories,
+                                plan.carrier.floor_z, plan.carrier_instance.instance_id, plan.camera, rays, visible_ids)
 
 
 def _scene_metadata(plan):
@@ -195,29 +267,25 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
     """Make and write scene ``index`` unless it is complete (``force``: redo it)."""
     store, cfg = ctx.store, ctx.config
     sid = make_scene_id(index)
+    if store is None:
+        raise ValueError("generate_scene needs a run with an output folder: use prepare_run, not prepare_context")
     if store.is_complete(index) and not force:
         return SceneResult(index, sid, skipped=True)
     timings = {k: 0.0 for k in STAGES}
-    plan, objects, rays, attempts = build_settled_scene(ctx, index, timings)
-    t0 = time.perf_counter()
-    bl_build.build_lighting(plan)
-    timings["compose"] += time.perf_counter() - t0
+    built = build_scene(ctx, index, timings)
+    plan, rays, attempts = built.plan, built.rays, built.attempts
 
     t0 = time.perf_counter()
-    depth, inst_mask = rays.render_depth(plan.camera)
+    seen = observe(rays, plan.camera, plan.all_instances())
+    depth, inst_mask, stats = seen.depth, seen.instance_mask, seen.stats
     class_of = np.zeros(max(i.instance_id for i in plan.all_instances()) + 1, dtype=np.uint16)
     for inst in plan.all_instances():
         class_of[inst.instance_id] = inst.class_id
     class_mask = class_of[inst_mask]
-    ids = [i.instance_id for i in plan.all_instances()]
-    visible_now = set(np.unique(inst_mask).tolist()) - {0}
-    unoccluded = {i: rays.unoccluded_pixels(plan.camera, i) for i in ids if i in visible_now}
-    stats = ann.instance_stats(inst_mask, ids, unoccluded)
     timings["depth_masks"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    visible_ids = {i for i in ids if stats[i]["visible_pixels"] > 0}
-    grasps = _reachability(ctx, plan, rays, visible_ids)
+    grasps = _reachability(ctx, plan, rays, seen.visible_ids)
     timings["reachability"] = time.perf_counter() - t0
 
     scene_seed = seeding.derive_int_seed(ctx.run_seed, "scene", index)
@@ -249,4 +317,5 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
     return SceneResult(index, sid, skipped=False, timings=timings, attempts=attempts, n_grasps=len(grasps), n_reachable=n_reach)
 
 
-__all__ = ["RunContext", "SceneRejected", "SceneResult", "STAGES", "generate_scene", "prepare_run", "build_settled_scene", "PACKAGING_CLASS"]
+__all__ = ["BuiltScene", "Observation", "RunContext", "SceneRejected", "SceneResult", "STAGES", "build_scene", "build_settled_scene", "generate_scene",
+           "observe", "prepare_context", "prepare_run", "reachability_records", "PACKAGING_CLASS"]

@@ -1,4 +1,4 @@
-"""Registering the add-on's classes, the ``Scene.bingrasp`` settings and the overlay.
+"""Registering the add-on's classes, the ``Scene.bingrasp`` and ``Scene.bingrasp_compose`` settings and the overlay.
 
 Registration is symmetric: every class in :data:`CLASSES` is registered by
 :func:`register` and removed by :func:`unregister`.
@@ -6,13 +6,16 @@ Registration is symmetric: every class in :data:`CLASSES` is registered by
 
 import bpy
 
-from . import operators, panels, preferences, properties, session
+from . import compose_operators, config_properties, operators, panels, panels_compose, preferences, properties, session
 
 CLASSES = (
     preferences.BINGRASP_AP_preferences,
     *properties.CLASSES,
+    *config_properties.CLASSES,
     *operators.CLASSES,
+    *compose_operators.CLASSES,
     *panels.CLASSES,
+    *panels_compose.CLASSES,
 )
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(CLASSES)
@@ -21,10 +24,12 @@ _register_classes, _unregister_classes = bpy.utils.register_classes_factory(CLAS
 def register():
     _register_classes()
     properties.register_scene_property()
+    config_properties.register_scene_property()
     session.start()
 
 
 def unregister():
     session.stop()
+    config_properties.unregister_scene_property()
     properties.unregister_scene_property()
     _unregister_classes()
