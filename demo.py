@@ -5,8 +5,9 @@ shell), so the demo exercises exactly what users and render farms run:
 
 1. grasp simulation of the built-in objects -> ``OUT/library`` and its report
 2. bin scenes rendered in Blender (bpy module) -> ``OUT/dataset``
-3. exports, statistics and pictures of the dataset -> ``OUT/dataset/report``
+3. statistics, bias warnings and pictures of the dataset -> ``OUT/dataset/report``
 4. GG-CNN training and evaluation -> ``OUT/model``
+5. closed-loop picking in PyBullet: GG-CNN against two baselines -> ``OUT/picking``
 
 Every stage skips work that is already complete, so a rerun after an interruption
 continues where it stopped. A failed stage is reported and the demo goes on with the
@@ -37,7 +38,7 @@ class Stage:
 
 def build_stages(out: Path, args) -> list[Stage]:
     py = sys.executable
-    library, dataset, model = out / "library", out / "dataset", out / "model"
+    library, dataset, model, picking = out / "library", out / "dataset", out / "model", out / "picking"
     return [
         Stage("simulate", [py, "-m", "bingrasp.sim", "run", "--preset", "quick", "--out", str(library), "--workers", str(args.workers), "--seed", str(args.seed)]),
         Stage("sim report", [py, "-m", "bingrasp.sim", "report", str(library)], needs=("simulate",), outputs=[library / "report"]),
@@ -46,14 +47,19 @@ def build_stages(out: Path, args) -> list[Stage]:
             [py, str(ROOT / "headless" / "generate.py"), "--library", str(library), "--out", str(dataset), "--scenes", str(args.scenes), "--seed", str(args.seed), "--preset", "quick"],
             needs=("simulate",),
         ),
-        Stage("dataset report", [py, "-m", "bingrasp.dataset", "stats", str(dataset)], needs=("render scenes",), outputs=[dataset / "report"]),
-        Stage("pictures", [py, "-m", "bingrasp.dataset", "pictures", str(dataset)], needs=("render scenes",), outputs=[dataset / "pictures"]),
-        Stage("train", [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", "quick", "--seed", str(args.seed)], needs=("render scenes",)),
+        Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",), outputs=[dataset / "report"]),
+        Stage("train", [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", "quick"], needs=("render scenes",)),
         Stage("evaluate", [py, "-m", "bingrasp.model", "evaluate", str(model), str(dataset)], needs=("train",), outputs=[model / "evaluation"]),
+        Stage(
+            "picking",
+            [py, "-m", "bingrasp.picking", "bench", "--checkpoint", str(model), "--dataset", str(dataset), "--rounds", str(args.picking_rounds), "--objects", "4", "--seed", str(args.seed), "--out", str(picking)],
+            needs=("train",),
+            outputs=[picking],
+        ),
     ]
 
 
-def run_stage(stage: Stage, log_dir: Path) -> tuple[bool, float]:
+def run_stage(stage: Stage) -> tuple[bool, float]:
     """Run one stage, streaming its output; returns (ok, seconds)."""
     print(f"\n=== {stage.name}: {' '.join(Path(a).name if i == 0 else str(a) for i, a in enumerate(stage.argv))}", flush=True)
     start = time.monotonic()
@@ -65,16 +71,48 @@ def pictures_under(paths: list[Path]) -> list[Path]:
     found = []
     for path in paths:
         if path.is_dir():
-            found += sorted(path.rglob("*.png"))[:6]
+            pngs = sorted(path.rglob("*.png"), key=lambda p: (len(p.relative_to(path).parts), p.name))
+            found += pngs[:3]
     return found
+
+
+def figures(out: Path) -> list[str]:
+    """Short lines with the headline numbers of each stage's outputs (what exists)."""
+    import json
+    import sqlite3
+
+    lines = []
+    index = out / "library" / "index.json"
+    if index.is_file():
+        objects = json.loads(index.read_text())["objects"]
+        grasps = sum(o["num_grasps"] for o in objects)
+        quality = [o["mean_quality"] for o in objects if o.get("mean_quality") is not None]
+        lines.append(f"grasp library: {len(objects)} objects, {grasps} grasps, mean quality {sum(quality) / max(len(quality), 1):.2f}")
+    db = out / "dataset" / "index.sqlite"
+    if db.is_file():
+        with sqlite3.connect(db) as conn:
+            scenes = conn.execute("select count(*) from scenes").fetchone()[0]
+            total, reachable = conn.execute("select count(*), coalesce(sum(reachable), 0) from grasps").fetchone()
+        lines.append(f"dataset: {scenes} scenes, {total} grasps checked, {reachable} reachable")
+    summary = out / "model" / "evaluation" / "summary.json"
+    if summary.is_file():
+        doc = json.loads(summary.read_text())
+        flat = {k: v for k, v in doc.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+        lines.append("GG-CNN evaluation: " + ", ".join(f"{k} {v:.3g}" for k, v in list(flat.items())[:6]))
+    table = out / "picking" / "results.md"
+    if table.is_file():
+        lines.append("picking benchmark:")
+        lines += ["  " + line for line in table.read_text().splitlines() if line.startswith("|")]
+    return lines
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bingrasp", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    parser.add_argument("--scenes", type=int, default=12, help="scenes to render (default: 12)")
+    parser.add_argument("--scenes", type=int, default=24, help="scenes to render (default: 24)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
+    parser.add_argument("--picking-rounds", type=int, default=3, help="rounds per mode and planner of the picking benchmark (default: 3)")
     args = parser.parse_args(argv)
     out = args.out.expanduser().resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -85,12 +123,14 @@ def main(argv=None) -> int:
         if missing:
             results[stage.name] = (f"skipped (needs {', '.join(missing)})", 0.0)
             continue
-        ok, seconds = run_stage(stage, out)
+        ok, seconds = run_stage(stage)
         results[stage.name] = ("ok" if ok else "FAILED", seconds)
 
     print("\n=== summary")
     for name, (status, seconds) in results.items():
         print(f"  {name:<15} {status:<10} {seconds:7.1f} s")
+    for line in figures(out):
+        print(line)
     stages = build_stages(out, args)
     pics = pictures_under([p for s in stages for p in s.outputs])
     if pics:
