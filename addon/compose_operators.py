@@ -94,8 +94,11 @@ class BINGRASP_OT_check_reachability(bpy.types.Operator):
             return {"CANCELLED"}
         for text in result.warnings:
             self.report({"WARNING"}, text)
-        context.scene.bingrasp.colour_by_reason = True
+        settings = context.scene.bingrasp
+        settings.colour_by_reason = True
         bpy.ops.bingrasp.show_grasps("EXEC_DEFAULT", show=True)
+        if len(settings.objects):  # the grasp list shows the reasons of the active object
+            bpy.ops.bingrasp.load_grasps("EXEC_DEFAULT")
         rejected = ", ".join(f"{n} {reason.replace('_', ' ')}" for reason, n in result.reasons.most_common() if reason != "reachable")
         self.report({"INFO"}, f"{result.reachable} of {result.grasps} grasps reachable on {result.objects} objects" + (f"; {rejected}" if rejected else ""))
         return {"FINISHED"}

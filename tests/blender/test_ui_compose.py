@@ -306,3 +306,60 @@ def test_a_saved_config_reproduces_the_ui_dataset_on_the_farm(cube_library, tmp_
         for name in ("annotation.json", "depth.npy", "instances.png", "classes.png"):
             assert (tmp_path / "ui" / "scenes" / sid / name).read_bytes() == (farm / "scenes" / sid / name).read_bytes(), (sid, name)
     assert (tmp_path / "ui" / "config.toml").read_text() == (farm / "config.toml").read_text()
+
+
+# ------------------------------------------------------------------ drawing
+class _Layout:
+    """Records what a panel draws; every property and operator it names must exist."""
+
+    def __init__(self, log):
+        self.log = log
+        self.use_property_split = self.use_property_decorate = self.active = False
+        self.scale_y = 1.0
+
+    def row(self, **_):
+        return self
+
+    column = box = row
+
+    def label(self, **_):
+        pass
+
+    def prop(self, data, name, **_):
+        assert name in data.bl_rna.properties, name
+        self.log.append(name)
+
+    def operator(self, idname, **_):
+        module, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, module), name) and getattr(getattr(bpy.ops, module), name).get_rna_type(), idname
+        rna = getattr(getattr(bpy.ops, module), name).get_rna_type()
+        log = self.log
+
+        class Props:
+            def __setattr__(self, key, value):
+                assert key in rna.properties, (idname, key)
+                log.append(f"{idname}.{key}")
+
+        return Props()
+
+
+@pytest.mark.compat
+@pytest.mark.parametrize("running", [False, True])
+def test_panels_draw_every_setting(running):
+    from types import SimpleNamespace
+
+    from bingrasp.addon import panels_compose
+
+    panel = bpy.context.scene.bingrasp_compose
+    bpy.ops.bingrasp.reset_config()
+    panel.running = running
+    log = []
+    panels_compose.BINGRASP_PT_compose.draw(SimpleNamespace(layout=_Layout(log)), bpy.context)
+    assert "out_dir" in log and ("progress" in log) == running
+    for cls in panels_compose.SECTION_PANELS:
+        assert cls.bl_parent_id == "BINGRASP_PT_compose" and cls.is_registered
+        log = []
+        cls.draw(SimpleNamespace(layout=_Layout(log), section=cls.section), bpy.context)
+        specs = getattr(panel.config, cls.section).specs
+        drawn = {name.split(".")[-1] if "config_item" not in name else None for name in log}
+        assert {s.name for s in specs if s.prop != "COLLECTION"} <= drawn
