@@ -29,7 +29,8 @@ from bingrasp.model.engine import BACKENDS, Predictor, set_threads  # noqa: E402
 from bingrasp.model.networks import build, compute_loss  # noqa: E402
 
 
-def _time(fn, reps: int, warmup: int = 3) -> float:
+def _time(fn, reps: int, warmup: int = 3, best: bool = False) -> float:
+    """Median seconds per call (``best``: the fastest call, what the code does when the machine is quiet)."""
     for _ in range(warmup):
         fn()
     times = []
@@ -37,7 +38,7 @@ def _time(fn, reps: int, warmup: int = 3) -> float:
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    return min(times) if best else statistics.median(times)
 
 
 def bench_inference(model, backends, reps: int, batch: int):
@@ -52,17 +53,19 @@ def bench_inference(model, backends, reps: int, batch: int):
             print(f"  {b:14s} unavailable: {err}")
             continue
         ms = 1000 * _time(lambda: p(x1), reps)
+        ms_best = 1000 * _time(lambda: p(x1), reps, warmup=0, best=True)
         ips = batch / _time(lambda: p(xb), max(reps // 5, 3), warmup=1)
         diff = float(np.abs(p(x1) - ref1).max())
-        rows.append((b, ms, ips, diff))
+        rows.append((b, ms, ips, diff, ms_best))
     eager_ms, eager_ips = rows[0][1], rows[0][2]
     print(f"\ninference, 300x300, {torch.get_num_threads()} threads ({'random' if not getattr(model, '_trained', False) else 'trained'} weights)")
-    print(f"  {'backend':14s} {'ms @ batch 1':>12s} {'speed-up':>9s} {'img/s @ ' + str(batch):>12s} {'speed-up':>9s} {'max |diff| vs eager':>20s}")
-    for b, ms, ips, diff in rows:
+    print(f"  {'backend':14s} {'ms @ batch 1':>12s} {'(best)':>8s} {'speed-up':>9s} {'img/s @ ' + str(batch):>12s} {'speed-up':>9s} {'max |diff| vs eager':>20s}")
+    for b, ms, ips, diff, ms_best in rows:
         note = "" if b == "eager" else ("  ok (< 1e-4)" if diff < 1e-4 else "  (reduced precision)" if b == "bf16" else "  MISMATCH")
-        print(f"  {b:14s} {ms:12.2f} {eager_ms / ms:8.2f}x {ips:12.1f} {ips / eager_ips:8.2f}x {diff:20.2e}{note}")
+        print(f"  {b:14s} {ms:12.2f} {ms_best:8.2f} {eager_ms / ms:8.2f}x {ips:12.1f} {ips / eager_ips:8.2f}x {diff:20.2e}{note}")
     best = min(rows, key=lambda r: r[1])
-    print(f"  fastest at batch 1: {best[0]} {best[1]:.2f} ms (target < 8 ms: {'met' if best[1] < 8 else 'not met'})")
+    print(f"  fastest at batch 1 (median): {best[0]} {best[1]:.2f} ms (target < 8 ms: {'met' if best[1] < 8 else 'not met'}); "
+          f"medians suffer most from other load on the cores, the best call shows the quiet-machine figure")
     return rows
 
 
@@ -149,7 +152,7 @@ def bench_accuracy(model_dir: Path, dataset: Path, backends):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--network", default="ggcnn", choices=["ggcnn", "ggcnn2"])
-    ap.add_argument("--threads", type=int, default=0, help="0: all usable cores")
+    ap.add_argument("--threads", default="1,0", help="comma-separated thread counts for the inference table (0: all usable cores)")
     ap.add_argument("--reps", type=int, default=30)
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--train-steps", type=int, default=6)
@@ -158,11 +161,21 @@ def main(argv=None) -> int:
     ap.add_argument("--train-seconds", type=float, default=150.0, help="without --model: train a quick model this long for the parity")
     ap.add_argument("--skip-accuracy", action="store_true")
     args = ap.parse_args(argv)
-    n = set_threads(args.threads)
-    print(f"torch {torch.__version__}, {n} threads, CPU bf16 via oneDNN: {torch.backends.mkldnn.is_available()}")
+    from bingrasp.model.engine import cpu_threads
+
+    print(f"torch {torch.__version__}, {cpu_threads()} usable cores, oneDNN: {torch.backends.mkldnn.is_available()}, "
+          f"GPU: {torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'none'} (the figures below are CPU)")
     torch.manual_seed(0)
     model = build(args.network).eval()
-    bench_inference(model, list(BACKENDS), args.reps, args.batch)
+    counts = []
+    for t in (int(v) for v in args.threads.split(",")):
+        n = t if t > 0 else cpu_threads()
+        if n not in counts:
+            counts.append(n)
+    for n in counts:
+        set_threads(n)
+        bench_inference(model, list(BACKENDS), args.reps, args.batch)
+    n = set_threads(counts[-1])
     with tempfile.TemporaryDirectory(prefix="bench_ggcnn_") as tmp:
         dataset = args.dataset
         if dataset is None and (args.model is None or not args.skip_accuracy):
