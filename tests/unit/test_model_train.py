@@ -11,7 +11,7 @@ from bingrasp.model.cli import main  # noqa: E402
 from bingrasp.model.config import ConfigError, load_config  # noqa: E402
 from bingrasp.model.synthetic import SynthConfig, make_dataset  # noqa: E402
 
-TINY = ["--crop-size", "96", "--samples-per-epoch", "80", "--batch-size", "8", "--val-samples", "16", "--lr", "3e-3",
+TINY = ["--crop-size", "96", "--samples-per-epoch", "64", "--positive-weight", "5", "--batch-size", "8", "--val-samples", "16", "--lr", "3e-3",
         "--heldout-fraction", "0.2", "--val-fraction", "0.25", "--no-progress", "--threads", "2"]
 
 
@@ -37,11 +37,10 @@ def test_training_lowers_the_loss_and_writes_its_outputs(trained, dataset):
     assert history[-1]["train_loss"] < history[0]["train_loss"]
     # against the untrained network on the same fixed validation crops
     from bingrasp.model.checkpoint import load_model
-    from bingrasp.model.config import load_config as lc
     from bingrasp.model.train import Trainer
 
-    cfg = lc("default", None, {"crop_size": 96, "val_samples": 16, "heldout_fraction": 0.2, "val_fraction": 0.25, "threads": 2, "epochs": 5,
-                               "samples_per_epoch": 80, "lr": 3e-3})
+    saved = json.loads((trained / "config.json").read_text())["train"]
+    cfg = load_config("default", None, saved)
     t = Trainer(dataset, trained, cfg, progress=False)
     from bingrasp.common.seeding import derive_rng
     from bingrasp.model.train import _batch
