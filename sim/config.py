@@ -83,7 +83,8 @@ class TrialsConfig:
 
 @dataclass(frozen=True)
 class PhysicsConfig:
-    hz: float = 60.0
+    hz: float = 60.0  # physics rate of lift, shake and hold
+    close_hz: float = 240.0  # physics rate while the jaw closes and the force ramps up (at least hz)
     solver_iterations: int = 50
     align_s: float = 0.05  # fingers keep closing at speed after both touch, so the object settles onto the pads
     settle_s: float = 0.1  # force ramp and hold after that, before gravity

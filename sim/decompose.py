@@ -31,6 +31,22 @@ def is_convex_enough(mesh: trimesh.Trimesh, ratio: float) -> bool:
     return float(mesh.volume / hull) >= ratio
 
 
+def simplify_hull(hull: trimesh.Trimesh, max_vertices: int) -> trimesh.Trimesh:
+    """The hull of at most ``max_vertices`` of its vertices, spread by farthest-point sampling
+    (contact tests cost grows with the hull's faces; the shape changes by well under a millimetre
+    for objects of a few centimetres)."""
+    v = np.asarray(hull.vertices, dtype=float)
+    if len(v) <= max_vertices:
+        return hull
+    chosen = [int(np.argmax(np.linalg.norm(v - v.mean(axis=0), axis=1)))]
+    dist = np.linalg.norm(v - v[chosen[0]], axis=1)
+    for _ in range(max_vertices - 1):
+        nxt = int(np.argmax(dist))
+        chosen.append(nxt)
+        dist = np.minimum(dist, np.linalg.norm(v - v[nxt], axis=1))
+    return trimesh.convex.convex_hull(v[chosen])
+
+
 def cache_key(mesh: trimesh.Trimesh, cfg: ObjectsConfig) -> str:
     h = hashlib.sha256()
     h.update(np.round(np.asarray(mesh.vertices, dtype=np.float64), 7).tobytes())
@@ -48,7 +64,7 @@ def _coacd_parts(mesh: trimesh.Trimesh, cfg: ObjectsConfig, seed: int) -> list[t
         coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)),
         threshold=cfg.decompose_threshold, max_convex_hull=cfg.max_parts, seed=seed, resolution=cfg.decompose_resolution,
         mcts_iterations=cfg.decompose_mcts_iterations, mcts_nodes=15, preprocess_resolution=40,
-        max_ch_vertex=cfg.max_hull_vertices,
+        max_ch_vertex=cfg.max_hull_vertices, decimate=True,
     )
     return [trimesh.Trimesh(v, f).convex_hull for v, f in result]
 
@@ -85,6 +101,7 @@ def convex_parts(mesh: trimesh.Trimesh, cfg: ObjectsConfig, cache_dir: str | Pat
         else:
             parts, method = _coacd_parts(mesh, cfg, seed), "coacd"
         parts = [p for p in parts if p.volume > 1e-12] or [mesh.convex_hull]
+        parts = [simplify_hull(p, cfg.max_hull_vertices) for p in parts]
         names = []
         for i, part in enumerate(parts):
             name = f"part_{i:03d}.obj"

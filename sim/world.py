@@ -173,22 +173,27 @@ class GraspWorld:
         # gripper's speed until both touch, then press with the trial's force (a velocity motor
         # would only push as hard as its damping allows, not with the commanded force)
         c.setGravity(0, 0, 0)
+        close_hz = max(ph.close_hz, ph.hz)
+        if close_hz != ph.hz:  # contact onset decides squeeze-outs: finer steps while the jaw closes
+            c.setPhysicsEngineParameter(fixedTimeStep=1.0 / close_hz)
         travel = max(q_open - width_m / 2, 0.0)
-        n_move = int(math.ceil((travel / self.gripper.finger_speed_m_s) * ph.hz * 1.5)) + 2
+        n_move = int(math.ceil((travel / self.gripper.finger_speed_m_s) * close_hz * 1.5)) + 2
         for _ in range(n_move):
             c.stepSimulation()
             if self._touching(FINGERS[0]) and self._touching(FINGERS[1]):
                 break
-        for _ in range(max(1, int(round(ph.align_s * ph.hz)))):  # slow push: the object turns onto the pads
+        for _ in range(max(1, int(round(ph.align_s * close_hz)))):  # slow push: the object turns onto the pads
             c.stepSimulation()
         for j in FINGERS:
             c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
-        n_settle = max(1, int(round(ph.settle_s * ph.hz)))
+        n_settle = max(1, int(round(ph.settle_s * close_hz)))
         n_ramp = max(1, n_settle // 2)
         for i in range(n_settle):  # the force ramps up over the first half, as a real gripper's does
             f = params.force_n * min(1.0, (i + 1) / n_ramp)
             self._squeeze = [-f, -f]
             self._step()
+        if close_hz != ph.hz:
+            c.setPhysicsEngineParameter(fixedTimeStep=1.0 / ph.hz)
         if not (self._touching(FINGERS[0]) and self._touching(FINGERS[1])):
             return TrialOutcome(False, "no_grip")
 
