@@ -44,7 +44,10 @@ def collect(library: GraspLibrary) -> tuple[dict, list]:
             rows.append({"object": entry.object_id, "grasp_id": g["grasp_id"], "n_trials": s["n_trials"], "n_success": s["n_success"],
                          "success_rate": s["success_rate"], "wilson_low": s["wilson_low"], "wilson_high": s["wilson_high"],
                          "quality": g["quality"], "width_m": g["width_m"], "antipodal_angle_deg": round(np.degrees(g.get("antipodal_angle_rad", np.nan)), 2)})
-        trials[entry.object_id] = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+        data = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+        lo, hi = (doc.get("parameters", {}).get("mass_kg") or [np.nan, np.nan])[:2]
+        data["mass_rel"] = (data["mass_kg"] - lo) / (hi - lo) if hi > lo else np.full(len(data["mass_kg"]), np.nan)
+        trials[entry.object_id] = data
     return trials, rows
 
 
@@ -77,7 +80,7 @@ def low_high(x: np.ndarray, success: np.ndarray) -> tuple[float, float]:
     return float(success[x <= lo].mean()), float(success[x >= hi].mean())
 
 
-def _plot_object(name: str, data: dict, path: Path) -> None:
+def _plot_object(name: str, data: dict, path: Path, params=PARAMS) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -85,7 +88,7 @@ def _plot_object(name: str, data: dict, path: Path) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
     success = data["success"].astype(bool)
-    for ax, (key, label) in zip(axes, PARAMS):
+    for ax, (key, label) in zip(axes, params):
         c, r, e = binned(data[key], success)
         ax.errorbar(c, r, yerr=e if e.size else None, marker="o", capsize=3)
         ax.set_xlabel(label)
@@ -130,7 +133,8 @@ def summary_lines(trials: dict, rows: list) -> list[str]:
             continue
         rates = np.array([r["success_rate"] for r in sel])
         if name == "overall":
-            data = {k: np.concatenate([trials[o][k] for o in trials]) for k in ("mass_kg", "force_n", "lateral_friction", "success")}
+            data = {k: np.concatenate([trials[o][k] for o in trials]) for k in ("mass_rel", "force_n", "lateral_friction", "success")}
+            data["mass_kg"] = data["mass_rel"]  # pooled over objects: mass relative to each object's interval
         else:
             data = trials[name]
         s = data["success"]
@@ -155,8 +159,9 @@ def write_report(library_path: str | Path, out: str | Path | None = None) -> dic
         if len(data["success"]):
             _plot_object(name, data, folder / f"success_{name}.png")
     if trials:
-        overall = {k: np.concatenate([d[k] for d in trials.values()]) for k in ("mass_kg", "force_n", "lateral_friction", "success")}
-        _plot_object("overall", overall, folder / "success_overall.png")
+        overall = {k: np.concatenate([d[k] for d in trials.values()]) for k in ("mass_rel", "force_n", "lateral_friction", "success")}
+        pooled = (("mass_rel", "mass within each object's interval (0 light, 1 heavy)"),) + PARAMS[1:]
+        _plot_object("overall", overall, folder / "success_overall.png", pooled)
     if rows:
         _plot_histogram(rows, folder / "candidate_rates.png")
     buf = io.StringIO()
@@ -167,7 +172,8 @@ def write_report(library_path: str | Path, out: str | Path | None = None) -> dic
     write_text_atomic(folder / "candidates.csv", buf.getvalue())
     lines = summary_lines(trials, rows)
     text = "\n".join(lines)
-    note = ("\n\nforce/mass/friction low/high: trial success rate in the lowest and highest third of that parameter. "
+    note = ("\n\nforce/mass/friction low/high: trial success rate in the lowest and highest third of that parameter "
+            "(overall: mass relative to each object's mass interval, since objects differ in size). "
             f"slanted: largest contact-normal angle to the closing axis above {np.degrees(SLANTED_RAD):.0f} deg; "
             f"parallel: below {np.degrees(PARALLEL_RAD):.0f} deg (rate, count).\n")
     write_text_atomic(folder / "summary.md", f"# Grasp library report: {library.root}\n\n{text}{note}")
