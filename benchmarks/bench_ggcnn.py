@@ -128,7 +128,7 @@ def bench_accuracy(model_dir: Path, dataset: Path, backends):
     post = PostprocessConfig(**{**meta["postprocess"], "top_k": 5})
     norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
     print(f"\naccuracy with trained weights ({model_dir}), all {len(ids)} scenes of {dataset}; held-out objects {split['heldout_objects']}")
-    print(f"  {'backend':14s} {'image top-1':>11s} {'image top-5':>11s} {'object top-1':>12s} {'same top-1 grasp':>17s}")
+    print(f"  {'backend':14s} {'image top-1':>11s} {'image top-5':>11s} {'object top-1':>12s} {'same top-1 result':>17s}")
     ref_top = None
     for b in backends:
         try:
@@ -153,12 +153,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--network", default="ggcnn", choices=["ggcnn", "ggcnn2"])
     ap.add_argument("--threads", default="1,0", help="comma-separated thread counts for the inference table (0: all usable cores)")
-    ap.add_argument("--reps", type=int, default=30)
+    ap.add_argument("--reps", type=int, default=20)
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--train-steps", type=int, default=6)
     ap.add_argument("--model", type=Path, help="trained model folder for the accuracy parity")
     ap.add_argument("--dataset", type=Path, help="dataset for the parity (default: the model's)")
-    ap.add_argument("--train-seconds", type=float, default=150.0, help="without --model: train a quick model this long for the parity")
+    ap.add_argument("--train-seconds", type=float, default=90.0, help="without --model: train a quick model this long for the parity")
     ap.add_argument("--skip-accuracy", action="store_true")
     args = ap.parse_args(argv)
     from bingrasp.model.engine import cpu_threads

@@ -17,13 +17,13 @@ def plot_history(history: list[dict], path: str | Path) -> Path:
 
     fig = Figure(figsize=(9, 3.6), dpi=100)
     ax_loss, ax_acc = fig.subplots(1, 2)
-    ep = [h["epoch"] for h in history]
+    ep = [h["epoch"] + 1 for h in history]
     ax_loss.plot(ep, [h["train_loss"] for h in history], "o-", label="train")
     if any(h.get("val_loss") is not None for h in history):
         ax_loss.plot(ep, [h.get("val_loss") for h in history], "s-", label="validation")
     ax_loss.set_yscale("log")
     ax_loss.set_xlabel("epoch")
-    ax_loss.set_ylabel("loss (sum of 4 MSE)")
+    ax_loss.set_ylabel("loss (sum of 4 weighted MSE)")
     ax_loss.legend()
     ax_loss.grid(alpha=0.3)
     for key, label in (("val_top1", "image-wise top-1"), ("val_topk", "image-wise top-k"), ("heldout_top1", "held-out objects top-1")):

@@ -92,3 +92,12 @@ def test_model_round_trip_with_weights_only(tmp_path, net):
         load_state(tmp_path / "bad.pt")
     with pytest.raises(FileNotFoundError, match="nowhere"):
         load_model(tmp_path / "nowhere")
+
+
+def test_ggcnn2_runs_on_any_image_size():
+    torch.manual_seed(1)
+    model = build("ggcnn2")
+    x = np.random.default_rng(3).uniform(-1, 1, (143, 201)).astype(np.float32)
+    ref = Predictor(model, backend="eager")(x)
+    assert ref.shape == (1, 4, 143, 201)
+    assert np.abs(Predictor(model, backend="channels_last")(x) - ref).max() < 1e-4
