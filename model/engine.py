@@ -54,6 +54,8 @@ class Predictor:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
         self.backend = backend
+        if backend == "onnx" and device == "auto":
+            device = "cpu"  # ONNX Runtime's CPU provider
         self.device = resolve_device(device) if isinstance(device, str) else device
         self.multiple = getattr(model, "multiple", 1)
         model = copy.deepcopy(model).eval().to(self.device)  # .to() works in place: never change the caller's network

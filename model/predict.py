@@ -85,7 +85,7 @@ def predict_depth(predictor, depth: np.ndarray, meta: dict, post: PostprocessCon
     return grasps, maps, rects
 
 
-def predict_files(model_path, paths, out: str | Path, *, backend: str = "channels_last", device: str = "cpu", top_k: int = 5,
+def predict_files(model_path, paths, out: str | Path, *, backend: str = "channels_last", device: str = "auto", top_k: int = 5,
                   png_scale_m: float = 0.001, intrinsics: Intrinsics | None = None, depth_offset_m: float = 0.0,
                   overlay: bool = True, progress: bool = True) -> list[dict]:
     """Predict on each depth file; writes ``<stem>.grasps.json`` (and ``<stem>.overlay.png``) into ``out``."""
