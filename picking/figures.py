@@ -58,9 +58,11 @@ def summarise(rounds: list, rng: np.random.Generator) -> dict:
 def markdown_table(results: dict) -> str:
     """``results[(planner, mode)] = summarise(...)`` as a Markdown table, published figures beside."""
     lines = ["| planner | mode | success % (95 % CI) | cleared % (95 % CI) | rounds | attempts |", "|---|---|---|---|---|---|"]
+    def cell(f: Figure) -> str:
+        return "no attempts" if not np.isfinite(f.value) else f"{f.value:.1f} ({f.low:.1f}-{f.high:.1f})"
+
     for (planner, mode), s in sorted(results.items()):
-        su, cl = s["success"], s["cleared"]
-        lines.append(f"| {planner} | {mode} | {su.value:.1f} ({su.low:.1f}-{su.high:.1f}) | {cl.value:.1f} ({cl.low:.1f}-{cl.high:.1f}) | {s['rounds']} | {s['attempts']} |")
+        lines.append(f"| {planner} | {mode} | {cell(s['success'])} | {cell(s['cleared'])} | {s['rounds']} | {s['attempts']} |")
     for (planner, mode), (su, cl) in PUBLISHED.items():
         lines.append(f"| {planner} | {mode} | {su:.1f} (published) | {cl:.1f} (published) | - | - |")
     return "\n".join(lines) + "\n"

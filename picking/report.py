@@ -12,14 +12,19 @@ from .figures import markdown_table
 from .grasps import to_pixel_grasp
 
 
+def _finite(x):
+    """JSON has no NaN: a figure without attempts is written as null."""
+    return None if x is None or not np.isfinite(x) else float(x)
+
+
 def write_results(out: Path, results: dict, meta: dict) -> Path:
     """``results[(planner, mode)] = summarise(...)`` as results.json and results.md in ``out``."""
     rows = []
     for (planner, mode), s in sorted(results.items()):
         rows.append({
             "planner": planner, "mode": mode, "rounds": s["rounds"], "attempts": s["attempts"],
-            "success_pct": s["success"].value, "success_ci": [s["success"].low, s["success"].high],
-            "cleared_pct": s["cleared"].value, "cleared_ci": [s["cleared"].low, s["cleared"].high],
+            "success_pct": _finite(s["success"].value), "success_ci": [_finite(s["success"].low), _finite(s["success"].high)],
+            "cleared_pct": _finite(s["cleared"].value), "cleared_ci": [_finite(s["cleared"].low), _finite(s["cleared"].high)],
         })
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})
     table = markdown_table(results)

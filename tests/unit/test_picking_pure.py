@@ -78,3 +78,15 @@ def test_figures_and_table():
     assert s["success"].value == pytest.approx(100 * 9 / 11) and s["cleared"].value == pytest.approx(90.0)
     table = markdown_table({("ggcnn", "pile"): s})
     assert "| ggcnn | pile | 81.8" in table and "VGN (GIGA paper) | packed | 74.5" in table
+
+
+def test_rounds_without_attempts_write_valid_json(tmp_path):
+    import json
+
+    from bingrasp.picking.report import write_results
+
+    s = summarise([RoundResult(placed=4, attempts=0, successes=0, removed=0)], np.random.default_rng(0))
+    write_results(tmp_path, {("ggcnn", "pile"): s}, {"seed": 0})
+    rows = json.loads((tmp_path / "results.json").read_text())["results"]
+    assert rows[0]["success_pct"] is None and rows[0]["cleared_pct"] == 0.0
+    assert "| ggcnn | pile | no attempts |" in (tmp_path / "results.md").read_text()
