@@ -16,14 +16,15 @@ class GGCNNPlanner:
 
     name = "ggcnn"
 
-    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 5):
+    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 5, threshold: float = 0.0):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor
         from ..model.postprocess import PostprocessConfig
 
         model, self.meta = load_model(checkpoint)
         saved = {k: v for k, v in self.meta.get("postprocess", {}).items() if k in {f.name for f in dataclasses.fields(PostprocessConfig)}}
-        self.post = PostprocessConfig(**{**saved, "top_k": top_k})
+        # closed loop: always execute the best peak, however low (the evaluation keeps the trained threshold)
+        self.post = PostprocessConfig(**{**saved, "top_k": top_k, "threshold": threshold})
         self.predictor = Predictor(model, backend=backend, device="cpu")
 
     def __call__(self, depth: np.ndarray, K: np.ndarray, rng: np.random.Generator, workspace: np.ndarray | None = None) -> list:

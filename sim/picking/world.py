@@ -48,7 +48,8 @@ class PickingConfig:
     fit_width_m: float = 0.065  # objects are scaled so their smallest horizontal extent fits the stroke
     force_n: float = 40.0
     pregrasp_offset_m: float = 0.10
-    opening_margin_m: float = 0.02  # the hand opens to the planned width plus this (capped at the stroke)
+    opening_margin_m: float = 0.02  # the hand opens to the planned width plus this (capped at the stroke) ...
+    min_opening_m: float = 0.08  # ... but never less than this: by default every planner gets the full stroke
     lift_m: float = 0.25
     lateral_friction: float = 0.8
     gripper: GripperSpec = field(default=PANDA)
@@ -265,7 +266,7 @@ class PickingWorld:
         T_pre[:3, 3] -= approach * cfg.pregrasp_offset_m
         T_start = T_pre.copy()
         T_start[2, 3] = max(T_pre[2, 3], cfg.carrier_inner_m[2] + 0.25)
-        q_open = min(gripper.stroke_m, width_m + cfg.opening_margin_m) / 2
+        q_open = min(gripper.stroke_m, max(width_m + cfg.opening_margin_m, cfg.min_opening_m)) / 2
         pos, orn = _pose(T_start)
         c.resetBasePositionAndOrientation(self.hand, pos, orn)
         c.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
