@@ -36,7 +36,7 @@ class ObjectsConfig:
     decompose_mcts_iterations: int = 80  # CoACD search effort (its default 150 is several times slower)
     convex_ratio: float = 0.97  # volume / hull volume above which an object counts as convex
     max_parts: int = 16
-    max_hull_vertices: int = 64  # per convex part: fewer vertices, faster contacts
+    max_hull_vertices: int = 48  # per convex part: fewer vertices, faster contacts
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class CandidatesConfig:
     n_elevation: int = 7  # elevations from -90 to +90 degrees, poles counted once
     n_roll: int = 4  # jaw rolls in [0, 180) degrees
     depth_offsets_m: tuple = (0.0, 0.006, 0.012)  # back-offs along -approach tried in order
-    clearance_m: float = 0.008  # pre-grasp opening per side beyond the object
+    clearance_m: float = 0.005  # pre-grasp opening per side beyond the object
     min_width_m: float = 0.003
     max_candidates: int = 400  # per object, a seeded subsample above this
     pad_rays: int = 5  # rays per pad side (pad_rays x pad_rays per finger)
