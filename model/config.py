@@ -112,7 +112,7 @@ PRESETS = {
     # the README's main command: a few minutes on 2 CPU cores with a 10-20 scene dataset
     # (lr 3e-3 and grasp pixels weighted 5x learn far faster from few samples: held-out-object top-1 about 40 % vs 15 %
     # after 150 steps in benchmarks of this repo's synthetic data; the paper's plain MSE is preset "paper")
-    "quick": {"epochs": 12, "samples_per_epoch": 160, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 3e-3,
+    "quick": {"epochs": 12, "samples_per_epoch": 240, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 3e-3,
               "positive_weight": 5.0},
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant"},
