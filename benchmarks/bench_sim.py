@@ -35,6 +35,7 @@ from bingrasp.sim.parameters import derive_intervals, sample_params  # noqa: E40
 from bingrasp.sim.pipeline import ObjectJob, load_job_mesh, mass_properties, run  # noqa: E402
 from bingrasp.sim.progress import Progress  # noqa: E402
 from bingrasp.sim.skeleton import skeletonize  # noqa: E402
+from bingrasp.sim.stats import wilson_interval  # noqa: E402
 from bingrasp.sim.world import GraspWorld, ObjectBody  # noqa: E402
 
 
@@ -87,11 +88,13 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     agree_trials = trials[:n_agree]
     fast, _ = run_trials((body, agree_trials, cfg.gripper, cfg.physics, urdf))
     ref, dt_ref = run_trials((body, agree_trials, cfg.gripper, ref_physics, urdf))
-    agreement = float(np.mean(np.array(fast) == np.array(ref)))
+    same = np.array(fast) == np.array(ref)
+    agreement = float(np.mean(same))
+    lo, hi = wilson_interval(int(same.sum()), len(same))
     print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
           f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
     print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz/{cfg.physics.solver_iterations} it vs 240 Hz/50 it: {agreement:.1%} "
-          f"of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
+          f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
     return rate1, rate2 / rate1, agreement
 
 
@@ -115,7 +118,7 @@ def bench_ring(cfg, work):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=600)
-    ap.add_argument("--agreement", type=int, default=400)
+    ap.add_argument("--agreement", type=int, default=500, help="trials compared with the reference (a few hundred: +-1.5 %)")
     ap.add_argument("--preset", default="full")
     ap.add_argument("--skip-ring", action="store_true")
     args = ap.parse_args(argv)
