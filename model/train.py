@@ -31,7 +31,7 @@ from .curves import plot_history
 from .data import GraspFilter, SceneCache, list_scenes
 from .depth_io import Normaliser
 from .engine import Predictor, resolve_device, set_threads
-from .evaluate import evaluate_scenes, format_summary
+from .evaluate import evaluate_scenes
 from .metric import accuracy
 from .networks import build, compute_loss, count_parameters
 from .postprocess import PostprocessConfig
@@ -276,4 +276,4 @@ def train(dataset, out, cfg: TrainConfig, resume: bool = False, restart: bool = 
     return Trainer(dataset, out, cfg, restart=restart, progress=progress).run(resume=resume)
 
 
-__all__ = ["train", "Trainer", "format_summary"]
+__all__ = ["train", "Trainer"]
