@@ -56,7 +56,7 @@ class ImageResult:
     n_ground_truth: int
     n_predicted: int
     matched: tuple[bool, ...]
-    best_iou: float
+    best_iou: float  # the best IoU among prediction/ground-truth pairs whose angles agree
 
     def success_at(self, k: int) -> bool:
         """Top-k success: one of the first k predictions matches."""
