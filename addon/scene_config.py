@@ -10,7 +10,7 @@ resolved config next to the output.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
+from ..common.toml_files import read_toml
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -281,12 +281,7 @@ def load_config(path: str | Path | None = None, overrides=(), preset: str | None
     if path:
         path = Path(path).expanduser()
         source = str(path)
-        try:
-            tables = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: config file not found; check --config or leave it out for the defaults") from None
-        except tomllib.TOMLDecodeError as err:
-            raise ConfigError(f"{path}: not valid TOML ({err})") from None
+        tables = read_toml(path, ConfigError)
     for item in overrides:
         section, key, value = parse_override(item)
         tables.setdefault(section, {})

@@ -8,7 +8,7 @@ key or a bad value raises :class:`ConfigError` naming the section, the key and t
 from __future__ import annotations
 
 import dataclasses
-import tomllib
+from ..common.toml_files import read_toml
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -98,12 +98,7 @@ def read_section(path: str | Path | None, section: str) -> dict:
     if path is None:
         return {}
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: config file not found") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path}: not valid TOML ({err})") from None
+    doc = read_toml(path, ConfigError)
     table = doc.get(section, {})
     if not isinstance(table, dict):
         raise ConfigError(f"{path}: [{section}] must be a table")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
+from ..common.toml_files import read_toml
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -248,12 +248,7 @@ def build_config(preset: str = "full", toml_path: str | Path | None = None, over
             cfg = _apply(cfg, section, values, f"preset {preset}")
     if toml_path is not None:
         path = Path(toml_path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"config file {path} not found") from None
-        except tomllib.TOMLDecodeError as err:
-            raise ConfigError(f"config file {path}: not valid TOML ({err})") from None
+        data = read_toml(path, ConfigError)
         for section, values in data.items():
             if not isinstance(values, dict):
                 raise ConfigError(f"{path}: top-level key {section!r} must be a [section] table")

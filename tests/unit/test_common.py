@@ -132,3 +132,20 @@ def test_atomic_write_uses_normal_permissions(tmp_path):
     finally:
         os.umask(umask)
     assert path.stat().st_mode & 0o777 == 0o644
+
+
+def test_read_toml_errors_name_the_file(tmp_path):
+    from bingrasp.common.toml_files import read_toml
+
+    class MyError(ValueError):
+        pass
+
+    good = tmp_path / "ok.toml"
+    good.write_text('[render]\nsamples = 8\n')
+    assert read_toml(good) == {"render": {"samples": 8}}
+    with pytest.raises(MyError, match="missing.toml: config file not found"):
+        read_toml(tmp_path / "missing.toml", MyError)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[render\nsamples = ")
+    with pytest.raises(MyError, match="bad.toml: not valid TOML"):
+        read_toml(bad, MyError)
