@@ -108,7 +108,7 @@ def _run(out, library, scenes, extra=()):
 
 
 def test_killed_run_resumes_with_no_scene_missing_doubled_or_half_written(tmp_path, cube_library):
-    n = 4
+    n = 8  # enough scenes that the kill lands mid-run even when scenes are fast
     clean = tmp_path / "clean"
     assert subprocess.run(_run(clean, cube_library, n), capture_output=True, timeout=300).returncode == 0
     out = tmp_path / "killed"
@@ -117,8 +117,8 @@ def test_killed_run_resumes_with_no_scene_missing_doubled_or_half_written(tmp_pa
     scenes = out / "scenes"
     # kill it while it works on a later scene: after the first one is complete
     while time.monotonic() < deadline and not (scenes / "scene_000001" / "annotation.json").exists():
-        time.sleep(0.05)
-    time.sleep(0.3)
+        time.sleep(0.02)
+    time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     done_before = sorted(p.name for p in scenes.glob("scene_*"))
