@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from .data import QUALITY_TARGETS
+from .data import POSITIVES, QUALITY_TARGETS
 from .depth_io import NORMALISATIONS
 
 NETWORK_NAMES = ("ggcnn", "ggcnn2")
@@ -43,7 +43,9 @@ class TrainConfig:
     # ground truth
     quality_target: str = field(default="one", metadata={"help": f"quality painted into the map: {', '.join(QUALITY_TARGETS)}"})
     min_quality: float = field(default=0.0, metadata={"help": "drop annotated grasps with a lower quality"})
-    reachable_only: bool = field(default=True, metadata={"help": "only reachable grasps are positives"})
+    reachable_only: bool = field(default=True, metadata={"help": "only grasps passing --positives teach (false: every annotated grasp)"})
+    positives: str = field(default="reachable", metadata={"help": f"which grasps are positives: {', '.join(POSITIVES)} (see model/data.py)"})
+    max_approach_deg: float = field(default=45.0, metadata={"help": "positives 'top_down': largest approach angle to the optical axis (deg)"})
     objects: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated object ids to use (default all)"})
     scenes: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated scene ids to use (default all)"})
     # input
@@ -74,13 +76,13 @@ class TrainConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` for the first bad value."""
-        choices = {"network": NETWORK_NAMES, "quality_target": QUALITY_TARGETS, "normalisation": NORMALISATIONS,
+        choices = {"network": NETWORK_NAMES, "quality_target": QUALITY_TARGETS, "normalisation": NORMALISATIONS, "positives": POSITIVES,
                    "precision": PRECISIONS, "lr_schedule": ("cosine", "constant"),
                    "eval_backend": ("eager", "channels_last", "bf16", "torchscript", "onnx")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"train.{name} = {getattr(self, name)!r}: choose one of {', '.join(allowed)}")
-        positive = ("epochs", "samples_per_epoch", "batch_size", "lr", "width_scale_px", "top_k", "zoom_min", "zoom_max")
+        positive = ("epochs", "samples_per_epoch", "batch_size", "lr", "width_scale_px", "top_k", "zoom_min", "zoom_max", "max_approach_deg")
         for name in positive:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
@@ -112,8 +114,12 @@ PRESETS = {
     # the README's main command: a few minutes on 2 CPU cores with a 10-20 scene dataset
     # (lr 3e-3 and grasp pixels weighted 5x learn far faster from few samples: held-out-object top-1 about 40 % vs 15 %
     # after 150 steps in benchmarks of this repo's synthetic data; the paper's plain MSE is preset "paper")
-    "quick": {"epochs": 12, "samples_per_epoch": 240, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 3e-3,
-              "positive_weight": 5.0},
+    # positives "top_down": the demo's 24 scenes hold ~50 reachable grasps but ~1000 top-down ones not blocked by another
+    # object (the walls of the Blender carriers, up to 25 cm deep, block most of the rest for the 204 mm palm); "median"
+    # keeps heights metric, so the network sees the same object heights under the picking benchmark's camera; 192 px crops
+    # (the carriers' objects are 20-40 px) train ~3x faster per image than 300 px
+    "quick": {"epochs": 12, "samples_per_epoch": 400, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 3e-3,
+              "positive_weight": 5.0, "positives": "top_down", "normalisation": "median", "crop_size": 192},
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant"},
 }

@@ -20,19 +20,31 @@ from .rect import from_annotation
 log = logging.getLogger(__name__)
 
 QUALITY_TARGETS = ("one", "success_rate", "quality")
+# which annotated grasps are positives: "reachable" (the annotator's full check: approach cone, carrier walls,
+# other objects), "top_down" (approach within ``max_approach_deg`` of the optical axis and not blocked by another
+# object, the floor or a cover: what a top-down planner such as GG-CNN can execute; carrier walls are the
+# robot's problem, not the grasp's), or "all"
+POSITIVES = ("reachable", "top_down", "all")
+_NOT_TOP_DOWN = ("blocked_by_object", "blocked_by_floor", "target_covered", "out_of_view", "width_out_of_stroke")
 
 
 @dataclass(frozen=True)
 class GraspFilter:
     """Which annotated grasps count as ground truth, and what quality they teach."""
 
-    reachable_only: bool = True
+    reachable_only: bool = True  # False: every annotated grasp (same as positives="all")
     min_quality: float = 0.0
     quality_target: str = "one"  # "one" (the paper), "success_rate" (simulated), or "quality"
     objects: tuple[str, ...] = ()  # keep only these object ids (empty: all)
     exclude_objects: tuple[str, ...] = ()
+    positives: str = "reachable"  # see POSITIVES
+    max_approach_deg: float = 45.0  # "top_down": largest angle between the approach (+z) and the camera's +z
 
     def __post_init__(self):
+        if self.positives not in POSITIVES:
+            raise ValueError(f"positives must be one of {POSITIVES}, got {self.positives!r}")
+        if not 0 < self.max_approach_deg <= 180:
+            raise ValueError(f"max_approach_deg must be in (0, 180], got {self.max_approach_deg}")
         if self.quality_target not in QUALITY_TARGETS:
             raise ValueError(f"quality_target must be one of {QUALITY_TARGETS}, got {self.quality_target!r}")
         if not 0 <= self.min_quality <= 1:
@@ -40,13 +52,26 @@ class GraspFilter:
 
     def keep(self, grasp: dict, object_id: str | None) -> bool:
         """Does this annotation grasp pass the filter?"""
-        if self.reachable_only and not grasp.get("reachable", False):
+        if self.reachable_only and not self._positive(grasp):
             return False
         if grasp.get("quality", 0.0) < self.min_quality:
             return False
         if self.objects and object_id not in self.objects:
             return False
         return object_id not in self.exclude_objects
+
+    def _positive(self, grasp: dict) -> bool:
+        if self.positives == "all":
+            return True
+        if self.positives == "reachable" or grasp.get("reachable", False):
+            return bool(grasp.get("reachable", False))
+        if grasp.get("reason") in _NOT_TOP_DOWN:
+            return False
+        try:
+            approach_z = float(grasp["T_cam_grasp"][2][2])  # cos of the angle between grasp +z and camera +z
+        except (KeyError, IndexError, TypeError, ValueError):
+            return False
+        return approach_z >= np.cos(np.radians(self.max_approach_deg))
 
     def target(self, grasp: dict) -> float:
         """The quality the map is painted with for this grasp."""

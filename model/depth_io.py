@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-NORMALISATIONS = ("minmax", "mean", "metric")
+NORMALISATIONS = ("minmax", "mean", "metric", "median")
+MEDIAN_SPAN_M = 0.1  # "median": this many metres nearer than the scene's median depth become -1
 DEPTH_SUFFIXES = (".npy", ".png", ".exr", ".tif", ".tiff")
 
 
@@ -86,7 +87,10 @@ def fill_holes(depth: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class Normaliser:
     """How depth becomes network input. ``minmax``: scene min..max to [-1, 1] (the paper's);
-    ``mean``: minus the scene mean, clipped to +-1 m (GG-CNN's code); ``metric``: metres minus ``offset_m``."""
+    ``mean``: minus the scene mean, clipped to +-1 m (GG-CNN's code); ``metric``: metres minus ``offset_m``;
+    ``median``: metres minus the scene's median valid depth (in a carrier, the floor), divided by
+    ``MEDIAN_SPAN_M`` and clipped to +-1.5: heights keep their metric scale whatever the camera distance
+    and whatever else (ground, walls, an empty background) is in view, unlike ``minmax``."""
 
     mode: str = "minmax"
     offset_m: float = 0.0
@@ -104,6 +108,8 @@ class Normaliser:
             return 0.0, 1.0
         if self.mode == "mean":
             return float(valid.mean()), 1.0
+        if self.mode == "median":
+            return float(np.median(valid)), 1.0 / MEDIAN_SPAN_M
         lo, hi = float(valid.min()), float(valid.max())
         span = max(hi - lo, 1e-6)
         return (lo + hi) / 2, 2.0 / span
@@ -114,7 +120,7 @@ class Normaliser:
         x = (np.asarray(depth_filled, np.float32) - shift) * scale
         if self.mode == "mean":
             x = np.clip(x, -1.0, 1.0)
-        elif self.mode == "minmax":
+        elif self.mode in ("minmax", "median"):
             x = np.clip(x, -1.5, 1.5)
         return x.astype(np.float32)
 

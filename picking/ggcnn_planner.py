@@ -9,14 +9,21 @@ import numpy as np
 
 from ..model.postprocess import grasps_from_maps
 from .grasps import PixelGrasp
+from .planners import foreground_mask
 
 
 class GGCNNPlanner:
-    """Ranked grasps from a trained checkpoint: ``(depth_m, K, rng) -> [PixelGrasp, ...]``."""
+    """Ranked grasps from a trained checkpoint: ``(depth_m, K, rng) -> [PixelGrasp, ...]``.
+
+    Peaks are looked for only on the foreground (workspace pixels at least ``margin_m``
+    above the carrier floor, the same mask the baselines use; ``margin_m=None``: the whole
+    workspace): a grasp centre on the bare floor cannot close on anything.
+    """
 
     name = "ggcnn"
 
-    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 5, threshold: float = 0.0):
+    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 5, threshold: float = 0.0,
+                 margin_m: float | None = 0.01):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor
         from ..model.postprocess import PostprocessConfig
@@ -26,12 +33,18 @@ class GGCNNPlanner:
         # closed loop: always execute the best peak, however low (the evaluation keeps the trained threshold)
         self.post = PostprocessConfig(**{**saved, "top_k": top_k, "threshold": threshold})
         self.predictor = Predictor(model, backend=backend, device="cpu")
+        self.margin_m = margin_m
 
     def __call__(self, depth: np.ndarray, K: np.ndarray, rng: np.random.Generator, workspace: np.ndarray | None = None) -> list:
         from ..model.predict import predict_depth
 
         _, maps, _ = predict_depth(self.predictor, depth, self.meta, self.post)
-        rects, _ = grasps_from_maps(maps, self.post, mask=workspace)
+        mask = workspace
+        if self.margin_m is not None:
+            fg = foreground_mask(depth, self.margin_m, workspace)
+            if fg.any():
+                mask = fg
+        rects, _ = grasps_from_maps(maps, self.post, mask=mask)
         out = []
         for rank, r in enumerate(np.asarray(rects).reshape(-1, 5)):
             cu, cv, angle, width_px, _ = (float(v) for v in r)

@@ -81,6 +81,28 @@ def test_reader_scene_filter_and_bad_scene(dataset, tmp_path):
 def test_bad_filter_value():
     with pytest.raises(ValueError, match="quality_target"):
         GraspFilter(quality_target="best")
+    with pytest.raises(ValueError, match="positives"):
+        GraspFilter(positives="in_view")
+
+
+def _grasp(reachable, reason, tilt_deg):
+    t = np.radians(tilt_deg)
+    T = [[1, 0, 0, 0], [0, np.cos(t), -np.sin(t), 0], [0, np.sin(t), np.cos(t), 1.0], [0, 0, 0, 1]]
+    return {"reachable": reachable, "reason": reason, "T_cam_grasp": T, "quality": 0.9}
+
+
+def test_top_down_positives_keep_wall_blocked_and_out_of_cone_grasps_near_the_optical_axis():
+    top = GraspFilter(positives="top_down", max_approach_deg=45.0)
+    assert top.keep(_grasp(True, None, 60.0), "a")  # reachable always counts
+    assert top.keep(_grasp(False, "blocked_by_wall", 30.0), "a")
+    assert top.keep(_grasp(False, "approach_outside_cone", 44.0), "a")
+    assert not top.keep(_grasp(False, "approach_outside_cone", 46.0), "a")
+    assert not top.keep(_grasp(False, "blocked_by_wall", 120.0), "a")  # from below
+    for reason in ("blocked_by_object", "blocked_by_floor", "target_covered"):
+        assert not top.keep(_grasp(False, reason, 0.0), "a")
+    assert not GraspFilter().keep(_grasp(False, "blocked_by_wall", 0.0), "a")  # default: reachable only
+    assert GraspFilter(positives="all").keep(_grasp(False, "blocked_by_object", 170.0), "a")
+    assert not GraspFilter(positives="top_down", exclude_objects=("a",)).keep(_grasp(False, "blocked_by_wall", 0.0), "a")
 
 
 def test_split_is_fixed_by_seed_and_disjoint(dataset, tmp_path):
@@ -179,6 +201,13 @@ def test_normalisation_modes():
     assert x[0, 0] == pytest.approx(-1.0) and x[1, 0] == pytest.approx(1.0)
     assert Normaliser("mean")(d)[0, 1] == pytest.approx(0.0, abs=1e-6)
     assert Normaliser("metric", 0.5)(d)[1, 0] == pytest.approx(0.4)
+    # median: metres from the median valid depth (0.7) over 0.1 m, clipped to +-1.5
+    m = Normaliser("median")(d)
+    assert m[0, 1] == pytest.approx(0.0, abs=1e-5) and m[1, 0] == pytest.approx(1.5) and m[0, 0] == pytest.approx(-1.5)
+    near = Normaliser("median")(np.array([[0.8, 0.9, 0.9]], np.float32))
+    far = Normaliser("median")(np.array([[1.3, 1.4, 1.4]], np.float32))  # same heights, camera 0.5 m higher
+    np.testing.assert_allclose(near, far, atol=1e-5)
+    np.testing.assert_allclose(near, [[-1.0, 0.0, 0.0]], atol=1e-5)
     with pytest.raises(ValueError, match="normalisation"):
         Normaliser("zscore")
 
