@@ -22,7 +22,7 @@ class GGCNNPlanner:
 
     name = "ggcnn"
 
-    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 5, threshold: float = 0.0,
+    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 5, threshold: float | None = None,
                  margin_m: float | None = 0.01):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor
@@ -30,8 +30,10 @@ class GGCNNPlanner:
 
         model, self.meta = load_model(checkpoint)
         saved = {k: v for k, v in self.meta.get("postprocess", {}).items() if k in {f.name for f in dataclasses.fields(PostprocessConfig)}}
-        # closed loop: always execute the best peak, however low (the evaluation keeps the trained threshold)
-        self.post = PostprocessConfig(**{**saved, "top_k": top_k, "threshold": threshold})
+        # closed loop: always execute the best peak, however low, even below 0 (None; the evaluation keeps the trained
+        # threshold); a finite floor keeps masked-out pixels (-inf) from ever being peaks
+        floor = -float(np.finfo(np.float32).max) if threshold is None else threshold
+        self.post = PostprocessConfig(**{**saved, "top_k": top_k, "threshold": floor})
         self.predictor = Predictor(model, backend=backend, device="cpu")
         self.margin_m = margin_m
 
