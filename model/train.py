@@ -1,7 +1,7 @@
 """Training a GG-CNN on a bingrasp dataset (torch).
 
 ``train(dataset, out, config)`` writes into ``out``: config.json, split.json,
-model.pt + model.json (best epoch by validation top-1, then validation loss),
+model.pt + model.json (best epoch by top-1 pooled over validation and held-out-object images, then validation loss),
 checkpoints/last.pt (for resuming), history.json and curves.png. A rerun continues an
 interrupted run from last.pt and skips a finished one; ``resume=True`` also continues a
 run that stopped at its time limit, up to ``epochs``.
@@ -200,7 +200,7 @@ class Trainer:
                 self.scheduler.T_max = cfg.epochs  # --resume with more epochs stretches the schedule
             start, finished = int(state["epoch"]) + 1, bool(state.get("finished", False))
             history = [h for h in json.loads((out / "history.json").read_text()) if h["epoch"] < start] if (out / "history.json").is_file() else []
-            best = max(history, key=lambda h: (h.get("val_top1") or 0.0, -(h.get("val_loss") or 0.0)), default=None)
+            best = max(history, key=_score, default=None)
             if start >= cfg.epochs or (finished and not resume):
                 log.info("%s: training already complete (epoch %d); pass --resume with more --epochs to continue", out, start)
                 return self._report(best, history, skipped=True)
@@ -241,8 +241,7 @@ class Trainer:
                       "lr": self.optimizer.param_groups[0]["lr"], "train_images_per_s": seen / max(train_s, 1e-9), **self._accuracy(),
                       "elapsed_s": time.perf_counter() - t0}
             history.append(record)
-            score = lambda h: (h.get("val_top1") or 0.0, -(h.get("val_loss") or 0.0))  # noqa: E731
-            if best is None or score(record) > score(best):
+            if best is None or _score(record) > _score(best):
                 best = record
                 save_model(out, self.model, self._meta(epoch, record))
             stop = bool(cfg.time_limit_s and time.perf_counter() - t0 > cfg.time_limit_s)
@@ -259,6 +258,14 @@ class Trainer:
 
     def _report(self, best, history, skipped: bool = False) -> dict:
         return {"out": str(self.out), "best": best, "epochs_run": len(history), "skipped": skipped, "heldout_objects": list(self.heldout)}
+
+
+def _score(h: dict) -> tuple:
+    """Best-epoch key: top-1 pooled over the validation images and the held-out-object images (a handful of
+    validation scenes alone make the choice a coin toss), then the lower validation loss."""
+    n_val, n_held = h.get("val_images") or 0, h.get("heldout_images") or 0
+    hits = (h.get("val_top1") or 0.0) * n_val + (h.get("heldout_top1") or 0.0) * n_held
+    return (hits / max(n_val + n_held, 1), -(h.get("val_loss") or 0.0))
 
 
 def _fmt(v) -> str:
