@@ -112,7 +112,8 @@ def main(argv=None) -> int:
     parser.add_argument("--scenes", type=int, default=24, help="scenes to render (default: 24)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
-    parser.add_argument("--picking-rounds", type=int, default=3, help="rounds per mode and planner of the picking benchmark (default: 3)")
+    # 10 rounds (~1 min on 2 cores): with 3 rounds of 4 objects a single pick moves a figure by 8 points and the 95 % intervals span 0-50 %
+    parser.add_argument("--picking-rounds", type=int, default=10, help="rounds per mode and planner of the picking benchmark (default: 10)")
     args = parser.parse_args(argv)
     out = args.out.expanduser().resolve()
     out.mkdir(parents=True, exist_ok=True)
