@@ -20,7 +20,7 @@ import argparse
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
@@ -33,7 +33,6 @@ class Stage:
     name: str
     argv: list
     needs: tuple = ()
-    outputs: list = field(default_factory=list)
 
 
 def build_stages(out: Path, args) -> list[Stage]:
@@ -41,20 +40,19 @@ def build_stages(out: Path, args) -> list[Stage]:
     library, dataset, model, picking = out / "library", out / "dataset", out / "model", out / "picking"
     return [
         Stage("simulate", [py, "-m", "bingrasp.sim", "run", "--preset", "quick", "--out", str(library), "--workers", str(args.workers), "--seed", str(args.seed)]),
-        Stage("sim report", [py, "-m", "bingrasp.sim", "report", str(library)], needs=("simulate",), outputs=[library / "report"]),
+        Stage("sim report", [py, "-m", "bingrasp.sim", "report", str(library)], needs=("simulate",)),
         Stage(
             "render scenes",
             [py, str(ROOT / "headless" / "generate.py"), "--library", str(library), "--out", str(dataset), "--scenes", str(args.scenes), "--seed", str(args.seed), "--preset", "quick"],
             needs=("simulate",),
         ),
-        Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",), outputs=[dataset / "report"]),
+        Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",)),
         Stage("train", [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", "quick"], needs=("render scenes",)),
-        Stage("evaluate", [py, "-m", "bingrasp.model", "evaluate", str(model), str(dataset)], needs=("train",), outputs=[model / "evaluation"]),
+        Stage("evaluate", [py, "-m", "bingrasp.model", "evaluate", str(model), str(dataset)], needs=("train",)),
         Stage(
             "picking",
             [py, "-m", "bingrasp.picking", "bench", "--checkpoint", str(model), "--dataset", str(dataset), "--rounds", str(args.picking_rounds), "--objects", "4", "--seed", str(args.seed), "--out", str(picking)],
             needs=("train",),
-            outputs=[picking],
         ),
     ]
 
@@ -67,12 +65,27 @@ def run_stage(stage: Stage) -> tuple[bool, float]:
     return proc.returncode == 0, time.monotonic() - start
 
 
-def pictures_under(paths: list[Path]) -> list[Path]:
+HIGHLIGHTS = (
+    "library/report/success_overall.png",
+    "library/report/summary.md",
+    "dataset/report/pictures/contact_sheet.png",
+    "dataset/report/report.html",
+    "model/curves.png",
+    "model/evaluation/overlays",
+    "picking/attempts.png",
+    "picking/results.md",
+)
+
+
+def highlights(out: Path) -> list[Path]:
+    """The pictures and pages worth opening first, where they exist."""
     found = []
-    for path in paths:
+    for rel in HIGHLIGHTS:
+        path = out / rel
         if path.is_dir():
-            pngs = sorted(path.rglob("*.png"), key=lambda p: (len(p.relative_to(path).parts), p.name))
-            found += pngs[:3]
+            found += sorted(path.glob("*.png"))[:1]
+        elif path.is_file():
+            found.append(path)
     return found
 
 
@@ -97,8 +110,12 @@ def figures(out: Path) -> list[str]:
     summary = out / "model" / "evaluation" / "summary.json"
     if summary.is_file():
         doc = json.loads(summary.read_text())
-        flat = {k: v for k, v in doc.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
-        lines.append("GG-CNN evaluation: " + ", ".join(f"{k} {v:.3g}" for k, v in list(flat.items())[:6]))
+        parts = []
+        for key, label in (("image_wise", "validation scenes"), ("object_wise", f"held-out objects {', '.join(doc.get('heldout_objects', []))}")):
+            if key in doc:
+                d = doc[key]
+                parts.append(f"{label}: top-1 {100 * d['top1']:.0f} %, top-5 {100 * d['top5']:.0f} % of {d['images']} images")
+        lines.append("GG-CNN IoU accuracy: " + "; ".join(parts))
     table = out / "picking" / "results.md"
     if table.is_file():
         lines.append("picking benchmark:")
@@ -132,10 +149,9 @@ def main(argv=None) -> int:
         print(f"  {name:<15} {status:<10} {seconds:7.1f} s")
     for line in figures(out):
         print(line)
-    stages = build_stages(out, args)
-    pics = pictures_under([p for s in stages for p in s.outputs])
+    pics = highlights(out)
     if pics:
-        print("pictures:")
+        print("open these:")
         for pic in pics:
             print(f"  {pic}")
     print(f"outputs: {out}")
