@@ -118,7 +118,7 @@ def bench_ring(cfg, work):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=600)
-    ap.add_argument("--agreement", type=int, default=500, help="trials compared with the reference (a few hundred: +-1.5 %)")
+    ap.add_argument("--agreement", type=int, default=500, help="trials compared with the reference (a few hundred: +-1.5 %%)")
     ap.add_argument("--preset", default="full")
     ap.add_argument("--skip-ring", action="store_true")
     args = ap.parse_args(argv)

@@ -34,7 +34,7 @@ class TrainConfig:
     batch_size: int = field(default=8, metadata={"help": "crops per optimiser step"})
     lr: float = field(default=1e-3, metadata={"help": "Adam learning rate"})
     weight_decay: float = field(default=0.0, metadata={"help": "Adam weight decay"})
-    lr_schedule: str = field(default="cosine", metadata={"help": "cosine (to 5% of lr) or constant"})
+    lr_schedule: str = field(default="cosine", metadata={"help": "cosine (to 5 % of lr) or constant"})
     time_limit_s: float = field(default=0.0, metadata={"help": "stop after the epoch that passes this many seconds (0: no limit)"})
     seed: int = field(default=0, metadata={"help": "run seed: split, weights, augmentation"})
     val_fraction: float = field(default=0.2, metadata={"help": "fraction of scenes held out for validation"})
@@ -200,7 +200,7 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("training options (override preset and --config)")
     for f in fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
-        help_text = f"{f.metadata.get('help', '')} (default {f.default!r})"
+        help_text = f"{f.metadata.get('help', '')} (default {f.default!r})".replace("%", "%%")  # argparse formats help with %
         if isinstance(f.default, bool):
             group.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None, help=help_text)
         else:
