@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..common.obj_format import parse_obj
+
 
 def box(size) -> tuple[np.ndarray, np.ndarray]:
     """An axis-aligned box of edge lengths ``size`` (x, y, z) centred at the origin."""
@@ -105,35 +107,10 @@ def packing_flip(size: float, rng: np.random.Generator) -> tuple[np.ndarray, np.
     return v, np.array(faces, dtype=np.int64)
 
 
-def triangulate(polygons) -> np.ndarray:
-    """Fan-triangulate a list of vertex index lists."""
-    tris = []
-    for poly in polygons:
-        for k in range(1, len(poly) - 1):
-            tris.append((poly[0], poly[k], poly[k + 1]))
-    return np.array(tris, dtype=np.int64).reshape(-1, 3)
-
-
 def read_obj(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and triangles of a Wavefront OBJ (``v`` and ``f`` lines; other records ignored)."""
-    verts, polys = [], []
     with open(path, encoding="utf-8", errors="replace") as handle:
-        for line in handle:
-            if line.startswith("v "):
-                verts.append([float(x) for x in line.split()[1:4]])
-            elif line.startswith("f "):
-                idx = []
-                for token in line.split()[1:]:
-                    i = int(token.split("/")[0])
-                    idx.append(i - 1 if i > 0 else len(verts) + i)
-                polys.append(idx)
-    if not verts or not polys:
-        raise ValueError(f"{path}: no vertices or faces in this OBJ file")
-    faces = triangulate(polys)
-    v = np.array(verts, dtype=float)
-    if faces.min() < 0 or faces.max() >= len(v):
-        raise ValueError(f"{path}: a face refers to a vertex that does not exist")
-    return v, faces
+        return parse_obj(handle.read(), str(path))
 
 
 def obj_text(vertices: np.ndarray, faces: np.ndarray) -> str:

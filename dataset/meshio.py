@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..common.obj_format import parse_obj
+
 
 class MeshError(ValueError):
     """A mesh file cannot be read; the message names the file."""
@@ -75,17 +77,7 @@ def load_mesh(path: str | Path) -> Mesh:
 
 
 def _parse_obj(text: str) -> Mesh:
-    verts, faces = [], []
-    for line in text.splitlines():
-        if line.startswith("v "):
-            verts.append([float(x) for x in line.split()[1:4]])
-        elif line.startswith("f "):
-            idx = []
-            for token in line.split()[1:]:
-                i = int(token.split("/")[0])
-                idx.append(i - 1 if i > 0 else len(verts) + i)
-            faces += [[idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1)]
-    return Mesh(np.array(verts, dtype=float).reshape(-1, 3), np.array(faces, dtype=np.int64).reshape(-1, 3))
+    return Mesh(*parse_obj(text))
 
 
 def _parse_stl(data: bytes) -> Mesh:

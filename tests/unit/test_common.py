@@ -149,3 +149,15 @@ def test_read_toml_errors_name_the_file(tmp_path):
     bad.write_text("[render\nsamples = ")
     with pytest.raises(MyError, match="bad.toml: not valid TOML"):
         read_toml(bad, MyError)
+
+
+def test_obj_parsing():
+    from bingrasp.common.obj_format import parse_obj
+
+    v, f = parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 4/1\nf -4 -3 -2\n")
+    assert v.shape == (4, 3)
+    assert f.tolist() == [[0, 1, 2], [0, 2, 3], [0, 1, 2]]  # the quad fanned, negative indices from the end
+    with pytest.raises(ValueError, match="cube.obj: a face refers to a vertex"):
+        parse_obj("v 0 0 0\nf 1 2 3\n", "cube.obj")
+    with pytest.raises(ValueError, match="no vertices or faces"):
+        parse_obj("# empty\n")
