@@ -10,13 +10,11 @@ Depth comes from PyBullet's renderer with the intrinsics of the training dataset
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from ..common.dataset_layout import load_annotation, scene_dirs

@@ -123,7 +123,6 @@ def evaluate_poses(mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpe
 
     # closing rays: finger 1 from -S/2 along +y, finger 2 from +S/2 along -y
     base = P[:, None, :] + uu[None, :, None] * X[:, None, :] + vv[None, :, None] * Z[:, None, :]
-    results = []
     side_data = []
     for sign in (-1.0, 1.0):
         origins = base + (sign * (S / 2 + eps)) * Y[:, None, :]

@@ -26,7 +26,7 @@ from .decompose import convex_parts, decomposition_method
 from .gripper import write_urdf
 from .library_writer import (generator_info, grasp_record, read_existing_object, write_index, write_mesh_copy,
                              write_object)
-from .meshes import MeshError, ObjectMesh, load_object_mesh, mesh_sha256, object_from_trimesh
+from .meshes import MeshError, ObjectMesh, load_object_mesh, object_from_trimesh
 from .parameters import derive_intervals
 from .progress import Progress
 from .skeleton import skeletonize

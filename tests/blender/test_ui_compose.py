@@ -267,7 +267,7 @@ def test_a_cancelled_run_keeps_its_complete_scenes(cube_library, tmp_path):
     """What Esc does between scenes: the job is closed after the scenes made so far."""
     from bingrasp.addon.compose_operators import library_root, scene_config
 
-    panel = _panel(cube_library, FAST)
+    _panel(cube_library, FAST)  # fills the panel settings the job reads
     job = compose.DatasetJob(scene_config(bpy.context), library_root(bpy.context), tmp_path / "ds", 0, 0, 3)
     assert job.step().status == "written"
     job.close()

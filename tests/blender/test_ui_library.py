@@ -1,7 +1,6 @@
 """The grasp library panel's operators on a hand-made library (bpy background mode)."""
 
 import json
-import sys
 
 import bpy
 import numpy as np

@@ -1,6 +1,5 @@
 """The layering rule holds for the repository, and the check catches planted violations."""
 
-import shutil
 from pathlib import Path
 
 import pytest
