@@ -43,21 +43,38 @@ def parse_intrinsics(text: str) -> dict:
     return {"fx": fx, "fy": fy, "cx": cx, "cy": cy, "width": int(w), "height": int(h)}
 
 
+CLEARANCE = "+clearance"
+
+
 def build_planners(names, checkpoint, offset_m):
+    """Camera planners by name: ggcnn, random, highest, each optionally with ``+clearance``.
+
+    ``+clearance`` (picking/planning.py, picking/clearance.py): the planner's proposals are
+    checked against the depth image for room for the Panda hand, the first that fits is
+    executed, and the pads go only as deep as the fingertips stay clear.
+    """
+    from ..sim.gripper import PANDA
+    from .clearance import HandShape
+
     planners = {}
     for name in names:
-        if name == "ggcnn":
+        base, _, suffix = name.partition("+")
+        if suffix not in ("", CLEARANCE[1:]):
+            raise SystemExit(f"planner {name!r}: the only suffix is {CLEARANCE!r}")
+        hand = HandShape.from_gripper(PANDA) if suffix else None
+        if base == "ggcnn":
             if not checkpoint:
                 raise SystemExit("planner 'ggcnn' needs --checkpoint (a model trained with python -m bingrasp.model train)")
             from .ggcnn_planner import GGCNNPlanner
 
-            planners[name] = CameraPlanner(GGCNNPlanner(checkpoint), offset_m, name)
-        elif name == "random":
-            planners[name] = CameraPlanner(RandomForegroundPlanner(), offset_m, name)
-        elif name == "highest":
-            planners[name] = CameraPlanner(HighestPointPlanner(), offset_m, name)
+            pixel = GGCNNPlanner(checkpoint)
+        elif base == "random":
+            pixel = RandomForegroundPlanner()
+        elif base == "highest":
+            pixel = HighestPointPlanner()
         else:
-            raise SystemExit(f"unknown planner {name!r}; choose from ggcnn, random, highest")
+            raise SystemExit(f"unknown planner {name!r}; choose from ggcnn, random, highest (each may end in {CLEARANCE})")
+        planners[name] = CameraPlanner(pixel, offset_m, name, hand=hand)
     return planners
 
 
@@ -107,7 +124,8 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bench", help="run the closed-loop picking benchmark")
     b.add_argument("--checkpoint", help="GG-CNN checkpoint (model.pt from python -m bingrasp.model train)")
-    b.add_argument("--planners", nargs="+", default=["ggcnn", "random", "highest"])
+    b.add_argument("--planners", nargs="+", default=["ggcnn" + CLEARANCE, "random", "highest"],
+                   help=f"ggcnn, random, highest; '{CLEARANCE}' adds the hand clearance check (default: %(default)s)")
     b.add_argument("--modes", nargs="+", default=["pile", "packed"], choices=["pile", "packed"])
     b.add_argument("--rounds", type=int, default=10)
     b.add_argument("--objects", type=int, default=5, help="objects per round")

@@ -22,7 +22,7 @@ class GGCNNPlanner:
 
     name = "ggcnn"
 
-    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 5, threshold: float | None = None,
+    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 10, threshold: float | None = None,
                  margin_m: float | None = 0.01):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor

@@ -37,7 +37,7 @@ class RandomForegroundPlanner:
     """Picks foreground pixels at random, with a random jaw angle and a fixed opening."""
 
     width_m: float = 0.07
-    proposals: int = 5
+    proposals: int = 20
     margin_m: float = 0.01
 
     name = "random"
@@ -56,15 +56,17 @@ class RandomForegroundPlanner:
 
 @dataclass(frozen=True)
 class HighestPointPlanner:
-    """Grasps the highest surface (nearest to the camera) at its centre, closing across its short axis.
+    """Grasps the highest surfaces (nearest to the camera) at their centres, closing across their short axes.
 
-    The highest surface is the connected region of foreground pixels within
-    ``tolerance_m`` of the nearest depth; its principal axes set the jaw angle.
+    A surface is the connected region of foreground pixels within ``tolerance_m`` of the
+    nearest remaining depth; its principal axes set the jaw angle. Up to ``proposals``
+    surfaces, highest first, each removed before the next is looked for.
     """
 
     width_m: float = 0.07
     tolerance_m: float = 0.01
     margin_m: float = 0.01
+    proposals: int = 5
 
     name = "highest"
 
@@ -72,21 +74,29 @@ class HighestPointPlanner:
         from scipy import ndimage
 
         mask = foreground_mask(depth, self.margin_m, workspace)
-        if not mask.any():
-            return []
-        masked = np.where(mask, depth, np.inf)
-        row, col = np.unravel_index(np.argmin(masked), depth.shape)
-        top = mask & (depth < depth[row, col] + self.tolerance_m)
-        labels, _ = ndimage.label(top)
-        rr, cc = np.nonzero(labels == labels[row, col])
-        pts = np.column_stack([cc, rr]).astype(float)
-        centre = pts.mean(axis=0)
-        nearest = np.argmin(((pts - centre) ** 2).sum(axis=1))  # stay on the surface for concave regions
-        u, v = pts[nearest] + 0.5
-        angle = 0.0
-        if len(pts) >= 3:
-            eigvals, eigvecs = np.linalg.eigh(np.cov((pts - centre).T))
-            minor = eigvecs[:, 0]
-            angle = float((np.arctan2(minor[1], minor[0]) + np.pi / 2) % np.pi - np.pi / 2)
-        z = float(depth[int(v), int(u)])
-        return [PixelGrasp(float(u), float(v), angle, default_width_px(z, K, self.width_m), 1.0)]
+        out = []
+        while mask.any() and len(out) < self.proposals:
+            masked = np.where(mask, depth, np.inf)
+            row, col = np.unravel_index(np.argmin(masked), depth.shape)
+            top = mask & (depth < depth[row, col] + self.tolerance_m)
+            labels, _ = ndimage.label(top)
+            region = labels == labels[row, col]
+            mask &= ~ndimage.binary_dilation(region, iterations=2)
+            rr, cc = np.nonzero(region)
+            if rr.size < 3:
+                continue  # a speck (edge pixel), not a surface
+            out.append(_surface_grasp(depth, K, rr, cc, self.width_m, 1.0 / (1 + len(out))))
+        return out
+
+
+def _surface_grasp(depth, K, rr, cc, width_m, quality) -> PixelGrasp:
+    """The grasp at the centre of one surface region (pixel rows ``rr``, cols ``cc``) across its minor axis."""
+    pts = np.column_stack([cc, rr]).astype(float)
+    centre = pts.mean(axis=0)
+    nearest = np.argmin(((pts - centre) ** 2).sum(axis=1))  # stay on the surface for concave regions
+    u, v = pts[nearest] + 0.5
+    eigvals, eigvecs = np.linalg.eigh(np.cov((pts - centre).T))
+    minor = eigvecs[:, 0]
+    angle = float((np.arctan2(minor[1], minor[0]) + np.pi / 2) % np.pi - np.pi / 2)
+    z = float(depth[int(v), int(u)])
+    return PixelGrasp(float(u), float(v), angle, default_width_px(z, K, width_m), quality)

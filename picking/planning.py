@@ -1,28 +1,77 @@
-"""Turning pixel planners into the camera-frame planners the PyBullet benchmark executes."""
+"""Turning pixel planners into the camera-frame planners the PyBullet benchmark executes.
+
+The same conversion serves every planner: each planned pixel grasp is back-projected
+(picking/grasps.py) and, with a hand shape given, made executable against the depth
+image (picking/clearance.py): the proposals that fit the hand as planned come first (in
+the planner's order), then those that fit after the smallest jaw rotation (none by
+default); a proposal whose hand fits nowhere is dropped, and the pads go only as deep as
+the fingertips stay above the surfaces seen under them. The opening is the executor's: the planned width plus a margin, at least the full stroke by default.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .grasps import to_camera_grasp
+from .clearance import ClearanceConfig, HandShape, refine
+from .grasps import pixel_depth, to_camera_grasp
 
 
 @dataclass(frozen=True)
 class CameraPlanner:
-    """``(depth_m, K, rng, workspace_mask) -> [(T_cam_grasp, width_m), ...]`` from a pixel planner, best first."""
+    """``(depth_m, K, rng, workspace_mask) -> [(T_cam_grasp, opening_m), ...]`` from a pixel planner, best first.
+
+    ``hand=None`` (the default): every proposal as planned, no clearance check. The opening
+    the executor uses (and the clearance check assumes) is the planned width plus
+    ``opening_margin_m``, at least ``min_opening_m``, at most the stroke (sim/picking/world.py).
+    """
 
     pixel_planner: object
     grasp_below_surface_m: float = 0.015
     name: str = ""
+    hand: HandShape | None = None
+    clearance: ClearanceConfig = field(default_factory=ClearanceConfig)
+    opening_margin_m: float = 0.02
+    min_opening_m: float = 0.08
 
     def __call__(self, depth: np.ndarray, K: np.ndarray, rng: np.random.Generator, workspace: np.ndarray | None = None) -> list:
+        grasps = list(self.pixel_planner(depth, K, rng, workspace))
+        if self.hand is None:
+            return self._unchecked(grasps, depth, K)
+        K = np.asarray(K, dtype=float)
+        as_planned, rotated = [], []
+        for grasp in grasps:
+            try:
+                z_surface = pixel_depth(depth, grasp.u, grasp.v)
+            except ValueError:  # no valid depth under the proposal
+                continue
+            planned = grasp.width_px * z_surface / K[0, 0]
+            openings = [min(self.hand.stroke_m, max(planned + self.opening_margin_m, self.min_opening_m))]
+            target = z_surface + self.grasp_below_surface_m
+            placement = refine(depth, K, grasp.u, grasp.v, grasp.angle_rad, z_surface, target, openings, self.hand, self.clearance)
+            if placement is None:
+                continue
+            T = _top_down(K, grasp.u, grasp.v, placement.angle_rad, target, placement.depth_m)
+            (as_planned if placement.rotation_rad == 0 else rotated).append((T, planned))
+        return as_planned + rotated
+
+    def _unchecked(self, grasps, depth, K) -> list:
         proposals = []
-        for grasp in self.pixel_planner(depth, K, rng, workspace):
+        for grasp in grasps:
             try:
                 cam = to_camera_grasp(grasp, depth, K, self.grasp_below_surface_m)
             except ValueError:  # no valid depth under the proposal
                 continue
             proposals.append((cam.T_cam_grasp, cam.width_m))
         return proposals
+
+
+def _top_down(K, u, v, angle_rad, centre_depth_m, depth_m) -> np.ndarray:
+    """T_cam_grasp: approach along the optical axis through pixel (u, v) at ``centre_depth_m``, pads at ``depth_m``."""
+    y = np.array([np.cos(angle_rad), np.sin(angle_rad), 0.0])
+    z = np.array([0.0, 0.0, 1.0])
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([np.cross(y, z), y, z])
+    T[:3, 3] = [(u - K[0, 2]) * centre_depth_m / K[0, 0], (v - K[1, 2]) * centre_depth_m / K[1, 1], depth_m]
+    return T

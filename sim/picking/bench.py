@@ -26,6 +26,8 @@ class Attempt:
     T_cam_grasp: np.ndarray
     width_m: float
     success: bool
+    reason: str = ""  # GraspOutcome.reason: "picked" or the failure class
+    outcome: object = None  # the GraspOutcome
 
 
 @dataclass
@@ -65,8 +67,9 @@ def run_round(world: PickingWorld, planner, mode: str, round_index: int, seed: i
             break
         T_cam_grasp, width_m = proposals[0]
         T_world_grasp = world.config.T_world_cam @ np.asarray(T_cam_grasp)
-        success, _ = world.execute(T_world_grasp, float(width_m))
-        log.attempts.append(Attempt(depth if len(log.attempts) < keep_depth else None, np.asarray(T_cam_grasp), float(width_m), success))
+        outcome = world.grasp(T_world_grasp, float(width_m))
+        success = outcome.success
+        log.attempts.append(Attempt(depth if len(log.attempts) < keep_depth else None, np.asarray(T_cam_grasp), float(width_m), success, outcome.reason, outcome))
         if success:
             log.removed += 1
             failures_in_row = 0

@@ -29,7 +29,11 @@ G = 9.81
 class PickingConfig:
     """Carrier, camera, physics and motion of the benchmark (m, kg, N, s, pixels)."""
 
-    carrier_inner_m: tuple = (0.36, 0.26, 0.12)  # inner length x width x height
+    # inner length x width x height: a Euro container (600 x 400 mm outside); the Panda palm is 204 mm across, so
+    # a 36 x 26 cm carrier left it room only over the middle few centimetres
+    carrier_inner_m: tuple = (0.56, 0.36, 0.12)
+    packed_gap_m: tuple = (0.025, 0.045)  # "packed": free space between neighbours (a finger is 14 mm thick)
+    packed_offset_m: float = 0.03  # "packed": the block's random offset from the carrier centre
     wall_m: float = 0.01
     camera_height_m: float = 0.9  # above the carrier floor
     fx: float = 457.0
@@ -50,6 +54,7 @@ class PickingConfig:
     pregrasp_offset_m: float = 0.10
     opening_margin_m: float = 0.02  # the hand opens to the planned width plus this (capped at the stroke) ...
     min_opening_m: float = 0.08  # ... but never less than this: by default every planner gets the full stroke
+    guard_force_n: float = 10.0  # guarded descent: the hand stops where its contacts push back this hard (0: no guard)
     lift_m: float = 0.25
     lateral_friction: float = 0.8
     gripper: GripperSpec = field(default=PANDA)
@@ -62,6 +67,33 @@ class PickingConfig:
     def T_world_cam(self) -> np.ndarray:
         # looking down: camera z = world -z, camera x = world +x, camera y = world -y
         return make_transform(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, self.camera_height_m])
+
+
+@dataclass(frozen=True)
+class GraspOutcome:
+    """What one executed grasp did, phase by phase (body ids of this world; metres)."""
+
+    success: bool
+    body: int | None  # the picked body
+    touched_on_approach: tuple  # bodies the hand touched before closing (the carrier included)
+    hit_carrier: bool  # the hand touched the carrier's floor or walls before closing
+    hand_error_m: float  # distance of the hand from its grasp pose when the closing starts (a stopped descent)
+    between_fingers: tuple  # bodies touched by both fingers after closing
+    opening_closed_m: float  # jaw opening after closing (0: closed on nothing)
+    pushed_m: float  # largest horizontal displacement of an object left in the carrier
+
+    @property
+    def reason(self) -> str:
+        """One failure class (the first that applies), or "picked"."""
+        if self.success:
+            return "picked"
+        if self.hand_error_m > 0.01:  # the guarded descent stopped short of the grasp pose
+            return "hand hit the carrier" if self.hit_carrier else "landed on an object"
+        if self.between_fingers:
+            return "slipped on lift"
+        if self.opening_closed_m < 0.004:
+            return "closed on nothing"
+        return "not between the fingers"
 
 
 def _pose(T):
@@ -168,20 +200,47 @@ class PickingWorld:
                 self._create(spec, [float(xy[0]), float(xy[1]), H + 0.05 + 0.04 * k], orientation)
                 self.settle(max_steps=120)
         elif mode == "packed":
-            n = len(specs)
-            cols = int(math.ceil(math.sqrt(n * L / W)))
-            rows = int(math.ceil(n / cols))
-            cells = [(i, j) for j in range(rows) for i in range(cols)]
-            for spec, (i, j) in zip(specs, cells):
-                x = (i + 0.5) / cols * L * 0.8 - 0.4 * L + rng.uniform(-0.005, 0.005)
-                y = (j + 0.5) / rows * W * 0.8 - 0.4 * W + rng.uniform(-0.005, 0.005)
-                yaw = rng.uniform(-math.pi, math.pi)
-                self._create(spec, [x, y, 0.06], Rotation.from_euler("z", yaw).as_quat().tolist())
-            self.settle()
+            self._pack(specs, rng)
         else:
             raise ValueError(f"mode {mode!r}: use 'pile' or 'packed'")
         self.settle()
         self.remove_outside()
+
+    def _pack(self, specs: list, rng: np.random.Generator):
+        """Stand the objects upright side by side in rows, ``packed_gap_m`` apart, as a person packs a carrier.
+
+        Each object gets a random yaw; its footprint (world AABB) sets its place in the row,
+        the rows are stacked along y, and the block sits near the carrier's centre.
+        """
+        cfg = self.config
+        L, W, _ = cfg.carrier_inner_m
+        bodies = []
+        for k, spec in enumerate(specs):
+            yaw = rng.uniform(-math.pi, math.pi)
+            bodies.append(self._create(spec, [0.0, 0.0, 1.0 + 0.3 * k], Rotation.from_euler("z", yaw).as_quat().tolist()))
+        boxes = [tuple(np.array(v) for v in self.client.getAABB(b)) for b in bodies]
+        n = len(bodies)
+        cols = max(1, int(round(math.sqrt(n * L / W))))
+        rows = [list(range(r, min(r + cols, n))) for r in range(0, n, cols)]
+        gap = lambda: float(rng.uniform(*cfg.packed_gap_m))  # noqa: E731
+        placed = {}  # body index -> (x_min, y_min) of its footprint in the block
+        y = 0.0
+        for row in rows:
+            x = 0.0
+            for i in row:
+                placed[i] = (x, y)
+                x += (boxes[i][1] - boxes[i][0])[0] + gap()
+            y += max((boxes[i][1] - boxes[i][0])[1] for i in row) + gap()
+        lo = np.min([[placed[i][0], placed[i][1]] for i in placed], axis=0)
+        hi = np.max([[placed[i][0] + (boxes[i][1] - boxes[i][0])[0], placed[i][1] + (boxes[i][1] - boxes[i][0])[1]] for i in placed], axis=0)
+        slack = np.maximum(np.array([L, W]) - 0.02 - (hi - lo), 0.0) / 2
+        shift = -(lo + hi) / 2 + rng.uniform(-1, 1, 2) * np.minimum(slack, cfg.packed_offset_m)
+        for i, body in enumerate(bodies):
+            box_lo, box_hi = boxes[i]
+            pos, orn = self.client.getBasePositionAndOrientation(body)
+            target_lo = np.array([placed[i][0] + shift[0], placed[i][1] + shift[1], 0.002])
+            self.client.resetBasePositionAndOrientation(body, (np.array(pos) + target_lo - box_lo).tolist(), orn)
+        self.settle()
 
     def remove_outside(self) -> int:
         """Drop objects that ended outside the carrier (they cannot be picked); returns how many."""
@@ -236,22 +295,60 @@ class PickingWorld:
         pos, orn = _pose(T_world_hand)
         self.client.changeConstraint(self.hand_cid, pos, orn, maxForce=max_force)
 
-    def _move(self, T_from, T_to, seconds: float):
+    def _move(self, T_from, T_to, seconds: float, watch=None, guard_n: float = 0.0) -> np.ndarray:
+        """Move the hand target from ``T_from`` to ``T_to`` (cosine profile); returns the last target.
+
+        ``watch()`` is called every 8 steps. ``guard_n`` > 0: a guarded move that stops where the
+        hand's contacts push back with at least this force (N), like a robot's force-guarded descent.
+        """
         steps = max(1, int(seconds * self.config.hz))
+        T = T_from.copy()
         for i in range(steps):
             s = 0.5 - 0.5 * math.cos(math.pi * (i + 1) / steps)
             T = T_from.copy()
             T[:3, 3] = (1 - s) * T_from[:3, 3] + s * T_to[:3, 3]
             self._hand_target(T)
             self.client.stepSimulation()
+            if watch is not None and i % 8 == 7:
+                watch()
+            if guard_n > 0 and i % 2 == 1 and self._contact_force() >= guard_n:
+                if watch is not None:
+                    watch()
+                T = T.copy()
+                T[:3, 3] = self._link_position()
+                self._hand_target(T)
+                break
+        return T
+
+    def _contact_force(self) -> float:
+        """Sum of the normal forces (N) on the hand now."""
+        return float(sum(p[9] for p in self.client.getContactPoints(bodyA=self.hand)))
+
+    def _link_position(self) -> np.ndarray:
+        """The hand's link origin now (its base is the centre of mass)."""
+        c = self.client
+        pos, orn = c.getBasePositionAndOrientation(self.hand)
+        inertial = c.getDynamicsInfo(self.hand, -1)[3]
+        inv_pos, inv_orn = c.invertTransform(inertial, [0, 0, 0, 1])
+        return np.asarray(c.multiplyTransforms(pos, orn, inv_pos, inv_orn)[0])
 
     def _touching(self, finger, body) -> bool:
         return len(self.client.getContactPoints(self.hand, body, finger, -1)) > 0
 
-    def execute(self, T_world_grasp: np.ndarray, width_m: float) -> tuple:
-        """Approach from above with the jaw opened to ``width_m`` + margin, close, lift.
+    def _hand_contacts(self) -> set:
+        """Bodies the hand touches now (the carrier included)."""
+        return {p[2] for p in self.client.getContactPoints(bodyA=self.hand)}
 
-        Returns (success, picked body id or None).
+    def _opening_m(self) -> float:
+        return float(sum(self.client.getJointState(self.hand, j)[0] for j in FINGERS))
+
+    def execute(self, T_world_grasp: np.ndarray, width_m: float) -> tuple:
+        """Approach from above, close, lift: (success, picked body id or None). See :meth:`grasp`."""
+        outcome = self.grasp(T_world_grasp, width_m)
+        return outcome.success, outcome.body
+
+    def grasp(self, T_world_grasp: np.ndarray, width_m: float) -> GraspOutcome:
+        """Approach from above with the jaw opened to ``width_m`` + margin, close, lift; what happened, phase by phase.
 
         Success: after the lift an object is held between both fingers, above the rim.
         """
@@ -274,28 +371,38 @@ class PickingWorld:
             c.resetJointState(self.hand, j, q_open, 0.0)
             c.setJointMotorControl2(self.hand, j, pybullet.POSITION_CONTROL, targetPosition=q_open, force=gripper.force_peak_n)
         self._hand_target(T_start)
-        self._move(T_start, T_pre, 0.3)
-        self._move(T_pre, T_world_hand, 0.4)
+        start_pos = {b: np.array(c.getBasePositionAndOrientation(b)[0]) for b in self.objects}
+        touched: set = set()
+        watch = lambda: touched.update(self._hand_contacts())  # noqa: E731
+        self._move(T_start, T_pre, 0.3, watch)
+        T_stop = self._move(T_pre, T_world_hand, 0.4, watch, cfg.guard_force_n)
+        reached = float(np.linalg.norm(self._link_position() - T_world_hand[:3, 3]))
         for j in FINGERS:
             c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=-gripper.finger_speed_m_s, force=cfg.force_n)
         for _ in range(int(0.5 * cfg.hz)):
             c.stepSimulation()
-        T_lift = T_world_hand.copy()
+        between = [b for b in self.objects if self._touching(0, b) and self._touching(1, b)]
+        opening_closed = self._opening_m()
+        T_lift = T_stop.copy()
         T_lift[2, 3] += cfg.lift_m
-        self._move(T_world_hand, T_lift, 0.8)
+        self._move(T_stop, T_lift, 0.8)
         for _ in range(int(0.25 * cfg.hz)):
             c.stepSimulation()
         rim = cfg.carrier_inner_m[2]
         held = [b for b in self.objects if self._touching(0, b) and self._touching(1, b) and c.getBasePositionAndOrientation(b)[0][2] > rim]
         self._park()
-        if not held:
-            self.settle(max_steps=240)
-            return False, None
-        body = held[0]
-        c.removeBody(body)
-        del self.objects[body]
+        moved = {b: float(np.linalg.norm(np.array(c.getBasePositionAndOrientation(b)[0][:2]) - p[:2])) for b, p in start_pos.items() if b not in held}
+        outcome = GraspOutcome(
+            success=bool(held), body=held[0] if held else None,
+            touched_on_approach=tuple(sorted(int(b) for b in touched)), hit_carrier=self.carrier in touched,
+            hand_error_m=reached, between_fingers=tuple(int(b) for b in between), opening_closed_m=opening_closed,
+            pushed_m=max(moved.values(), default=0.0),
+        )
+        if held:
+            c.removeBody(held[0])
+            del self.objects[held[0]]
         self.settle(max_steps=240)
-        return True, body
+        return outcome
 
     def _park(self):
         """Open the hand and move it out of the scene."""

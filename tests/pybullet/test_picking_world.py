@@ -93,3 +93,48 @@ def test_same_seed_same_scene(tmp_path):
 def test_test_split_is_every_tenth_random_urdf():
     paths = random_urdf_test_split()
     assert len(paths) == 100 and paths[0].endswith("000/000.urdf") and paths[1].endswith("010/010.urdf")
+
+
+def test_outcome_names_why_a_grasp_failed(world):
+    L, W, _ = world.config.carrier_inner_m
+    place_box(world, (0.0, W / 2 - 0.04, 0.03))
+    # closing across the carrier: the 20 cm palm comes down on the wall top, the guarded descent stops there
+    wall = world.grasp(top_down(world, (0.0, W / 2 - 0.04, 0.03), yaw=np.pi / 2), 0.03)
+    assert not wall.success and wall.reason == "hand hit the carrier" and wall.hit_carrier
+    assert wall.hand_error_m > 0.03
+    empty = world.grasp(top_down(world, (0.1, -0.05, 0.02)), 0.03)
+    assert empty.reason == "closed on nothing" and empty.opening_closed_m < 0.004
+    picked = world.grasp(top_down(world, (0.0, W / 2 - 0.04, 0.03), yaw=0.0), 0.03)  # along the wall: the palm fits
+    assert picked.success and picked.reason == "picked"
+
+
+def test_guarded_descent_stops_on_the_object_instead_of_pushing_it(world):
+    body = place_box(world, (0.0, 0.0, 0.03), size=(0.05, 0.10, 0.04))
+    before = np.array(world.client.getBasePositionAndOrientation(body)[0])
+    out = world.grasp(top_down(world, (0.0, 0.0, 0.02), yaw=np.pi / 2), 0.03)  # closing along the 10 cm side: fingers land on top
+    after = np.array(world.client.getBasePositionAndOrientation(body)[0])
+    assert not out.success and out.reason == "landed on an object"
+    assert np.linalg.norm(after - before) < 0.01
+
+
+def test_packed_layout_leaves_gaps_a_finger_can_enter(tmp_path):
+    from bingrasp.common.seeding import derive_rng
+    from bingrasp.sim.picking.objects import sample_objects
+
+    w = PickingWorld(PickingConfig(width=64, height=48, fx=45.7, fy=45.7, cx=32, cy=24), tmp_path)
+    try:
+        rng = derive_rng(0, "picking", "packed", 2)
+        w.fill(sample_objects(6, rng, primitive_share=1.0), "packed", rng)  # primitives: their AABBs are their shapes
+        assert len(w.objects) == 6
+        boxes = [tuple(np.array(v) for v in w.client.getAABB(b)) for b in w.objects]
+        gaps = []
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                (lo1, hi1), (lo2, hi2) = boxes[i], boxes[j]
+                sep = np.maximum(lo2[:2] - hi1[:2], lo1[:2] - hi2[:2])  # per axis separation (negative: overlap)
+                gaps.append(sep.max())
+        assert min(gaps) > 0.015  # a 14 mm finger fits between any two neighbours (the layout asks for 25-45 mm)
+        L, W, _ = w.config.carrier_inner_m
+        assert all(abs(lo[0]) < L / 2 and abs(hi[0]) < L / 2 and abs(lo[1]) < W / 2 and abs(hi[1]) < W / 2 for lo, hi in boxes)
+    finally:
+        w.close()

@@ -90,3 +90,15 @@ def test_rounds_without_attempts_write_valid_json(tmp_path):
     rows = json.loads((tmp_path / "results.json").read_text())["results"]
     assert rows[0]["success_pct"] is None and rows[0]["cleared_pct"] == 0.0
     assert "| ggcnn | pile | no attempts |" in (tmp_path / "results.md").read_text()
+
+
+def test_highest_point_proposes_each_surface_highest_first():
+    depth = box_scene()  # box top at 0.9 m around (400, 300)
+    depth[100:140, 100:120] = 0.85  # a higher, 40 x 20 px block: closing across its 20 px (along u)
+    grasps = HighestPointPlanner()(depth, K, np.random.default_rng(0))
+    assert len(grasps) == 2
+    first, second = grasps
+    assert 100 <= first.u <= 120 and 100 <= first.v <= 140 and abs(first.angle_rad) < 1e-6
+    assert 380 <= second.u <= 420 and 290 <= second.v <= 310 and abs(abs(second.angle_rad) - np.pi / 2) < 1e-6
+    assert first.quality > second.quality
+    assert len(HighestPointPlanner(proposals=1)(depth, K, np.random.default_rng(0))) == 1
