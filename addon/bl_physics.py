@@ -15,7 +15,7 @@ import bpy
 import numpy as np
 
 from . import shapes
-from .bl_build import from_matrix, mesh_object, to_matrix
+from .bl_build import mesh_object, to_matrix
 from .scene_config import PhysicsConfig
 
 MIN_MASS_KG = 0.001
@@ -28,9 +28,18 @@ class SettleResult:
     max_speed_m_s: float
 
 
-def _add_body(obj, kind: str, shape: str, mass: float, friction: float, restitution: float, margin: float) -> None:
-    with bpy.context.temp_override(object=obj, active_object=obj, selected_objects=[obj], selected_editable_objects=[obj]):
-        bpy.ops.rigidbody.object_add(type=kind)
+def _add_bodies(objs, kind: str) -> None:
+    """Rigid bodies of type ``kind`` for all of ``objs`` in one operator call (one per object rebuilds the depsgraph each time: ~3 ms each)."""
+    if not objs:
+        return
+    with bpy.context.temp_override(object=objs[0], active_object=objs[0], selected_objects=list(objs), selected_editable_objects=list(objs)):
+        bpy.ops.rigidbody.objects_add(type=kind)
+    missing = [o.name for o in objs if o.rigid_body is None]
+    if missing:
+        raise RuntimeError(f"Blender made no rigid body for {', '.join(missing[:5])}")
+
+
+def _set_body(obj, shape: str, mass: float, friction: float, restitution: float, margin: float, passive: bool) -> None:
     rb = obj.rigid_body
     rb.collision_shape = shape
     rb.mass = max(float(mass), MIN_MASS_KG)
@@ -38,7 +47,7 @@ def _add_body(obj, kind: str, shape: str, mass: float, friction: float, restitut
     rb.restitution = float(restitution)
     rb.use_margin = True
     rb.collision_margin = float(margin)
-    if kind == "PASSIVE":
+    if passive:
         rb.mesh_source = "BASE"
 
 
@@ -56,12 +65,15 @@ def _proxy(size, T):
     return obj
 
 
-def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CONVEX_HULL", static_boxes=(), static_mesh_ids=()) -> SettleResult:
+def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CONVEX_HULL", static_boxes=(), static_mesh_ids=(),
+           kind_shapes=None) -> SettleResult:
     """Simulate until the bodies rest; writes the settled ``T_world_obj`` into each InstanceSpec.
 
     ``static_boxes``: (size, T_world) passive collision boxes (hidden, removed afterwards);
-    ``static_mesh_ids``: objects that collide as passive triangle meshes.
+    ``static_mesh_ids``: objects that collide as passive triangle meshes;
+    ``kind_shapes``: {instance kind: collision shape} overriding ``shape`` (e.g. ``{"flips": "BOX"}``).
     """
+    kind_shapes = dict(kind_shapes or {})
     scene = bpy.context.scene
     if scene.rigidbody_world is None:
         with bpy.context.temp_override(scene=scene):
@@ -75,14 +87,20 @@ def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CON
     scene.frame_start, scene.frame_end = 1, cfg.frame_cap + 1
     rbw.point_cache.frame_start, rbw.point_cache.frame_end = 1, cfg.frame_cap + 1
     proxies = [_proxy(size, T) for size, T in static_boxes]
-    for obj in proxies:
-        _add_body(obj, "PASSIVE", "BOX", 1.0, 0.6, 0.0, cfg.collision_margin_m)
-    for inst_id in static_mesh_ids:
-        _add_body(objects[inst_id], "PASSIVE", "MESH", 1.0, 0.6, 0.0, cfg.collision_margin_m)
+    static_meshes = [objects[i] for i in static_mesh_ids]
     dynamic = [inst for inst in instances if inst.dynamic]
+    _add_bodies(proxies + static_meshes, "PASSIVE")
+    _add_bodies([objects[inst.instance_id] for inst in dynamic], "ACTIVE")
+    for obj in proxies:
+        _set_body(obj, "BOX", 1.0, 0.6, 0.0, cfg.collision_margin_m, True)
+    for obj in static_meshes:
+        _set_body(obj, "MESH", 1.0, 0.6, 0.0, cfg.collision_margin_m, True)
     for inst in dynamic:
-        _add_body(objects[inst.instance_id], "ACTIVE", shape, inst.mass_kg, inst.friction, inst.restitution, cfg.collision_margin_m)
-        rb = objects[inst.instance_id].rigid_body
+        obj = objects[inst.instance_id]
+        _set_body(obj, kind_shapes.get(inst.kind, shape), max(inst.mass_kg, cfg.min_mass_kg), inst.friction, inst.restitution, cfg.collision_margin_m, False)
+        rb = obj.rigid_body
+        rb.linear_damping = cfg.linear_damping
+        rb.angular_damping = cfg.angular_damping
         rb.use_deactivation = True
         rb.deactivate_linear_velocity = cfg.sleep_speed_m_s
         rb.deactivate_angular_velocity = cfg.sleep_angular_rad_s
@@ -91,7 +109,7 @@ def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CON
     depsgraph = bpy.context.evaluated_depsgraph_get()
 
     def poses():
-        return np.array([from_matrix(o.evaluated_get(depsgraph).matrix_world) for o in obs]).reshape(-1, 4, 4)
+        return np.array([o.evaluated_get(depsgraph).matrix_world for o in obs], dtype=float).reshape(-1, 4, 4)
 
     prev = poses()
     slow, frame, settled, speed_max = 0, 1, False, float("inf")

@@ -28,7 +28,7 @@ from ..common import frames, seeding
 from ..common.dataset_layout import scene_id as make_scene_id
 from ..common.library import GraspLibrary
 from . import annotation as ann
-from . import bl_build, bl_physics, bl_raycast, bl_render, carrier_geometry, reachability, scene_rules, scene_sampling
+from . import bl_build, bl_physics, bl_raycast, bl_render, carrier_geometry, compose_spawn, reachability, scene_rules, scene_sampling
 from .dataset_store import DatasetStore
 from .scene_config import SceneConfig, config_to_toml
 from .scene_library import PACKAGING_CLASS, load_scene_objects, read_mesh
@@ -141,6 +141,11 @@ def _mesh_reader(path: Path):
 def _compose(ctx: RunContext, index: int, attempt: int):
     rng = seeding.derive_rng(ctx.run_seed, "scene", index, "attempt", attempt)
     plan = scene_sampling.sample_plan(ctx.config, ctx.objects, rng, attempt, ctx.carrier_mesh)
+    if ctx.config.physics.spawn == "packed":
+        spawn_rng = seeding.derive_rng(ctx.run_seed, "scene", index, "attempt", attempt, "spawn")
+        physics = ctx.config.physics
+        box_kinds = [kind for kind, shape in (("flips", physics.flips_collision_shape), ("crumpled", physics.crumpled_collision_shape)) if shape == "BOX"]
+        compose_spawn.pack_release_poses(plan.instances, plan.carrier, spawn_rng, physics.spawn_gap_m, box_kinds=box_kinds)
     bl_build.reset_scene(ctx.reset_mode, ctx.collection)
     objects = bl_build.build_bodies(plan, bl_build.target_collection(ctx.collection))
     return plan, objects
@@ -161,7 +166,8 @@ def _settle(plan, objects, cfg):
         boxes += carrier_geometry.collision_boxes(plan.carrier, cfg.physics.carrier_proxy_m)
     else:
         mesh_ids.append(plan.carrier_instance.instance_id)
-    return bl_physics.settle(objects, plan.all_instances(), cfg.physics, cfg.objects.collision_shape, boxes, mesh_ids)
+    kind_shapes = {"flips": cfg.physics.flips_collision_shape, "crumpled": cfg.physics.crumpled_collision_shape}
+    return bl_physics.settle(objects, plan.all_instances(), cfg.physics, cfg.objects.collision_shape, boxes, mesh_ids, kind_shapes)
 
 
 def build_settled_scene(ctx: RunContext, index: int, timings: dict):

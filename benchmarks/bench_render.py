@@ -1,6 +1,6 @@
 """Seconds per annotated bin scene, split by stage, for three render settings; memory over many scenes.
 
-    .venv/bin/python benchmarks/bench_render.py [--scenes 2] [--memory-scenes 20 200] [--skip-eevee]
+    .venv/bin/python benchmarks/bench_render.py [--scenes 2] [--memory-scenes 20 200] [--skip-eevee] [--only cycles8]
 
 Scenes: 640x480 (L515 preset), 8 objects of the built-in library, 20 flips and 2
 crumpled papers. Settings: Cycles 32 samples + denoising ("final"), Cycles 8 samples
@@ -76,6 +76,8 @@ def main(argv=None):
     p.add_argument("--scenes", type=int, default=2, help="scenes per render setting (default 2)")
     p.add_argument("--memory-scenes", type=int, nargs="*", default=[20, 200], help="RSS checkpoints (default 20 200; none: skip)")
     p.add_argument("--skip-eevee", action="store_true", help="EEVEE is slow on software OpenGL")
+    p.add_argument("--only", choices=[name.split()[0] for name in SETTINGS], action="append", default=[],
+                   help="run only this render setting (repeatable; default: all)")
     args = p.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench_render_") as tmp:
         work = Path(tmp)
@@ -85,6 +87,8 @@ def main(argv=None):
             run_memory(sorted(args.memory_scenes), work, library)
         for name, overrides in SETTINGS.items():
             if args.skip_eevee and name.startswith("eevee"):
+                continue
+            if args.only and name.split()[0] not in args.only:
                 continue
             run_setting(name, overrides, args.scenes, work, library)
 
