@@ -8,7 +8,8 @@ Prints, for the built-in cube and pybullet_data's random_urdfs/000:
 * the ratio of 2 worker processes to 1 (same total work);
 * agreement of the fast settings with a high-fidelity reference (240 Hz, 50 solver
   iterations) on the same trials (same candidates and parameters);
-and the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
+the reference's own noise floor (its agreement with itself when every pose error moves by
+0.1 mm, the Panda's repeatability), and the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
 Timings on a shared 2-core machine are pessimistic; compare ratios within one run.
 """
 
@@ -37,6 +38,9 @@ from bingrasp.sim.progress import Progress  # noqa: E402
 from bingrasp.sim.skeleton import skeletonize  # noqa: E402
 from bingrasp.sim.stats import wilson_interval  # noqa: E402
 from bingrasp.sim.world import GraspWorld, ObjectBody  # noqa: E402
+
+
+NUDGE = np.array([1e-4, 0.0, 0.0, 0.0, 0.0, 0.0])  # m and rad, added to each trial's pose error
 
 
 def setup(name: str, cfg, work: Path):
@@ -91,10 +95,16 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     same = np.array(fast) == np.array(ref)
     agreement = float(np.mean(same))
     lo, hi = wilson_interval(int(same.sum()), len(same))
+    # the noise floor: the reference against itself with every pose error moved by 0.1 mm
+    # (the Panda's repeatability), a change no setting should be judged by
+    nudged = [(c, dataclasses.replace(p, pose_error=tuple(np.add(p.pose_error, NUDGE)))) for c, p in agree_trials]
+    ref_nudged, _ = run_trials((body, nudged, cfg.gripper, ref_physics, urdf))
+    floor = float(np.mean(np.array(ref) == np.array(ref_nudged)))
     print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
           f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
     print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz/{cfg.physics.solver_iterations} it vs 240 Hz/50 it: {agreement:.1%} "
           f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
+    print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm")
     return rate1, rate2 / rate1, agreement
 
 

@@ -36,7 +36,7 @@ class ObjectsConfig:
     decompose_mcts_iterations: int = 80  # CoACD search effort (its default 150 is several times slower)
     convex_ratio: float = 0.97  # volume / hull volume above which an object counts as convex
     max_parts: int = 16
-    max_hull_vertices: int = 48  # per convex part: fewer vertices, faster contacts
+    max_hull_vertices: int = 24  # per convex part: fewer vertices, faster contacts
 
 
 @dataclass(frozen=True)
@@ -86,8 +86,9 @@ class PhysicsConfig:
     hz: float = 60.0  # physics rate of lift, shake and hold
     close_hz: float = 240.0  # physics rate while the jaw closes and the force ramps up (at least hz)
     solver_iterations: int = 50
-    align_s: float = 0.05  # fingers keep closing at speed after both touch, so the object settles onto the pads
-    settle_s: float = 0.1  # force ramp and hold after that, before gravity
+    align_s: float = 0.03  # fingers keep closing at speed after both touch, so the object settles onto the pads
+    settle_s: float = 0.05  # force ramp and hold after that, before gravity
+    rate_transition_s: float = 0.06  # the lift starts at close_hz, halving the rate every this many s down to hz
     lift_m: float = 0.1
     lift_s: float = 0.25
     shake_amplitude_m: float = 0.015

@@ -59,6 +59,28 @@ def pose_error_transform(error) -> np.ndarray:
     return make_transform(Rotation.from_rotvec(e[3:6]).as_matrix(), e[:3])
 
 
+def lift_rate(ph: PhysicsConfig, close_hz: float, t: float) -> float:
+    """Physics rate (Hz) at ``t`` s into the lift: close_hz, halved every ``rate_transition_s``, down to ph.hz."""
+    rate = close_hz
+    while rate / 2 >= ph.hz - 1e-9 and t >= ph.rate_transition_s:
+        rate, t = rate / 2, t - ph.rate_transition_s
+    return max(rate, ph.hz)
+
+
+def hand_path(ph: PhysicsConfig, t: float) -> tuple[str, np.ndarray]:
+    """Phase and hand offset (m, world) ``t`` s after the lift starts: a smooth lift, a shake, a hold."""
+    if t <= ph.lift_s:
+        s = 0.5 - 0.5 * math.cos(math.pi * t / ph.lift_s)
+        return "lift", np.array([0.0, 0.0, ph.lift_m * s])
+    t -= ph.lift_s
+    t_shake = ph.shake_cycles / ph.shake_hz
+    if t <= t_shake:
+        w = 2 * math.pi * ph.shake_hz
+        a = ph.shake_amplitude_m
+        return "shake", np.array([a * math.sin(w * t), 0.0, ph.lift_m + 0.5 * a * math.sin(2 * w * t)])
+    return "hold", np.array([0.0, 0.0, ph.lift_m])
+
+
 class GraspWorld:
     """Owns one PyBullet DIRECT client with the gripper loaded once."""
 
@@ -67,8 +89,8 @@ class GraspWorld:
         self.physics = physics
         self.client = BulletClient(connection_mode=pybullet.DIRECT)
         c = self.client
+        self._cid = c._client  # the raw client id: hot calls skip BulletClient's per-call wrapping
         c.setPhysicsEngineParameter(
-            fixedTimeStep=1.0 / physics.hz,
             numSolverIterations=physics.solver_iterations,
             numSubSteps=0,
             deterministicOverlappingPairs=1,
@@ -82,12 +104,12 @@ class GraspWorld:
         for j in FINGERS:
             c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
         self.hand_cid = c.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 1])
-        gear = c.createConstraint(self.hand, FINGERS[0], self.hand, FINGERS[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
-        c.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=2 * gripper.force_peak_n)
+        self.gear_cid = c.createConstraint(self.hand, FINGERS[0], self.hand, FINGERS[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
+        self._hz = None
+        self._set_rate(physics.hz)
         self.T_hand_grasp = gripper.T_hand_grasp
         self.T_grasp_hand = invert(self.T_hand_grasp)
         self.body: ObjectBody | None = None
-        self._squeeze = [0.0, 0.0]
         self.obj = None
 
     def close(self):
@@ -123,16 +145,36 @@ class GraspWorld:
 
     # -- helpers -----------------------------------------------------------
     def _touching(self, finger: int) -> bool:
-        return len(self.client.getContactPoints(self.hand, self.obj, finger, -1)) > 0
+        return len(pybullet.getContactPoints(self.hand, self.obj, finger, -1, physicsClientId=self._cid)) > 0
 
-    def _step(self):
-        """One physics step with the fingers pressing with the trial's force (torques last one step)."""
-        self.client.setJointMotorControlArray(self.hand, FINGERS, pybullet.TORQUE_CONTROL, forces=self._squeeze)
-        self.client.stepSimulation()
+    def _step(self, squeeze_n: float):
+        """One physics step with both fingers pressing closed with ``squeeze_n`` (N).
 
-    def _set_hand_target(self, T_world_hand: np.ndarray):
-        pos, orn = _pose(T_world_hand)
-        self.client.changeConstraint(self.hand_cid, pos, orn, maxForce=self.physics.hand_max_force_n)
+        An explicit joint torque, set again every step (it lasts one step). A velocity
+        motor with a force limit pushes only as hard as its convergence allows at 60 Hz
+        (measured: 8 of 40 N at the jaw speed), which biases the trials towards drops.
+        """
+        pybullet.setJointMotorControlArray(self.hand, FINGERS, pybullet.TORQUE_CONTROL, forces=[-squeeze_n, -squeeze_n],
+                                           physicsClientId=self._cid)
+        pybullet.stepSimulation(physicsClientId=self._cid)
+
+    def _set_rate(self, hz: float):
+        """Step at ``hz`` from now on.
+
+        PyBullet turns every force limit into an impulse limit with the time step current
+        when the limit is set, so limits are set again after each change of rate (callers
+        also set the hand target and the finger motors after it).
+        """
+        if hz == self._hz:
+            return
+        self.client.setPhysicsEngineParameter(fixedTimeStep=1.0 / hz)
+        self.client.changeConstraint(self.gear_cid, gearRatio=-1, erp=0.2, maxForce=2 * self.gripper.force_peak_n)
+        self._hz = hz
+
+    def _set_hand_target(self, position, orientation):
+        """Move the hand's constraint target (world position in m, xyzw quaternion)."""
+        pybullet.changeConstraint(self.hand_cid, position, orientation, maxForce=self.physics.hand_max_force_n,
+                                  physicsClientId=self._cid)
 
     def object_in_grasp_frame(self) -> np.ndarray:
         """The object's centre of mass in the current (moving) grasp frame."""
@@ -149,7 +191,6 @@ class GraspWorld:
         if self.body is None:
             raise RuntimeError("load_object() first")
         c, ph, body = self.client, self.physics, self.body
-        dt = 1.0 / ph.hz
         T_world_obj = T_WORLD_GRASP0 @ invert(T_obj_grasp)
         pos, orn = _pose(T_world_obj @ body.T_obj_com)
         c.resetBasePositionAndOrientation(self.obj, pos, orn)
@@ -166,62 +207,44 @@ class GraspWorld:
         q_open = min(open_width_m / 2, self.gripper.stroke_m / 2)
         for j in FINGERS:
             c.resetJointState(self.hand, j, q_open, 0.0)
-            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=-self.gripper.finger_speed_m_s, force=params.force_n)
-        self._set_hand_target(T_world_hand)
 
         # close without gravity (the object floats where the grasp found it): fingers move at the
-        # gripper's speed until both touch, then press with the trial's force (a velocity motor
-        # would only push as hard as its damping allows, not with the commanded force)
+        # gripper's speed until both touch, then press with the trial's force (see _step)
         c.setGravity(0, 0, 0)
         close_hz = max(ph.close_hz, ph.hz)
-        if close_hz != ph.hz:  # contact onset decides squeeze-outs: finer steps while the jaw closes
-            c.setPhysicsEngineParameter(fixedTimeStep=1.0 / close_hz)
+        self._set_rate(close_hz)  # contact onset decides squeeze-outs: finer steps while the jaw closes
+        self._set_hand_target(pos, orn)
+        c.setJointMotorControlArray(self.hand, FINGERS, pybullet.VELOCITY_CONTROL,
+                                    targetVelocities=[-self.gripper.finger_speed_m_s] * 2, forces=[params.force_n] * 2)
         travel = max(q_open - width_m / 2, 0.0)
         n_move = int(math.ceil((travel / self.gripper.finger_speed_m_s) * close_hz * 1.5)) + 2
         for _ in range(n_move):
-            c.stepSimulation()
+            pybullet.stepSimulation(physicsClientId=self._cid)
             if self._touching(FINGERS[0]) and self._touching(FINGERS[1]):
                 break
         for _ in range(max(1, int(round(ph.align_s * close_hz)))):  # slow push: the object turns onto the pads
-            c.stepSimulation()
-        for j in FINGERS:
-            c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
+            pybullet.stepSimulation(physicsClientId=self._cid)
+        c.setJointMotorControlArray(self.hand, FINGERS, pybullet.VELOCITY_CONTROL, targetVelocities=[0.0, 0.0], forces=[0.0, 0.0])
         n_settle = max(1, int(round(ph.settle_s * close_hz)))
         n_ramp = max(1, n_settle // 2)
         for i in range(n_settle):  # the force ramps up over the first half, as a real gripper's does
-            f = params.force_n * min(1.0, (i + 1) / n_ramp)
-            self._squeeze = [-f, -f]
-            self._step()
-        if close_hz != ph.hz:
-            c.setPhysicsEngineParameter(fixedTimeStep=1.0 / ph.hz)
+            self._step(params.force_n * min(1.0, (i + 1) / n_ramp))
         if not (self._touching(FINGERS[0]) and self._touching(FINGERS[1])):
             return TrialOutcome(False, "no_grip")
-
-        # lift and shake against gravity
+        # lift, shake and hold against gravity; the steps coarsen from close_hz to hz over the first
+        # moments (a jump straight to 60 Hz shakes objects held near the friction limit loose)
         c.setGravity(0, 0, -G)
-        start = T_world_hand[:3, 3].copy()
-        n_lift = max(1, int(round(ph.lift_s * ph.hz)))
-        n_shake = int(round(ph.shake_cycles / ph.shake_hz * ph.hz))
-        n_hold = int(round(ph.hold_s * ph.hz))
-        omega = 2 * math.pi * ph.shake_hz
-        T = T_world_hand.copy()
-        step = 0
-        for phase, n in (("lift", n_lift), ("shake", n_shake), ("hold", n_hold)):
-            for i in range(n):
-                if phase == "lift":
-                    s = 0.5 - 0.5 * math.cos(math.pi * (i + 1) / n)
-                    T[:3, 3] = start + [0.0, 0.0, ph.lift_m * s]
-                elif phase == "shake":
-                    t = (i + 1) * dt
-                    T[:3, 3] = start + [ph.shake_amplitude_m * math.sin(omega * t), 0.0,
-                                        ph.lift_m + 0.5 * ph.shake_amplitude_m * math.sin(2 * omega * t)]
-                else:
-                    T[:3, 3] = start + [0.0, 0.0, ph.lift_m]
-                self._set_hand_target(T)
-                self._step()
-                step += 1
-                if step % ph.check_every == 0 and not (self._touching(FINGERS[0]) or self._touching(FINGERS[1])):
-                    return TrialOutcome(False, f"dropped_{phase}")
+        start = np.asarray(pos, dtype=float)
+        t, step, t_end = 0.0, 0, ph.lift_s + ph.shake_cycles / ph.shake_hz + ph.hold_s
+        while t < t_end - 1e-9:
+            self._set_rate(lift_rate(ph, close_hz, t))
+            t += 1.0 / self._hz
+            phase, offset = hand_path(ph, t)
+            self._set_hand_target((start + offset).tolist(), orn)
+            self._step(params.force_n)
+            step += 1
+            if step % ph.check_every == 0 and not (self._touching(FINGERS[0]) or self._touching(FINGERS[1])):
+                return TrialOutcome(False, f"dropped_{phase}")
         if not (self._touching(FINGERS[0]) and self._touching(FINGERS[1])):
             return TrialOutcome(False, "slipped")
         p = self.object_in_grasp_frame()

@@ -42,3 +42,44 @@ def test_trial_outcomes_are_repeatable(cube_world):
     p = params(0.2, 12.0, 0.4, (0.001, -0.001, 0.0, 0.01, 0.0, -0.02))
     first = [cube_world.run_trial(TOP_DOWN, 0.066, 0.05, p) for _ in range(3)]
     assert len({(o.success, o.failure) for o in first}) == 1  # reset, not reloaded, and nothing carries over
+
+
+def test_grip_force_equals_the_trial_force_after_the_rate_changes(cube_world, monkeypatch):
+    # PyBullet turns force limits into impulses with the time step current when they are set;
+    # the pads must still press with the trial's force once the lift runs at the coarse rate
+    forces = []
+    world = cube_world
+    original = world._step
+
+    def record(squeeze_n):
+        original(squeeze_n)
+        if world._hz == world.physics.hz:
+            forces.append(sum(cp[9] for cp in world.client.getContactPoints(world.hand, world.obj, 0, -1)))
+
+    monkeypatch.setattr(world, "_step", record)
+    assert world.run_trial(TOP_DOWN, 0.066, 0.05, params(0.05, 25.0, 0.8)).success
+    assert world.physics.close_hz > world.physics.hz and len(forces) > 10
+    assert np.median(forces) == pytest.approx(25.0, rel=0.05)
+
+
+def test_lift_rate_steps_down_from_the_closing_rate():
+    from bingrasp.sim.config import PhysicsConfig
+    from bingrasp.sim.world import lift_rate
+
+    ph = PhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.05)
+    assert [lift_rate(ph, 240.0, t) for t in (0.0, 0.049, 0.05, 0.099, 0.1, 1.0)] == [240, 240, 120, 120, 60, 60]
+    assert lift_rate(PhysicsConfig(hz=240.0, close_hz=240.0), 240.0, 0.5) == 240.0
+    assert lift_rate(PhysicsConfig(hz=60.0, rate_transition_s=0.0), 240.0, 0.0) == 60.0
+
+
+def test_hand_path_lifts_shakes_and_holds():
+    from bingrasp.sim.config import PhysicsConfig
+    from bingrasp.sim.world import hand_path
+
+    ph = PhysicsConfig()
+    assert hand_path(ph, 0.0)[0] == "lift" and hand_path(ph, 0.0)[1] == pytest.approx([0, 0, 0])
+    phase, end_of_lift = hand_path(ph, ph.lift_s)
+    assert phase == "lift" and end_of_lift == pytest.approx([0, 0, ph.lift_m])
+    phase, quarter = hand_path(ph, ph.lift_s + 0.25 / ph.shake_hz)
+    assert phase == "shake" and quarter[0] == pytest.approx(ph.shake_amplitude_m)
+    assert hand_path(ph, 10.0) == ("hold", pytest.approx([0, 0, ph.lift_m]))
