@@ -51,6 +51,15 @@ def _set_body(obj, shape: str, mass: float, friction: float, restitution: float,
         rb.mesh_source = "BASE"
 
 
+def _check_box_centred(inst) -> None:
+    """Blender's BOX shape is the mesh's bounding box centred on the object origin: refuse a mesh whose box is elsewhere."""
+    v = np.asarray(inst.vertices, dtype=float)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    if np.abs(lo + hi).max() > 1e-6 * max(float(np.abs(v).max()), 1e-9):
+        raise ValueError(f"instance {inst.instance_id} ({inst.kind}): a BOX collision shape needs a mesh whose bounding box is centred on "
+                         "its origin (Blender centres the box there); use CONVEX_HULL for it")
+
+
 def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
     """Angle of the relative rotation Ra^T Rb for stacks (N, 3, 3)."""
     trace = np.einsum("nji,nji->n", Ra, Rb)
@@ -71,9 +80,16 @@ def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CON
 
     ``static_boxes``: (size, T_world) passive collision boxes (hidden, removed afterwards);
     ``static_mesh_ids``: objects that collide as passive triangle meshes;
-    ``kind_shapes``: {instance kind: collision shape} overriding ``shape`` (e.g. ``{"flips": "BOX"}``).
+    ``kind_shapes``: {instance kind: collision shape} overriding ``shape`` (e.g. ``{"flips": "BOX"}``);
+    BOX bodies collide as their bounding box grown by ``cfg.box_padding``.
     """
     kind_shapes = dict(kind_shapes or {})
+    dynamic = [inst for inst in instances if inst.dynamic]
+    boxed = [inst for inst in dynamic if kind_shapes.get(inst.kind, shape) == "BOX"]
+    for inst in boxed:
+        _check_box_centred(inst)
+    for inst in boxed:  # Blender's BOX is the bounding box: grown, it keeps the mesh clear of what it rests on (undone at the end)
+        objects[inst.instance_id].scale = (1.0 + cfg.box_padding,) * 3
     scene = bpy.context.scene
     if scene.rigidbody_world is None:
         with bpy.context.temp_override(scene=scene):
@@ -88,7 +104,6 @@ def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CON
     rbw.point_cache.frame_start, rbw.point_cache.frame_end = 1, cfg.frame_cap + 1
     proxies = [_proxy(size, T) for size, T in static_boxes]
     static_meshes = [objects[i] for i in static_mesh_ids]
-    dynamic = [inst for inst in instances if inst.dynamic]
     _add_bodies(proxies + static_meshes, "PASSIVE")
     _add_bodies([objects[inst.instance_id] for inst in dynamic], "ACTIVE")
     for obj in proxies:

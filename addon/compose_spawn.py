@@ -21,12 +21,13 @@ WALL_CLEARANCE_M = 0.002
 
 
 def pack_release_poses(bodies, carrier: CarrierSpec, rng: np.random.Generator, gap_m=(0.002, 0.008), candidates: int = 12,
-                       cell_m: float = 0.005, box_kinds=()) -> float:
+                       cell_m: float = 0.005, box_kinds=(), box_padding: float = 0.0) -> float:
     """Move each body of ``bodies`` (InstanceSpec, in order) to a packed release position; returns the top of the pile (m).
 
     ``gap_m``: interval of the free drop below each body's box (m); ``candidates``: random
     spots tried per body (the lowest wins); ``box_kinds``: kinds that collide as their local
-    bounding box (their turned box, not just their vertices, must stay clear of the others).
+    bounding box grown by ``box_padding`` (that turned box, not just their vertices, must stay
+    clear of the others).
     """
     half = np.maximum(carrier.inner_half(carrier.floor_z) - WALL_CLEARANCE_M, cell_m)  # the draft narrows the bin downwards
     n = np.maximum(np.ceil(2 * half / cell_m).astype(int), 1)
@@ -36,7 +37,7 @@ def pack_release_poses(bodies, carrier: CarrierSpec, rng: np.random.Generator, g
     for body in bodies:
         R = body.T_world_obj[:3, :3]
         if body.kind in box_kinds:
-            lo, hi = _world_box(body.vertices, R)
+            lo, hi = _world_box(body.vertices, R, 1.0 + box_padding)
         else:
             v = np.asarray(body.vertices, dtype=float) @ R.T
             lo, hi = v.min(axis=0), v.max(axis=0)
@@ -60,9 +61,9 @@ def pack_release_poses(bodies, carrier: CarrierSpec, rng: np.random.Generator, g
     return top
 
 
-def _world_box(vertices, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World-axis bounds of the body's local bounding box turned by ``R`` (holds the mesh, its convex hull and its BOX shape)."""
+def _world_box(vertices, R: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """World-axis bounds of the body's local bounding box, scaled about the origin and turned by ``R`` (holds the mesh and its BOX shape)."""
     v = np.asarray(vertices, dtype=float)
-    a, b = v.min(axis=0), v.max(axis=0)
+    a, b = v.min(axis=0) * scale, v.max(axis=0) * scale
     corners = np.array([[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1]) for z in (a[2], b[2])]) @ R.T
     return corners.min(axis=0), corners.max(axis=0)

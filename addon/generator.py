@@ -145,7 +145,8 @@ def _compose(ctx: RunContext, index: int, attempt: int):
         spawn_rng = seeding.derive_rng(ctx.run_seed, "scene", index, "attempt", attempt, "spawn")
         physics = ctx.config.physics
         box_kinds = [kind for kind, shape in (("flips", physics.flips_collision_shape), ("crumpled", physics.crumpled_collision_shape)) if shape == "BOX"]
-        compose_spawn.pack_release_poses(plan.instances, plan.carrier, spawn_rng, physics.spawn_gap_m, box_kinds=box_kinds)
+        compose_spawn.pack_release_poses(plan.instances, plan.carrier, spawn_rng, physics.spawn_gap_m, box_kinds=box_kinds,
+                                         box_padding=physics.box_padding)
     bl_build.reset_scene(ctx.reset_mode, ctx.collection)
     objects = bl_build.build_bodies(plan, bl_build.target_collection(ctx.collection))
     return plan, objects

@@ -114,11 +114,14 @@ class PhysicsConfig:
                                 "contacts creep and sink); the annotation keeps the sampled mass")
     linear_damping: float = number(0.04, lo=0.0, hi=1.0, help="fraction of linear velocity lost per second (Blender's default 0.04)")
     angular_damping: float = number(0.1, lo=0.0, hi=1.0, help="fraction of angular velocity lost per second (Blender's default 0.1)")
-    flips_collision_shape: str = choice("CONVEX_HULL", ("BOX", "CONVEX_HULL", "MESH"), "what a flip collides as (BOX: its bounding box, which holds the S-shaped piece)")
+    flips_collision_shape: str = choice("BOX", ("BOX", "CONVEX_HULL", "MESH"), "what a flip collides as (BOX: its bounding box, which holds "
+                                        "the S-shaped piece; a third of the hull's cost)")
     crumpled_collision_shape: str = choice("CONVEX_HULL", ("CONVEX_HULL", "MESH"), "what crumpled paper collides as")
     spawn: str = choice("packed", ("packed", "above_rim"), "release poses: packed just above the growing pile inside the carrier "
                         "(falls millimetres) or the sampled ones above the rim ([objects] drop_height_m; slow to settle)")
     spawn_gap_m: tuple = interval((0.002, 0.008), lo=0.0, hi=0.2, help="packed spawn: free drop below each body")
+    box_padding: float = number(0.03, lo=0.0, hi=0.5, help="BOX bodies collide as their bounding box grown by this fraction (the mesh "
+                                "touches its own box: without it, resting meshes touch)")
     carrier_proxy_m: float = number(0.03, lo=0.0, hi=0.5, help="thickness of the box proxies the procedural carrier collides with (0: its mesh)")
 
 

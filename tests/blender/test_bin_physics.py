@@ -25,9 +25,9 @@ def _body(iid, kind, verts, faces, xyz, R=None, mass=0.05, category="object"):
     return InstanceSpec(iid, category, kind, None, 0, verts, faces, T, mass_kg=mass, friction=0.6, restitution=0.05)
 
 
-def _settle(instances, cfg=PhysicsConfig()):
+def _settle(instances, cfg=PhysicsConfig(), flips="CONVEX_HULL"):
     objects = {i.instance_id: bl_build.mesh_object(f"{i.instance_id:04d}", i.vertices, i.faces, i.T_world_obj) for i in instances}
-    return objects, bl_physics.settle(objects, instances, cfg, "CONVEX_HULL", _static_boxes(cfg), (), {"flips": "CONVEX_HULL"})
+    return objects, bl_physics.settle(objects, instances, cfg, "CONVEX_HULL", _static_boxes(cfg), (), {"flips": flips})
 
 
 def test_a_cube_rests_on_the_carrier_floor_and_the_simulation_leaves_nothing_behind():
@@ -48,7 +48,8 @@ def test_a_cube_rests_on_the_carrier_floor_and_the_simulation_leaves_nothing_beh
     np.testing.assert_allclose(bl_build.from_matrix(objects[2].matrix_world), cube.T_world_obj, atol=1e-6)
 
 
-def test_light_packaging_and_a_heavy_object_dropped_from_high_up_stay_inside_and_apart():
+@pytest.mark.parametrize("flips", ["BOX", "CONVEX_HULL"])
+def test_light_packaging_and_a_heavy_object_dropped_from_high_up_stay_inside_and_apart(flips):
     rng = np.random.default_rng(1)
     bodies = []
     for k in range(6):  # flips of about 1 g (5 g simulated) falling 40-60 cm: about 3 m/s at the floor
@@ -57,7 +58,7 @@ def test_light_packaging_and_a_heavy_object_dropped_from_high_up_stay_inside_and
         bodies.append(_body(2 + k, "flips", v, f, (x, 0.05 * (-1) ** k, SPEC.floor_z + 0.4 + 0.04 * k), None, 0.001, "packaging"))
     v, f = shapes.box((0.06, 0.04, 0.03))
     bodies.append(_body(10, "box", v, f, (0.0, 0.0, SPEC.floor_z + 0.7), None, 0.2))  # lands on the flips
-    objects, result = _settle(bodies)
+    objects, result = _settle(bodies, flips=flips)
     for b in bodies:
         w = b.world_vertices()
         assert carrier_geometry.inside_violation(SPEC, w) < 0.002, b.kind  # not through the floor or a wall
@@ -80,3 +81,24 @@ def test_packed_spawn_settles_the_default_bin_in_fewer_frames_than_drops_above_t
             total += generator._settle(plan, objects, cfg).frames
         frames_by_mode[mode] = total
     assert frames_by_mode["packed"] < frames_by_mode["above_rim"]
+
+
+def test_a_box_flip_rests_on_its_grown_box_and_gets_its_own_scale_back():
+    v, f = shapes.packing_flip(0.035, np.random.default_rng(2))
+    flip = _body(2, "flips", v, f, (0.0, 0.0, SPEC.floor_z + 0.03), None, 0.001, "packaging")
+    cfg = PhysicsConfig()
+    objects, result = _settle([flip], cfg, flips="BOX")
+    assert result.settled
+    np.testing.assert_allclose(objects[2].scale, (1.0, 1.0, 1.0), atol=1e-6)
+    np.testing.assert_allclose(flip.T_world_obj[:3, :3], np.eye(3), atol=2e-3)  # lands flat on its box
+    half_z = v[:, 2].max()
+    bottom = flip.world_vertices()[:, 2].min()
+    assert bottom == pytest.approx(SPEC.floor_z + cfg.box_padding * half_z, abs=0.0007)  # the grown box, not the mesh, touches
+
+
+def test_box_shape_refuses_a_mesh_whose_box_is_off_its_origin():
+    v, f = shapes.box((0.03, 0.02, 0.01))
+    off = _body(2, "flips", v + 0.01, f, (0.0, 0.0, SPEC.floor_z + 0.03), None, 0.01, "packaging")
+    with pytest.raises(ValueError, match="centred on its origin"):
+        _settle([off], flips="BOX")
+    assert bpy.context.scene.rigidbody_world is None  # refused before anything was made

@@ -51,14 +51,15 @@ def test_packed_pile_is_lower_than_the_bodies_stacked_in_one_column():
     assert top - SPEC.floor_z < 0.4 * column  # spread over the floor, not a tower
 
 
-def test_box_kinds_keep_their_turned_bounding_boxes_apart():
+def test_box_kinds_keep_their_turned_grown_bounding_boxes_apart():
     bodies = _bodies(np.random.default_rng(7))
-    compose_spawn.pack_release_poses(bodies, SPEC, np.random.default_rng(8), box_kinds=("flips",))
+    pad = 0.05
+    compose_spawn.pack_release_poses(bodies, SPEC, np.random.default_rng(8), box_kinds=("flips", "box"), box_padding=pad)
     boxes = []
     for b in bodies:
         v = b.vertices
         corners = np.array([[x, y, z] for x in (v[:, 0].min(), v[:, 0].max()) for y in (v[:, 1].min(), v[:, 1].max())
-                            for z in (v[:, 2].min(), v[:, 2].max())])
+                            for z in (v[:, 2].min(), v[:, 2].max())]) * (1 + pad)
         w = corners @ b.T_world_obj[:3, :3].T + b.T_world_obj[:3, 3]
         boxes.append((w.min(axis=0), w.max(axis=0)))
     for k, (lo, hi) in enumerate(boxes):
