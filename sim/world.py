@@ -62,9 +62,9 @@ def pose_error_transform(error) -> np.ndarray:
 def lift_rate(ph: PhysicsConfig, close_hz: float, t: float) -> float:
     """Physics rate (Hz) at ``t`` s into the lift: close_hz, halved every ``rate_transition_s``, down to ph.hz."""
     rate = close_hz
-    while rate / 2 >= ph.hz - 1e-9 and t >= ph.rate_transition_s:
-        rate, t = rate / 2, t - ph.rate_transition_s
-    return max(rate, ph.hz)
+    while rate > ph.hz and t >= ph.rate_transition_s:
+        rate, t = max(rate / 2, ph.hz), t - ph.rate_transition_s
+    return rate
 
 
 def hand_path(ph: PhysicsConfig, t: float) -> tuple[str, np.ndarray]:

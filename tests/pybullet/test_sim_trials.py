@@ -69,6 +69,7 @@ def test_lift_rate_steps_down_from_the_closing_rate():
     ph = PhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.05)
     assert [lift_rate(ph, 240.0, t) for t in (0.0, 0.049, 0.05, 0.099, 0.1, 1.0)] == [240, 240, 120, 120, 60, 60]
     assert lift_rate(PhysicsConfig(hz=240.0, close_hz=240.0), 240.0, 0.5) == 240.0
+    assert [lift_rate(PhysicsConfig(hz=80.0, rate_transition_s=0.05), 240.0, t) for t in (0.0, 0.05, 0.1, 1.0)] == [240, 120, 80, 80]
     assert lift_rate(PhysicsConfig(hz=60.0, rate_transition_s=0.0), 240.0, 0.0) == 60.0
 
 
