@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .gripper import GripperSpec, gripper_from_config
 
+DISTRIBUTIONS = ("log-uniform", "uniform")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
@@ -75,6 +76,8 @@ class TrialsConfig:
     density_kg_m3: tuple = (150.0, 2500.0)  # goods and packaging, foam to glass
     mass_kg: tuple = ()  # optional explicit mass interval, overrides the density range
     force_fraction: tuple = (0.03, 1.0)  # of the gripper's continuous force
+    mass_distribution: str = "log-uniform"  # or "uniform"
+    force_distribution: str = "log-uniform"  # or "uniform"
     lateral_friction: tuple = (0.15, 0.9)  # object-pad friction: smooth plastic to rubber on cardboard
     spinning_friction: tuple = (0.0, 0.002)  # torsional friction (m)
     pose_error_m: float = 0.002  # gripper position error, uniform in +-, per axis of the grasp frame
@@ -188,6 +191,9 @@ def _validate(cfg: SimConfig) -> None:
     o, s, c, t, p = cfg.objects, cfg.skeleton, cfg.candidates, cfg.trials, cfg.physics
     if o.unit not in UNITS:
         raise ConfigError(f"[objects] unit = {o.unit!r}: expected one of {', '.join(UNITS)}")
+    for name in ("mass_distribution", "force_distribution"):
+        if getattr(t, name) not in DISTRIBUTIONS:
+            raise ConfigError(f"[trials] {name} = {getattr(t, name)!r}: expected one of {', '.join(DISTRIBUTIONS)}")
     if o.decompose not in ("coacd", "vhacd", "hull"):
         raise ConfigError(f"[objects] decompose = {o.decompose!r}: expected coacd, vhacd or hull")
     positive = {

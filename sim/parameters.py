@@ -4,6 +4,11 @@ Mass comes from the object's volume and a density range (goods and packaging),
 force from near zero up to the gripper's continuous force, friction from the
 materials of goods and packaging; a small pose error of the gripper (grasping
 under uncertainty) is drawn per trial. Units: kg, N, m, rad.
+
+Mass and force are drawn log-uniformly by default: whether a grasp slips depends
+on their ratio (see :meth:`TrialParams.load_ratio`), so equal steps in log space
+spread the trials evenly over the range where the physics decides, instead of
+spending most of them at forces where every grasp holds.
 """
 
 from __future__ import annotations
@@ -26,11 +31,15 @@ class ParameterIntervals:
     spinning_friction: tuple
     pose_error_m: float
     pose_error_rad: float
+    mass_distribution: str = "log-uniform"
+    force_distribution: str = "log-uniform"
 
     def to_dict(self) -> dict:
         return {
             "mass_kg": list(self.mass_kg),
             "force_n": list(self.force_n),
+            "mass_distribution": self.mass_distribution,
+            "force_distribution": self.force_distribution,
             "lateral_friction": list(self.lateral_friction),
             "spinning_friction": list(self.spinning_friction),
             "pose_error_m": self.pose_error_m,
@@ -77,19 +86,29 @@ def derive_intervals(volume_m3: float, gripper: GripperSpec, cfg: TrialsConfig) 
         spinning_friction=tuple(cfg.spinning_friction),
         pose_error_m=cfg.pose_error_m,
         pose_error_rad=float(np.deg2rad(cfg.pose_error_deg)),
+        mass_distribution=cfg.mass_distribution,
+        force_distribution=cfg.force_distribution,
     )
 
 
+def draw(rng: np.random.Generator, interval: tuple, distribution: str) -> float:
+    """One value from ``interval`` (low, high): "uniform" or "log-uniform" (needs low > 0)."""
+    low, high = float(interval[0]), float(interval[1])
+    if distribution == "log-uniform" and low > 0:
+        return float(np.exp(rng.uniform(np.log(low), np.log(high))))
+    return float(rng.uniform(low, high))
+
+
 def sample_params(intervals: ParameterIntervals, rng: np.random.Generator, n: int) -> list[TrialParams]:
-    """``n`` independent draws: uniform in each interval, pose error uniform in +-."""
+    """``n`` independent draws: mass and force as their intervals say, the rest uniform, pose error uniform in +-."""
     out = []
     for _ in range(n):
         err_t = rng.uniform(-intervals.pose_error_m, intervals.pose_error_m, 3) if intervals.pose_error_m > 0 else np.zeros(3)
         err_r = rng.uniform(-intervals.pose_error_rad, intervals.pose_error_rad, 3) if intervals.pose_error_rad > 0 else np.zeros(3)
         out.append(
             TrialParams(
-                mass_kg=float(rng.uniform(*intervals.mass_kg)),
-                force_n=float(rng.uniform(*intervals.force_n)),
+                mass_kg=draw(rng, intervals.mass_kg, intervals.mass_distribution),
+                force_n=draw(rng, intervals.force_n, intervals.force_distribution),
                 lateral_friction=float(rng.uniform(*intervals.lateral_friction)),
                 spinning_friction=float(rng.uniform(*intervals.spinning_friction)),
                 pose_error=tuple(float(v) for v in np.concatenate([err_t, err_r])),
