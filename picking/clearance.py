@@ -47,9 +47,9 @@ class ClearanceConfig:
     margin_m: float = 0.004  # free space kept beside every part (sideways)
     clearance_m: float = 0.002  # free space kept under every part once at the grasp pose
     min_depth_m: float = -0.005  # shallowest pad centre below the seen surface still worth closing (-5 mm: 4 mm of pad below it)
-    # largest jaw rotation tried to clear the hand: 0 (the benchmark's default) executes every planner's own angle,
-    # since rotating until the fingers fit is itself a geometric grasp planner that would level all planners
-    max_rotation_rad: float = 0.0
+    # largest jaw rotation tried to clear the hand (0: only the planner's own angle); picking/planning.py tries every
+    # proposal as planned before any rotated one
+    max_rotation_rad: float = np.pi / 2
     rotation_step_rad: float = np.pi / 12
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 import time
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from ..common.seeding import derive_rng
 from .figures import RoundResult, markdown_table, summarise
 from .planners import HighestPointPlanner, RandomForegroundPlanner
 from .planning import CameraPlanner
-from .report import attempts_picture, write_results
+from .report import attempts_picture, outcome_table, write_results
 
 
 def intrinsics_from_dataset(dataset: Path) -> dict:
@@ -99,14 +100,17 @@ def bench(args) -> int:
             with tqdm(total=total, desc="picking rounds", unit="round") as bar:
                 for pname, planner in planners.items():
                     for mode in args.modes:
-                        rounds = []
+                        rounds, reasons = [], Counter()
                         for i in range(args.rounds):
                             log = run_round(world, planner, mode, i, args.seed, args.objects)
                             rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
+                            reasons.update(a.reason for a in log.attempts)
+                            reasons.update([f"round ended: {log.end_reason}"])
                             shown += [(f"{pname} {mode} r{i}", a) for a in log.attempts[:1]]
                             bar.set_postfix_str(f"{pname}/{mode}: {log.removed}/{log.placed} picked")
                             bar.update(1)
                         results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
+                        results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
         finally:
             world.close()
     meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
@@ -115,6 +119,7 @@ def bench(args) -> int:
     write_results(out, results, meta)
     attempts_picture(out / "attempts.png", shown, config.K)
     print(markdown_table(results))
+    print(outcome_table(results))
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
     return 0
 

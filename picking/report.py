@@ -24,11 +24,28 @@ def write_results(out: Path, results: dict, meta: dict) -> Path:
             "planner": planner, "mode": mode, "rounds": s["rounds"], "attempts": s["attempts"],
             "success_pct": _finite(s["success"].value), "success_ci": [_finite(s["success"].low), _finite(s["success"].high)],
             "cleared_pct": _finite(s["cleared"].value), "cleared_ci": [_finite(s["cleared"].low), _finite(s["cleared"].high)],
+            "outcomes": s.get("outcomes", {}),
         })
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})
     table = markdown_table(results)
-    write_text_atomic(out / "results.md", "# Closed-loop picking benchmark\n\n" + table + "\nIntervals: 95 % bootstrap over rounds.\n")
+    text = "# Closed-loop picking benchmark\n\n" + table + "\nIntervals: 95 % bootstrap over rounds.\n"
+    outcomes = outcome_table(results)
+    if outcomes:
+        text += "\n## What happened to the attempts, and why rounds ended\n\n" + outcomes
+    write_text_atomic(out / "results.md", text)
     return out / "results.md"
+
+
+def outcome_table(results: dict) -> str:
+    """Counts of attempt outcomes (sim/picking/world.py GraspOutcome.reason) and round endings per planner and mode."""
+    keys = sorted({k for s in results.values() for k in s.get("outcomes", {})}, key=lambda k: (k.startswith("round"), k != "picked", k))
+    if not keys:
+        return ""
+    lines = ["| planner | mode | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
+    for (planner, mode), s in sorted(results.items()):
+        counts = s.get("outcomes", {})
+        lines.append(f"| {planner} | {mode} | " + " | ".join(str(counts.get(k, 0)) for k in keys) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def attempts_picture(path: Path, attempts: list, K: np.ndarray, max_panels: int = 6) -> Path | None:

@@ -141,6 +141,10 @@ class PickingWorld:
         visual = c.createVisualShapeArray(shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], visualFramePositions=[p[1] for p in parts])
         self.carrier = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shapes, baseVisualShapeIndex=visual)
         c.changeDynamics(self.carrier, -1, lateralFriction=cfg.lateral_friction)
+        # the ground the carrier stands on: the camera sees it around the carrier, as in the rendered training scenes
+        ground = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05])
+        self.ground = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=ground, basePosition=[0, 0, -t - 0.05],
+                                        baseVisualShapeIndex=c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05]))
 
     def clear_objects(self):
         for body in list(self.objects):
@@ -394,7 +398,7 @@ class PickingWorld:
         moved = {b: float(np.linalg.norm(np.array(c.getBasePositionAndOrientation(b)[0][:2]) - p[:2])) for b, p in start_pos.items() if b not in held}
         outcome = GraspOutcome(
             success=bool(held), body=held[0] if held else None,
-            touched_on_approach=tuple(sorted(int(b) for b in touched)), hit_carrier=self.carrier in touched,
+            touched_on_approach=tuple(sorted(int(b) for b in touched)), hit_carrier=bool({self.carrier, self.ground} & touched),
             hand_error_m=reached, between_fingers=tuple(int(b) for b in between), opening_closed_m=opening_closed,
             pushed_m=max(moved.values(), default=0.0),
         )

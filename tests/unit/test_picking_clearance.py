@@ -11,6 +11,7 @@ F = 500.0
 K = np.array([[F, 0.0, 320.0], [0.0, F, 240.0], [0.0, 0.0, 1.0]])
 FLOOR = 1.0  # camera 1 m above the floor, looking straight down
 HAND = HandShape()
+AS_PLANNED = ClearanceConfig(max_rotation_rad=0.0)
 
 
 def scene(*boxes):
@@ -36,10 +37,10 @@ def test_a_box_across_its_short_side_fits_at_the_planned_depth():
 def test_fingers_landing_on_the_box_are_refused_and_a_rotation_finds_the_short_side():
     depth = scene((-0.05, 0.05, -0.02, 0.02, 0.04))
     top = FLOOR - 0.04
-    assert refine(depth, K, 320.0, 240.0, 0.0, top, top + 0.015, [0.08], HAND) is None  # along the 10 cm side
+    assert refine(depth, K, 320.0, 240.0, 0.0, top, top + 0.015, [0.08], HAND, AS_PLANNED) is None  # along the 10 cm side
     free = deepest_free(depth, K, 320.0, 240.0, 0.0, 0.08, HAND, top + 0.015)
     assert free == pytest.approx(top - HAND.pad_half_length_m - 0.002, abs=1e-6)  # fingertips stop above the box top
-    turned = refine(depth, K, 320.0, 240.0, 0.0, top, top + 0.015, [0.08], HAND, ClearanceConfig(max_rotation_rad=np.pi / 2))
+    turned = refine(depth, K, 320.0, 240.0, 0.0, top, top + 0.015, [0.08], HAND)
     # the smallest rotation (15 degree steps) whose 21 mm wide fingers pass the box: at 60 degrees they clear its corners
     assert turned is not None and abs(turned.rotation_rad) == pytest.approx(np.pi / 3)
     assert deepest_free(depth, K, 320.0, 240.0, np.pi / 4, 0.08, HAND, top + 0.015) < top  # 45 degrees: still on the box
@@ -58,14 +59,14 @@ def test_the_palm_over_a_carrier_wall_is_refused():
     # a 12 cm wall 8 cm from a 3 cm object along y: the 20 cm palm reaches over it when closing along y, not along x
     depth = scene((-0.015, 0.015, -0.015, 0.015, 0.03), (-0.3, 0.3, 0.08, 0.1, 0.12))
     top = FLOOR - 0.03
-    assert refine(depth, K, 320.0, 240.0, np.pi / 2, top, top + 0.015, [0.08], HAND) is None
-    assert refine(depth, K, 320.0, 240.0, 0.0, top, top + 0.015, [0.08], HAND) is not None
+    assert refine(depth, K, 320.0, 240.0, np.pi / 2, top, top + 0.015, [0.08], HAND, AS_PLANNED) is None
+    assert refine(depth, K, 320.0, 240.0, 0.0, top, top + 0.015, [0.08], HAND, AS_PLANNED) is not None
 
 
 def test_rotations_smallest_first_without_repeating_the_jaw():
     r = rotations(ClearanceConfig(max_rotation_rad=np.pi / 2, rotation_step_rad=np.pi / 4))
     assert r == pytest.approx([0.0, np.pi / 4, -np.pi / 4, np.pi / 2])
-    assert rotations(ClearanceConfig()) == [0.0]
+    assert rotations(ClearanceConfig(max_rotation_rad=0.0)) == [0.0]
 
 
 def test_camera_planner_executes_the_first_proposal_that_fits():
@@ -74,9 +75,13 @@ def test_camera_planner_executes_the_first_proposal_that_fits():
     bad = PixelGrasp(320.0, 240.0, 0.0, 40.0)  # jaw along the long side: the fingers land on the box
     good = PixelGrasp(320.0, 240.0, np.pi / 2, 40.0)
     plain = CameraPlanner(lambda *a: [bad, good], 0.015)
-    checked = CameraPlanner(lambda *a: [bad, good], 0.015, hand=HAND)
+    checked = CameraPlanner(lambda *a: [bad, good], 0.015, hand=HAND, clearance=AS_PLANNED)
     assert len(plain(depth, K, None)) == 2
     (T, width), = checked(depth, K, None)
     np.testing.assert_allclose(np.abs(T[:3, 1]), [0.0, 1.0, 0.0], atol=1e-12)  # the good one, closing along v
     assert T[2, 3] == pytest.approx(top + 0.015)
     assert width == pytest.approx(40.0 * top / F)
+    # with jaw rotations allowed (the default) the bad one follows, turned until its fingers pass the box
+    first, turned = CameraPlanner(lambda *a: [bad, good], 0.015, hand=HAND)(depth, K, None)
+    np.testing.assert_allclose(first[0], T)
+    assert abs(turned[0][1, 1]) > 0.8  # closing mostly along v now
