@@ -60,6 +60,14 @@ def _check_box_centred(inst) -> None:
                          "its origin (Blender centres the box there); use CONVEX_HULL for it")
 
 
+def _orthonormal(T: np.ndarray) -> np.ndarray:
+    """``T`` with its rotation re-orthonormalised (matrices from Blender are float32) and no scale."""
+    u, _, vt = np.linalg.svd(T[:3, :3])
+    out = np.array(T, dtype=float, copy=True)
+    out[:3, :3] = u @ vt
+    return out
+
+
 def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
     """Angle of the relative rotation Ra^T Rb for stacks (N, 3, 3)."""
     trace = np.einsum("nji,nji->n", Ra, Rb)
@@ -154,11 +162,10 @@ def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CON
         bpy.data.objects.remove(obj, do_unlink=True)
         bpy.data.meshes.remove(mesh)
     for inst, T in zip(dynamic, final):
-        R = T[:3, :3]
-        u, _, vt = np.linalg.svd(R)  # re-orthonormalise (float32 matrices)
-        T = T.copy()
-        T[:3, :3] = u @ vt
-        inst.T_world_obj = T
-        objects[inst.instance_id].matrix_world = to_matrix(T)
+        obj = objects[inst.instance_id]
+        obj.rotation_mode = "QUATERNION"  # Euler angles lose ~1e-3 rad in float32 near 90 deg pitch (a cube lying on its side)
+        obj.matrix_world = to_matrix(_orthonormal(T))
     bpy.context.view_layer.update()
+    for inst in dynamic:  # the pose Blender renders, to float32 precision, is the annotated one
+        inst.T_world_obj = _orthonormal(np.array(objects[inst.instance_id].matrix_world, dtype=float))
     return SettleResult(frames=frame, settled=settled, max_speed_m_s=0.0 if not dynamic else speed_max)

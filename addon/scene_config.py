@@ -99,14 +99,15 @@ class ObjectsConfig:
 class PhysicsConfig:
     """Blender rigid-body settling: stop on low velocity or at the frame cap."""
 
-    fps: int = integer(24, lo=1, hi=1000)
-    substeps: int = integer(10, lo=1, hi=100, help="substeps per frame (5 lets small objects tunnel through 1 cm walls)")
+    fps: int = integer(12, lo=1, hi=1000, help="frames per second of the settling run (the velocity check runs once a frame)")
+    substeps: int = integer(20, lo=1, hi=100, help="substeps per frame: 240 Hz at 12 fps (120 Hz lets small objects tunnel through 1 cm walls "
+                            "and light pieces jitter)")
     solver_iterations: int = integer(10, lo=1, hi=200)
-    frame_cap: int = integer(160, lo=2, hi=5000)
-    min_frames: int = integer(12, lo=1, hi=5000, help="frames before the velocity check starts")
+    frame_cap: int = integer(80, lo=2, hi=5000, help="frames at most (80 at 12 fps: 6.7 s)")
+    min_frames: int = integer(6, lo=1, hi=5000, help="frames before the velocity check starts")
     settle_speed_m_s: float = number(0.01, lo=0.0)
     settle_angular_rad_s: float = number(0.2, lo=0.0)
-    settle_frames: int = integer(4, lo=1, hi=1000, help="consecutive slow frames that count as settled")
+    settle_frames: int = integer(2, lo=1, hi=1000, help="consecutive slow frames that count as settled (2 at 12 fps: 1/6 s)")
     collision_margin_m: float = number(0.0005, lo=0.0, hi=0.05)
     sleep_speed_m_s: float = number(0.03, lo=0.0, help="Bullet puts a body to sleep below this speed (after its own delay)")
     sleep_angular_rad_s: float = number(0.2, lo=0.0)

@@ -102,3 +102,15 @@ def test_box_shape_refuses_a_mesh_whose_box_is_off_its_origin():
     with pytest.raises(ValueError, match="centred on its origin"):
         _settle([off], flips="BOX")
     assert bpy.context.scene.rigidbody_world is None  # refused before anything was made
+
+
+def test_the_annotated_pose_is_the_rendered_pose_for_a_cube_lying_at_90_degrees_pitch():
+    v, f = shapes.box((CUBE, 0.6 * CUBE, 0.8 * CUBE))
+    c, s = np.cos(np.pi / 2 - 1e-4), np.sin(np.pi / 2 - 1e-4)  # Euler XYZ's gimbal lock: pitch 90 deg
+    R = np.array([[np.cos(0.7), -np.sin(0.7), 0], [np.sin(0.7), np.cos(0.7), 0], [0, 0, 1]]) @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    cube = _body(2, "cube", v, f, (0.0, 0.0, SPEC.floor_z + 0.03), R)
+    objects, result = _settle([cube])
+    assert result.settled and abs(cube.T_world_obj[2, 0]) > 0.999  # still standing on its x face
+    M = np.array(objects[2].matrix_world, dtype=float)
+    np.testing.assert_allclose(M, cube.T_world_obj, atol=1e-6)
+    np.testing.assert_allclose(cube.T_world_obj[:3, :3] @ cube.T_world_obj[:3, :3].T, np.eye(3), atol=1e-12)
