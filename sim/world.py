@@ -185,12 +185,19 @@ class GraspWorld:
         T_wg = T_wh @ self.T_hand_grasp
         return invert(T_wg)[:3, :3] @ np.asarray(p_obj) + invert(T_wg)[:3, 3]
 
+    def _forget_contacts(self):
+        """Drop the contact caches of the last trial (one step with the object far away), so a
+        trial's outcome does not depend on the trials before it."""
+        pybullet.resetBasePositionAndOrientation(self.obj, [0, 0, -5], [0, 0, 0, 1], physicsClientId=self._cid)
+        pybullet.stepSimulation(physicsClientId=self._cid)
+
     # -- the trial ---------------------------------------------------------
     def run_trial(self, T_obj_grasp: np.ndarray, open_width_m: float, width_m: float, params: TrialParams) -> TrialOutcome:
         """One trial of the grasp ``T_obj_grasp`` (object frame) with the draws in ``params``."""
         if self.body is None:
             raise RuntimeError("load_object() first")
         c, ph, body = self.client, self.physics, self.body
+        self._forget_contacts()
         T_world_obj = T_WORLD_GRASP0 @ invert(T_obj_grasp)
         pos, orn = _pose(T_world_obj @ body.T_obj_com)
         c.resetBasePositionAndOrientation(self.obj, pos, orn)

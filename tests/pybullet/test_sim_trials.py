@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from bingrasp.sim.config import build_config
 from bingrasp.sim.parameters import TrialParams
 
 pytestmark = pytest.mark.pybullet
@@ -84,3 +85,35 @@ def test_hand_path_lifts_shakes_and_holds():
     phase, quarter = hand_path(ph, ph.lift_s + 0.25 / ph.shake_hz)
     assert phase == "shake" and quarter[0] == pytest.approx(ph.shake_amplitude_m)
     assert hand_path(ph, 10.0) == ("hold", pytest.approx([0, 0, ph.lift_m]))
+
+
+def test_a_trial_does_not_depend_on_the_trials_before_it(tmp_path):
+    # pybullet_data's random_urdfs/000 (five convex parts): contact caches of such bodies used to
+    # carry over from one trial to the next and change its outcome now and then
+    from bingrasp.sim.candidates import generate_candidates
+    from bingrasp.sim.decompose import convex_parts
+    from bingrasp.sim.gripper import write_urdf
+    from bingrasp.sim.parameters import derive_intervals, sample_params
+    from bingrasp.sim.pipeline import ObjectJob, load_job_mesh, mass_properties
+    from bingrasp.sim.world import GraspWorld, ObjectBody
+
+    cfg = build_config("full")
+    obj = load_job_mesh(ObjectJob("random_000", "builtin:random_000"), cfg)
+    parts = convex_parts(obj.mesh, cfg.objects, tmp_path / "cache")
+    assert len(parts) > 1
+    T_com, inertia, radius = mass_properties(obj)
+    world = GraspWorld(cfg.gripper, cfg.physics, write_urdf(cfg.gripper, tmp_path))
+    world.load_object(ObjectBody("random_000", tuple(str(p) for p in parts), T_com, inertia, radius))
+    cands, _ = generate_candidates(obj.mesh, T_com[None, :3, 3], cfg.gripper, cfg.candidates, np.random.default_rng(0))
+    draws = sample_params(derive_intervals(obj.volume_m3(), cfg.gripper, cfg.trials), np.random.default_rng(0), 40)
+    trials = [((c.T_obj_grasp, c.open_width_m, c.width_m), p) for c, p in zip(cands * 40, draws)]
+
+    def final_pose(*runs):
+        for (T, open_w, w), p in runs:
+            world.run_trial(T, open_w, w, p)
+        return np.concatenate([np.ravel(v) for v in world.client.getBasePositionAndOrientation(world.obj)])
+
+    for i in range(0, 40, 2):
+        a, b = trials[i], trials[i + 1]
+        assert np.array_equal(final_pose(a), final_pose(b, a)), i  # bit for bit
+    world.close()
