@@ -51,7 +51,9 @@ def build_stages(out: Path, args) -> list[Stage]:
         Stage("evaluate", [py, "-m", "bingrasp.model", "evaluate", str(model), str(dataset)], needs=("train",)),
         Stage(
             "picking",
-            [py, "-m", "bingrasp.picking", "bench", "--checkpoint", str(model), "--dataset", str(dataset), "--rounds", str(args.picking_rounds), "--objects", "4", "--seed", str(args.seed), "--out", str(picking)],
+            [py, "-m", "bingrasp.picking", "bench", "--checkpoint", str(model), "--dataset", str(dataset), "--rounds", str(args.picking_rounds), "--objects", "5",
+             # the two baselines, and beside them the same baselines with the hand clearance check the GG-CNN planner uses
+             "--planners", "ggcnn+clearance", "random", "highest", "random+clearance", "highest+clearance", "--seed", str(args.seed), "--out", str(picking)],
             needs=("train",),
         ),
     ]
@@ -126,11 +128,11 @@ def figures(out: Path) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bingrasp", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    parser.add_argument("--scenes", type=int, default=24, help="scenes to render (default: 24)")
+    parser.add_argument("--scenes", type=int, default=48, help="scenes to render (default: 48)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
-    # 10 rounds (~1 min on 2 cores): with 3 rounds of 4 objects a single pick moves a figure by 8 points and the 95 % intervals span 0-50 %
-    parser.add_argument("--picking-rounds", type=int, default=10, help="rounds per mode and planner of the picking benchmark (default: 10)")
+    # 20 rounds of 5 objects (~3-4 min on 2 cores for five planners): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points
+    parser.add_argument("--picking-rounds", type=int, default=20, help="rounds per mode and planner of the picking benchmark (default: 20)")
     args = parser.parse_args(argv)
     out = args.out.expanduser().resolve()
     out.mkdir(parents=True, exist_ok=True)

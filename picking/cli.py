@@ -4,7 +4,11 @@ Every planner faces the same scenes (fixed by ``--seed``): for each mode ("pile"
 "packed") and round, the carrier is filled with held-out objects (pybullet_data's
 random_urdfs ending in 0 and primitives of new sizes) and emptied by the planner.
 Depth comes from PyBullet's renderer with the intrinsics of the training dataset
-(``--dataset``) or ``--intrinsics fx,fy,cx,cy,width,height``.
+(``--dataset``) or ``--intrinsics fx,fy,cx,cy,width,height``. Every planner's grasp is
+executed by the same hand (force-guarded descent, close, lift); a planner named with
+``+clearance`` first checks its proposals against the depth image for room for the hand.
+results.md also counts what happened to the attempts (picked, hand hit the carrier,
+landed on an object, closed on nothing, slipped on lift, ...) and why rounds ended.
 """
 
 from __future__ import annotations
@@ -139,7 +143,7 @@ def main(argv=None) -> int:
     b.add_argument("--intrinsics", help="fx,fy,cx,cy,width,height (pixels) instead of --dataset")
     b.add_argument("--depth-noise", type=float, default=0.0, help="std of depth noise in metres (0: ideal sensor)")
     b.add_argument("--dropout", type=float, default=0.0, help="share of depth pixels lost (0..1)")
-    b.add_argument("--grasp-depth", type=float, default=0.015, help="grasp centre below the seen surface (m)")
+    b.add_argument("--grasp-depth", type=float, default=0.025, help="grasp centre below the seen surface (m); +clearance planners go only as deep as the fingers fit (default: %(default)s)")
     b.add_argument("--out", default="outputs/picking")
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.objects < 1:

@@ -1,6 +1,7 @@
 """A PyBullet carrier filled with objects, a depth camera above it, and the Panda hand.
 
-World frame: z up, the carrier floor's top face at z = 0, its centre at the origin.
+World frame: z up, the carrier floor's top face at z = 0, its centre at the origin; the
+carrier (a Euro container by default) stands on a ground plane.
 The camera looks straight down from ``camera_height_m`` with image +u along world +x
 (OpenCV camera frame: x right, y down, z forward). The hand is the same generated
 URDF as the grasp trials (sim/gripper.py), floating and moved by a constraint.

@@ -1,0 +1,23 @@
+"""``python -m bingrasp.picking bench`` end to end with the baselines on a small camera."""
+
+import json
+
+from bingrasp.picking.cli import main
+
+
+def test_bench_writes_figures_and_outcomes(tmp_path):
+    out = tmp_path / "picking"
+    rc = main(["bench", "--planners", "highest", "highest+clearance", "--modes", "packed", "--rounds", "2", "--objects", "3",
+               "--intrinsics", "228.5,228.5,160,120,320,240", "--out", str(out)])
+    assert rc == 0
+    doc = json.loads((out / "results.json").read_text())
+    rows = {(r["planner"], r["mode"]): r for r in doc["results"]}
+    assert set(rows) == {("highest", "packed"), ("highest+clearance", "packed")}
+    for row in rows.values():
+        outcomes = row["outcomes"]
+        attempts = sum(v for k, v in outcomes.items() if not k.startswith("round ended"))
+        assert attempts == row["attempts"]
+        assert sum(v for k, v in outcomes.items() if k.startswith("round ended")) == 2  # one ending per round
+        assert row["attempts"] > 0 and outcomes.get("picked", 0) == round(row["success_pct"] * row["attempts"] / 100)
+    text = (out / "results.md").read_text()
+    assert "What happened to the attempts" in text and "highest+clearance" in text
