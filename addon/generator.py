@@ -117,9 +117,17 @@ def prepare_context(config: SceneConfig, library_root, run_seed: int, reset_mode
                       carrier_mesh=carrier_mesh, reset_mode=reset_mode, collection=collection)
 
 
-def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scene_count: int = 0, reset_mode: str = "factory",
+def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scene_count: int = 0, reset_mode: str = "factory_once",
                 warn=print, collection: str | None = None) -> RunContext:
-    """Open the grasp library and the dataset folder (writes dataset.json and config.toml)."""
+    """Open the grasp library and the dataset folder (writes dataset.json and config.toml).
+
+    ``reset_mode``: one of bl_build.RESET_MODES for every scene, or ``factory_once`` (the
+    farm's default): empty factory settings now, then "purge" between scenes (~4 ms instead
+    of ~45 ms a scene; resident memory stays flat over 200 scenes either way).
+    """
+    if reset_mode == "factory_once":
+        bl_build.reset_scene("factory")
+        reset_mode = "purge"
     ctx = prepare_context(config, library_root, run_seed, reset_mode, collection, warn)
     store = DatasetStore(out_root)
     try:

@@ -44,7 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", choices=sorted(RENDER_PRESETS), help="render preset (quick, final, eevee, preview, labels)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
     p.add_argument("--force", action="store_true", help="redo scenes that are already complete")
-    p.add_argument("--reset", choices=("factory", "purge"), default="factory", help="how Blender is cleared between scenes")
+    p.add_argument("--reset", choices=("factory_once", "factory", "purge"), default="factory_once",
+                   help="how Blender is cleared: factory_once (default: empty factory settings at the start, then only what bingrasp "
+                        "made is removed between scenes, ~4 ms), factory (before every scene, ~45 ms) or purge (never a factory reset: "
+                        "keeps what the opened .blend holds)")
     p.add_argument("--no-progress", action="store_true", help="plain log lines instead of a progress bar")
     return p
 
