@@ -75,7 +75,7 @@ class ObjectsConfig:
     count_per_object: tuple = int_interval((0, 3), lo=0, hi=200, help="instances of each object")
     counts: dict = table_of_int_intervals("per-object overrides: object_id = [low, high]")
     total_count: tuple = int_interval((1, 12), lo=1, hi=500, help="instances in the scene in all")
-    drop_height_m: tuple = interval((0.03, 0.25), lo=0.0, hi=2.0, help="release height above the rim")
+    drop_height_m: tuple = interval((0.03, 0.25), lo=0.0, hi=2.0, help="release height above the rim ([physics] spawn = 'above_rim' only)")
     orientation: str = choice("random", ("random", "upright"))
     density_kg_m3: tuple = interval((300.0, 1200.0), lo=1.0, hi=30000.0)
     friction: tuple = interval((0.4, 0.8), lo=0.0, hi=2.0)
