@@ -1,7 +1,9 @@
 """Grasp candidates: approach directions around each centre, kept only where the jaw can close.
 
 From each grasp centre the hand approaches from directions on a sphere (azimuth,
-elevation; poles counted once) with jaw rolls about the approach axis. For each
+elevation; poles counted once) and from straight above in each of the object's
+likely resting poses (what a bin offers a top-down gripper), with jaw rolls about
+the approach axis. For each
 pose the jaw is checked by ray casting (trimesh, embree when installed), in the
 grasp frame (origin between the pads, +z approach, +y closing axis):
 
@@ -50,6 +52,21 @@ class Candidate:
     antipodal_angle_rad: float  # largest angle between a contact normal and the closing axis
 
 
+def rolled_frames(z: np.ndarray, n_roll: int) -> list[tuple[float, np.ndarray]]:
+    """(roll, R_obj_grasp) for ``n_roll`` jaw rolls in [0, pi) about the approach ``z``; R's columns are x, y, z."""
+    z = np.asarray(z, dtype=float) / np.linalg.norm(z)
+    up = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    x0 = np.cross(up, z)
+    x0 /= np.linalg.norm(x0)
+    y0 = np.cross(z, x0)
+    out = []
+    for ri in range(n_roll):
+        roll = np.pi * ri / n_roll
+        x = np.cos(roll) * x0 + np.sin(roll) * y0
+        out.append((float(roll), np.column_stack([x, np.cross(z, x), z])))
+    return out
+
+
 def approach_frames(n_azimuth: int, n_elevation: int, n_roll: int):
     """(az, el, roll, indices, R_obj_grasp) for every direction; R's columns are x, y (closing), z (approach)."""
     out = []
@@ -59,16 +76,43 @@ def approach_frames(n_azimuth: int, n_elevation: int, n_roll: int):
         for ai in range(1 if pole else n_azimuth):
             az = 2 * np.pi * ai / n_azimuth
             hand_dir = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
-            z = -hand_dir  # approach: from the hand towards the centre
-            up = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
-            x0 = np.cross(up, z)
-            x0 /= np.linalg.norm(x0)
-            y0 = np.cross(z, x0)
-            for ri in range(n_roll):
-                roll = np.pi * ri / n_roll
-                x = np.cos(roll) * x0 + np.sin(roll) * y0
-                y = np.cross(z, x)
-                out.append((float(az), float(el), float(roll), (ai, ei, ri), np.column_stack([x, y, z])))
+            for ri, (roll, R) in enumerate(rolled_frames(-hand_dir, n_roll)):  # approach: hand towards centre
+                out.append((float(az), float(el), roll, (ai, ei, ri), R))
+    return out
+
+
+def stable_up_directions(mesh: trimesh.Trimesh, cumulative: float, max_poses: int) -> list[tuple[float, np.ndarray]]:
+    """(probability, up) of the most likely resting poses on a plane, object frame.
+
+    ``up`` is the object-frame direction that points up while the object rests in that
+    pose (trimesh's quasi-static estimate on the convex hull); poses are taken by
+    probability until ``cumulative`` is reached or ``max_poses`` are listed.
+    """
+    if max_poses <= 0:
+        return []
+    transforms, probs = trimesh.poses.compute_stable_poses(mesh if mesh.is_watertight else mesh.convex_hull)
+    out, total = [], 0.0
+    for T, p in zip(transforms, probs):
+        out.append((float(p), T[:3, :3].T @ np.array([0.0, 0.0, 1.0])))
+        total += float(p)
+        if total >= cumulative or len(out) >= max_poses:
+            break
+    return out
+
+
+def stable_pose_frames(mesh: trimesh.Trimesh, cfg: CandidatesConfig):
+    """(az, el, roll, indices, R_obj_grasp) of top-down approaches in the likely resting poses.
+
+    A bin holds objects in their resting poses and picks them from above, so these
+    approaches are the ones a top-down planner can use; the sphere of directions
+    rarely lands close enough to them. Indices are (pose, 0, roll).
+    """
+    out = []
+    for si, (_, up) in enumerate(stable_up_directions(mesh, cfg.stable_cumulative, cfg.stable_poses)):
+        hand_dir = up / np.linalg.norm(up)
+        az, el = float(np.arctan2(hand_dir[1], hand_dir[0])), float(np.arcsin(np.clip(hand_dir[2], -1, 1)))
+        for ri, (roll, R) in enumerate(rolled_frames(-hand_dir, cfg.stable_rolls)):
+            out.append((az, el, roll, (si, 0, ri), R))
     return out
 
 
@@ -225,16 +269,24 @@ def evaluate_poses(mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpe
 
 def generate_candidates(mesh: trimesh.Trimesh, centres: np.ndarray, gripper: GripperSpec, cfg: CandidatesConfig,
                         rng: np.random.Generator) -> tuple[list[Candidate], dict]:
-    """Feasible candidates of all centres (subsampled to ``max_candidates`` with ``rng``) and rejection counts."""
-    frames = approach_frames(cfg.n_azimuth, cfg.n_elevation, cfg.n_roll)
+    """Feasible candidates of all centres and rejection counts.
+
+    Two groups: the sphere of approach directions (ids ``cCC-eEE-aAA-rRR``, at most
+    ``max_candidates``) and top-down approaches in the likely resting poses (ids
+    ``cCC-sSS-rRR``, at most ``max_stable_candidates``); each group is subsampled
+    with ``rng`` above its cap.
+    """
+    groups = (("sphere", approach_frames(cfg.n_azimuth, cfg.n_elevation, cfg.n_roll), cfg.max_candidates),
+              ("stable", stable_pose_frames(mesh, cfg), cfg.max_stable_candidates))
     keys, poses = [], []
-    for ci, c in enumerate(np.asarray(centres, dtype=float)):
-        for az, el, roll, (ai, ei, ri), Rm in frames:
-            keys.append((ci, az, el, roll, ai, ei, ri))
-            T = np.eye(4)
-            T[:3, :3] = Rm
-            T[:3, 3] = c
-            poses.append(T)
+    for group, frames, _ in groups:
+        for ci, c in enumerate(np.asarray(centres, dtype=float)):
+            for az, el, roll, indices, Rm in frames:
+                keys.append((group, ci, az, el, roll, indices))
+                T = np.eye(4)
+                T[:3, :3] = Rm
+                T[:3, 3] = c
+                poses.append(T)
     poses = np.array(poses).reshape(-1, 4, 4)
     pending = np.arange(len(poses))
     vertices = probe_vertices(mesh, gripper)
@@ -259,18 +311,25 @@ def generate_candidates(mesh: trimesh.Trimesh, centres: np.ndarray, gripper: Gri
     for idx, reason in last_reason.items():
         if idx not in chosen:
             rejected[reason] = rejected.get(reason, 0) + 1
-    order = sorted(chosen)
-    if len(order) > cfg.max_candidates:
-        order = sorted(rng.choice(order, size=cfg.max_candidates, replace=False).tolist())
+    order = []
+    kept_by_group = {}
+    for group, _, cap in groups:
+        members = sorted(i for i in chosen if keys[i][0] == group)
+        if len(members) > cap:
+            members = sorted(rng.choice(members, size=cap, replace=False).tolist())
+        kept_by_group[group] = len(members)
+        order += members
     out = []
     for idx in order:
         depth, res = chosen[idx]
-        ci, az, el, roll, ai, ei, ri = keys[idx]
+        group, ci, az, el, roll, (i0, i1, ri) = keys[idx]
+        grasp_id = f"c{ci:02d}-e{i1:02d}-a{i0:02d}-r{ri:02d}" if group == "sphere" else f"c{ci:02d}-s{i0:02d}-r{ri:02d}"
         out.append(Candidate(
-            grasp_id=f"c{ci:02d}-e{ei:02d}-a{ai:02d}-r{ri:02d}", centre_index=ci, azimuth_rad=az, elevation_rad=el,
+            grasp_id=grasp_id, centre_index=ci, azimuth_rad=az, elevation_rad=el,
             roll_rad=roll, depth_offset_m=depth, T_obj_grasp=res["T_obj_grasp"], width_m=res["width_m"],
             open_width_m=res["open_width_m"], contact_points=res["contact_points"], contact_normals=res["contact_normals"],
             antipodal_angle_rad=res["antipodal_angle_rad"],
         ))
-    stats = {"poses_tried": int(len(poses)), "feasible": len(chosen), "kept": len(out), "rejected": rejected}
+    stats = {"poses_tried": int(len(poses)), "feasible": len(chosen), "kept": len(out), "kept_stable_pose": kept_by_group["stable"],
+             "rejected": rejected}
     return out, stats

@@ -63,6 +63,10 @@ class CandidatesConfig:
     clearance_m: float = 0.005  # pre-grasp opening per side beyond the object
     min_width_m: float = 0.003
     max_candidates: int = 400  # per object, a seeded subsample above this
+    stable_poses: int = 8  # top-down approaches in up to this many likely resting poses (0: none)
+    stable_cumulative: float = 0.9  # ... or fewer, once their probabilities add up to this
+    stable_rolls: int = 6  # jaw rolls in [0, 180) degrees of those approaches
+    max_stable_candidates: int = 96  # per object, a seeded subsample above this
     pad_rays: int = 5  # rays per pad side (pad_rays x pad_rays per finger)
 
 
@@ -115,7 +119,8 @@ PRESETS = {
     # built-in objects only; about 3 minutes on 2 cores
     "quick": {
         "objects_list": ["cube", "pyramid", "ring", "cylinder", "box", "sphere"],
-        "candidates": {"n_azimuth": 8, "n_elevation": 5, "n_roll": 2, "max_candidates": 60, "depth_offsets_m": (0.0, 0.01)},
+        "candidates": {"n_azimuth": 8, "n_elevation": 5, "n_roll": 2, "max_candidates": 60, "depth_offsets_m": (0.0, 0.01),
+                       "stable_rolls": 4, "max_stable_candidates": 24},
         "trials": {"min_trials": 10, "max_trials": 20},
         "skeleton": {"target_vertices": 800, "max_clusters": 6},
     },
@@ -201,6 +206,7 @@ def _validate(cfg: SimConfig) -> None:
         "[skeleton] num_points": s.num_points, "[skeleton] max_clusters": s.max_clusters,
         "[candidates] n_azimuth": c.n_azimuth, "[candidates] n_elevation": c.n_elevation, "[candidates] n_roll": c.n_roll,
         "[candidates] max_candidates": c.max_candidates, "[candidates] pad_rays": c.pad_rays,
+        "[candidates] stable_rolls": c.stable_rolls,
         "[trials] min_trials": t.min_trials, "[trials] batch": t.batch,
         "[physics] hz": p.hz, "[physics] solver_iterations": p.solver_iterations, "[physics] check_every": p.check_every,
         "[objects] max_parts": o.max_parts,
@@ -223,6 +229,10 @@ def _validate(cfg: SimConfig) -> None:
         raise ConfigError(f"[trials] force_fraction = {list(t.force_fraction)}: above the gripper's peak force")
     if p.hz < 30:
         raise ConfigError(f"[physics] hz = {p.hz}: below 30 Hz PyBullet grasps are not reliable; use 60 or more")
+    if c.stable_poses < 0 or c.max_stable_candidates < 0:
+        raise ConfigError("[candidates] stable_poses and max_stable_candidates must be 0 (none) or more")
+    if not 0 < c.stable_cumulative <= 1:
+        raise ConfigError(f"[candidates] stable_cumulative = {c.stable_cumulative}: must be in (0, 1]")
     if not c.depth_offsets_m:
         raise ConfigError("[candidates] depth_offsets_m must list at least one offset (0.0)")
 

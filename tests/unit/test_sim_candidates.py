@@ -85,9 +85,35 @@ def test_directions_and_stable_ids():
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
         assert np.linalg.det(R) == pytest.approx(1.0)
     cube = trimesh.creation.box([0.05, 0.05, 0.05])
-    cfg = CandidatesConfig(n_azimuth=6, n_elevation=3, n_roll=2, max_candidates=10)
+    cfg = CandidatesConfig(n_azimuth=6, n_elevation=3, n_roll=2, max_candidates=10, stable_poses=0)
     a, stats = generate_candidates(cube, np.zeros((1, 3)), PANDA, cfg, np.random.default_rng(3))
     b, _ = generate_candidates(cube, np.zeros((1, 3)), PANDA, cfg, np.random.default_rng(3))
     assert [c.grasp_id for c in a] == [c.grasp_id for c in b] and len(a) == 10
     assert stats["feasible"] >= 10 and stats["kept"] == 10
     assert all(0 < c.width_m <= PANDA.stroke_m for c in a)
+
+
+def test_top_down_approaches_in_each_resting_pose():
+    from bingrasp.sim.candidates import stable_pose_frames, stable_up_directions
+
+    cube = trimesh.creation.box([0.05, 0.05, 0.05])
+    ups = stable_up_directions(cube, 0.9, 8)
+    assert len(ups) == 6  # six equally likely faces: all needed to reach 90 %
+    assert sum(p for p, _ in ups) == pytest.approx(1.0, abs=0.01)
+    axes = {tuple(np.round(u).astype(int)) for _, u in ups}
+    assert axes == {(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)}
+    cfg = CandidatesConfig(stable_rolls=3)
+    frames = stable_pose_frames(cube, cfg)
+    assert len(frames) == 6 * 3
+    for _, _, _, _, R in frames:
+        assert any(np.allclose(R[:, 2], -u, atol=1e-6) for _, u in ups)  # approach straight down onto the top
+    # a cone rests on its base far more often than on any one line of its side: its first
+    # approach comes from above the tip, along the axis
+    cone = trimesh.creation.cone(radius=0.03, height=0.05)
+    (p0, up0), *_ = stable_up_directions(cone, 0.9, 8)
+    assert p0 > 0.2 and np.allclose(up0, [0, 0, 1], atol=1e-6)
+    grasps, stats = generate_candidates(cube, np.zeros((1, 3)), PANDA, CandidatesConfig(n_azimuth=4, n_elevation=3, n_roll=1,
+                                        stable_rolls=2, max_stable_candidates=5), np.random.default_rng(0))
+    stable = [g for g in grasps if "-s" in g.grasp_id]
+    assert len(stable) == stats["kept_stable_pose"] == 5
+    assert all(g.grasp_id.startswith("c00-s") and 0.049 < g.width_m < 0.051 for g in stable)
