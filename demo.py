@@ -128,7 +128,7 @@ def figures(out: Path) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bingrasp", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    parser.add_argument("--scenes", type=int, default=48, help="scenes to render (default: 48)")
+    parser.add_argument("--scenes", type=int, default=24, help="scenes to render (default: 24)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
     # 20 rounds of 5 objects (~3-4 min on 2 cores for five planners): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points
