@@ -28,7 +28,7 @@ from ..common import frames, seeding
 from ..common.dataset_layout import scene_id as make_scene_id
 from ..common.library import GraspLibrary
 from . import annotation as ann
-from . import bl_build, bl_physics, bl_raycast, bl_render, carrier_geometry, compose_spawn, reachability, scene_rules, scene_sampling
+from . import bl_build, bl_physics, bl_raycast, bl_render, carrier_geometry, compose_spawn, reachability, scene_rules, scene_sampling, silhouette
 from .dataset_store import DatasetStore
 from .scene_config import SceneConfig, config_to_toml
 from .scene_library import PACKAGING_CLASS, load_scene_objects, read_mesh
@@ -210,12 +210,22 @@ def build_scene(ctx: RunContext, index: int, timings: dict | None = None) -> Bui
     return BuiltScene(plan, objects, rays, attempts)
 
 
+def _unoccluded_pixels(rays, camera, inst_id: int) -> int:
+    """Pixels the instance would cover alone: projected for meshes of few triangles (same count, faster), else ray cast."""
+    vertices, faces = rays.bodies[inst_id]
+    if len(faces) <= silhouette.MAX_TRIANGLES:
+        count = silhouette.unoccluded_pixels(vertices, faces, camera)
+        if count is not None:
+            return count
+    return rays.unoccluded_pixels(camera, inst_id)
+
+
 def observe(rays, camera, instances) -> Observation:
     """Depth and instance mask by ray casting from ``camera``; per-instance stats and the visible ids."""
     depth, inst_mask = rays.render_depth(camera)
     ids = [i.instance_id for i in instances]
     visible_now = set(np.unique(inst_mask).tolist()) - {0}
-    unoccluded = {i: rays.unoccluded_pixels(camera, i) for i in ids if i in visible_now}
+    unoccluded = {i: _unoccluded_pixels(rays, camera, i) for i in ids if i in visible_now}
     stats = ann.instance_stats(inst_mask, ids, unoccluded)
     visible_ids = {i for i in ids if stats[i]["visible_pixels"] > 0}
     return Observation(depth, inst_mask, stats, visible_ids)

@@ -114,3 +114,18 @@ def test_the_annotated_pose_is_the_rendered_pose_for_a_cube_lying_at_90_degrees_
     M = np.array(objects[2].matrix_world, dtype=float)
     np.testing.assert_allclose(M, cube.T_world_obj, atol=1e-6)
     np.testing.assert_allclose(cube.T_world_obj[:3, :3] @ cube.T_world_obj[:3, :3].T, np.eye(3), atol=1e-12)
+
+
+def test_projected_silhouettes_give_the_ray_cast_counts_of_a_settled_bin(tmp_path):
+    from bingrasp.addon import silhouette
+
+    library = ensure_builtin_library(tmp_path / "lib")
+    cfg = load_config(None, ["objects.total_count=[8, 8]", "packaging.flips_count=[6, 6]", "packaging.crumpled_count=[1, 1]"])
+    ctx = generator.prepare_context(cfg, library, 5)
+    built = generator.build_scene(ctx, 0)
+    projected = 0
+    for inst in built.plan.all_instances():
+        reference = built.rays.unoccluded_pixels(built.plan.camera, inst.instance_id)
+        assert generator._unoccluded_pixels(built.rays, built.plan.camera, inst.instance_id) == reference, inst.kind
+        projected += len(inst.faces) <= silhouette.MAX_TRIANGLES
+    assert projected >= 2  # the carrier and at least one box went the projection's way
