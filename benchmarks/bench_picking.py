@@ -63,15 +63,14 @@ def main(argv=None) -> int:
                 base = call_ms.get(name.split("+")[0])
                 ratio = f"  ({ms / base:.2f}x the plain planner)" if "+" in name and base else ""
                 print(f"planner call {name:<18} {ms:8.1f} ms{ratio}")
-            state = world.client.saveState()
             T_cam_grasp, width = planners["highest"](depth, cfg.K, np.random.default_rng(0), ws)[0]
             T = cfg.T_world_cam @ T_cam_grasp
-
-            def one_grasp():
-                world.client.restoreState(state)
-                world.grasp(T, width)
-
-            print(f"executed grasp (approach, close, lift, settle): {_median_ms(one_grasp, max(3, args.reps // 2)):.0f} ms")
+            grasp_ms = []
+            for _ in range(max(3, args.reps // 2)):  # the same scene each time (a pick removes its object)
+                rng = derive_rng(0, "picking", "pile", 0)
+                world.fill(sample_objects(5, rng), "pile", rng)
+                grasp_ms.append(_median_ms(lambda: world.grasp(T, width), 1))
+            print(f"executed grasp (approach, close, lift, settle): {statistics.median(grasp_ms):.0f} ms")
             for name, planner in planners.items():
                 t = time.perf_counter()
                 attempts = 0
