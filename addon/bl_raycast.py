@@ -26,6 +26,19 @@ def _tree(vertices: np.ndarray, faces: np.ndarray) -> BVHTree:
     return BVHTree.FromPolygons(vertices.tolist(), np.asarray(faces, dtype=int).tolist(), all_triangles=True)
 
 
+INSIDE_PROBES = (Vector((0.267, 0.535, 0.802)), Vector((-0.816, 0.408, 0.408)), Vector((0.408, -0.816, -0.408)))
+"""Ray directions of the inside test (unit vectors off the axes, so they rarely graze an edge)."""
+
+
+def _inside_by_rays(tree: BVHTree, point: Vector) -> bool:
+    """True when at least two of three rays from ``point`` first meet a face from behind (closed, outward mesh)."""
+    behind = 0
+    for d in INSIDE_PROBES:
+        loc, nrm, _, _ = tree.ray_cast(point, d)
+        behind += loc is not None and nrm.dot(d) > 0
+    return behind >= 2
+
+
 class SceneRays:
     """Ray queries against the settled scene. ``bodies``: list of (instance id, vertices, faces, T_world)."""
 
@@ -182,7 +195,12 @@ class SceneRays:
 
     # ------------------------------------------------------------ interpenetration
     def penetration_depth(self, a: int, b: int) -> float:
-        """Deepest vertex or face centre of one body inside the other (metres, 0 if none); needs closed, outward meshes."""
+        """Deepest vertex or face centre of one body inside the other (metres, 0 if none); needs closed, outward meshes.
+
+        A sample counts as inside when the nearest face's normal says so and rays in
+        most of three directions meet a face from behind first: the nearest face alone
+        misjudges points next to an edge of a body they merely touch.
+        """
         ta, tb = self.body_tree(a), self.body_tree(b)
         if not ta.overlap(tb):
             return 0.0
@@ -191,7 +209,8 @@ class SceneRays:
             w, f = self.bodies[src]
             samples = np.vstack([w, w[f].mean(axis=1)])
             for v in samples.tolist():
-                loc, nrm, _, dist = tree.find_nearest(Vector(v))
-                if loc is not None and (Vector(v) - loc).dot(nrm) < 0:
-                    worst = max(worst, dist)
+                p = Vector(v)
+                loc, nrm, _, dist = tree.find_nearest(p)
+                if loc is not None and dist > worst and (p - loc).dot(nrm) < 0 and _inside_by_rays(tree, p):
+                    worst = dist
         return worst

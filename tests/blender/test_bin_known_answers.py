@@ -150,6 +150,40 @@ def test_interpenetration_depth_of_two_overlapping_cubes():
     assert rays.penetration_depth(1, 3) == 0.0
 
 
+def test_bodies_that_touch_along_an_edge_do_not_interpenetrate():
+    # a block tipped 45 degrees resting its edge on a cube's top: nothing inside; pressed 4 mm
+    # in, its corners are 4 mm deep
+    bv, bf = shapes.box((CUBE, CUBE, CUBE))
+    sv, sf = shapes.box((0.03, CUBE, CUBE))  # shorter along the edge: its corners lie over the top face
+    a = frames.make_transform(None, (0, 0, 0))
+    R = rotation_x(np.pi / 4)
+    b = frames.make_transform(R, (0.0, 0.0, CUBE / 2 + CUBE / np.sqrt(2) + 0.0002))  # edge 0.2 mm above the top face
+    rays = bl_raycast.SceneRays([(1, bv, bf, a), (2, sv, sf, b)])
+    assert rays.penetration_depth(1, 2) < 1e-4
+    b_in = frames.make_transform(R, (0.0, 0.0, CUBE / 2 + CUBE / np.sqrt(2) - 0.004))  # edge 4 mm into the top
+    rays = bl_raycast.SceneRays([(1, bv, bf, a), (2, sv, sf, b_in)])
+    assert rays.penetration_depth(1, 2) == pytest.approx(0.004, abs=5e-4)
+
+
+def test_a_face_with_the_wrong_winding_does_not_make_a_neighbour_interpenetrate():
+    # meshes from users and packaging generators are not always consistently wound: with a
+    # neighbour 0.2 mm into the cube, its far corners (50 mm out, nearest to the inward-facing
+    # face) were called 50 mm deep inside
+    bv, bf = shapes.box((CUBE, CUBE, CUBE))
+    bf = np.array(bf)
+    plus_x = np.all(np.asarray(bv)[bf][:, :, 0] > CUBE / 2 - 1e-9, axis=1)
+    bf[plus_x] = bf[plus_x][:, ::-1]
+    a = frames.make_transform(None, (0, 0, 0))
+    overlapping = frames.make_transform(None, (CUBE - 0.0002, 0.0, 0.0))
+    rays = bl_raycast.SceneRays([(1, bv, bf, a), (2, *shapes.box((CUBE, CUBE, CUBE)), overlapping)])
+    assert rays.penetration_depth(1, 2) == pytest.approx(0.0002, abs=1e-4)
+
+
+def rotation_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
 def test_unoccluded_pixels_count_an_object_hidden_behind_another():
     pv, pf = _plane()
     bv, bf = shapes.box((CUBE, CUBE, CUBE))
