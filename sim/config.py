@@ -116,7 +116,7 @@ SECTIONS = {
 }
 
 PRESETS = {
-    # built-in objects only; about 3 minutes on 2 cores
+    # built-in objects only; about half a minute on 2 cores
     "quick": {
         "objects_list": ["cube", "pyramid", "ring", "cylinder", "box", "sphere"],
         "candidates": {"n_azimuth": 8, "n_elevation": 5, "n_roll": 2, "max_candidates": 60, "depth_offsets_m": (0.0, 0.01),
