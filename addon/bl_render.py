@@ -6,7 +6,7 @@ from pathlib import Path
 
 import bpy
 
-from . import bl_compat
+from . import bl_compat, png
 from .scene_config import RenderConfig
 
 GPU_BACKENDS = ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")
@@ -76,6 +76,8 @@ def render_rgb(scene, path: Path) -> Path:
     """Render the scene camera's view to an 8-bit RGB PNG at ``path``."""
     scene.render.filepath = str(path)
     bpy.ops.render.render(write_still=True, scene=scene.name)
-    if not Path(path).is_file():
+    path = Path(path)
+    if not path.is_file():
         raise RuntimeError(f"Blender did not write {path}; check the render settings")
-    return Path(path)
+    path.write_bytes(png.without_text(path.read_bytes()))  # the same seed gives the same file, byte for byte
+    return path

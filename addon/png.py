@@ -68,22 +68,36 @@ def _unfilter(data: np.ndarray, h: int, stride: int, bpp: int) -> np.ndarray:
     return out
 
 
-def decode_png(blob: bytes) -> np.ndarray:
-    """The array of a non-interlaced grey or RGB PNG (8 or 16 bit)."""
+def _chunks(blob: bytes):
+    """(tag, data, raw chunk bytes) of each chunk of a PNG, up to IEND."""
     if blob[:8] != _SIGNATURE:
         raise ValueError("not a PNG file")
-    pos, idat, header = 8, [], None
+    pos = 8
     while pos < len(blob):
         (length,) = struct.unpack(">I", blob[pos : pos + 4])
         tag = blob[pos + 4 : pos + 8]
-        data = blob[pos + 8 : pos + 8 + length]
+        yield tag, blob[pos + 8 : pos + 8 + length], blob[pos : pos + 12 + length]
         pos += 12 + length
+        if tag == b"IEND":
+            break
+
+
+TEXT_CHUNKS = (b"tEXt", b"zTXt", b"iTXt", b"tIME")
+
+
+def without_text(blob: bytes) -> bytes:
+    """The PNG without its text and time chunks (Blender writes render times and dates there)."""
+    return _SIGNATURE + b"".join(raw for tag, _, raw in _chunks(blob) if tag not in TEXT_CHUNKS)
+
+
+def decode_png(blob: bytes) -> np.ndarray:
+    """The array of a non-interlaced grey or RGB PNG (8 or 16 bit)."""
+    idat, header = [], None
+    for tag, data, _ in _chunks(blob):
         if tag == b"IHDR":
             header = struct.unpack(">IIBBBBB", data)
         elif tag == b"IDAT":
             idat.append(data)
-        elif tag == b"IEND":
-            break
     w, h, bit_depth, colour, _, _, interlace = header
     if interlace or colour not in (0, 2, 6) or bit_depth not in (8, 16):
         raise ValueError(f"unsupported PNG (colour type {colour}, {bit_depth} bit, interlace {interlace})")
