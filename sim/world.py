@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 from scipy.spatial.transform import Rotation
 
-from ..common.frames import invert, make_transform
+from ..common.frames import invert, make_transform, matrix_to_quat_wxyz, quat_wxyz_to_xyzw
 from .config import PhysicsConfig
 from .gripper import GripperSpec
 from .parameters import G, TrialParams
@@ -50,7 +51,8 @@ class TrialOutcome:
 
 
 def _pose(T: np.ndarray):
-    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
+    """Position and xyzw quaternion of a 4x4 (PyBullet's order)."""
+    return T[:3, 3].tolist(), quat_wxyz_to_xyzw(matrix_to_quat_wxyz(T[:3, :3])).tolist()
 
 
 def pose_error_transform(error) -> np.ndarray:
@@ -79,6 +81,21 @@ def hand_path(ph: PhysicsConfig, t: float) -> tuple[str, np.ndarray]:
         a = ph.shake_amplitude_m
         return "shake", np.array([a * math.sin(w * t), 0.0, ph.lift_m + 0.5 * a * math.sin(2 * w * t)])
     return "hold", np.array([0.0, 0.0, ph.lift_m])
+
+
+@lru_cache(maxsize=8)
+def lift_schedule(ph: PhysicsConfig, close_hz: float) -> tuple:
+    """Every step of the lift, shake and hold: (rate in Hz, phase, hand offset (dx, dy, dz) in m, world).
+
+    The same for every trial of these settings, so it is worked out once.
+    """
+    steps, t, t_end = [], 0.0, ph.lift_s + ph.shake_cycles / ph.shake_hz + ph.hold_s
+    while t < t_end - 1e-9:
+        hz = lift_rate(ph, close_hz, t)
+        t += 1.0 / hz
+        phase, offset = hand_path(ph, t)
+        steps.append((hz, phase, tuple(float(v) for v in offset)))
+    return tuple(steps)
 
 
 class GraspWorld:
@@ -241,15 +258,11 @@ class GraspWorld:
         # lift, shake and hold against gravity; the steps coarsen from close_hz to hz over the first
         # moments (a jump straight to 60 Hz shakes objects held near the friction limit loose)
         c.setGravity(0, 0, -G)
-        start = np.asarray(pos, dtype=float)
-        t, step, t_end = 0.0, 0, ph.lift_s + ph.shake_cycles / ph.shake_hz + ph.hold_s
-        while t < t_end - 1e-9:
-            self._set_rate(lift_rate(ph, close_hz, t))
-            t += 1.0 / self._hz
-            phase, offset = hand_path(ph, t)
-            self._set_hand_target((start + offset).tolist(), orn)
+        x, y, z = pos
+        for step, (hz, phase, (dx, dy, dz)) in enumerate(lift_schedule(ph, close_hz), start=1):
+            self._set_rate(hz)
+            self._set_hand_target([x + dx, y + dy, z + dz], orn)
             self._step(params.force_n)
-            step += 1
             if step % ph.check_every == 0 and not (self._touching(FINGERS[0]) or self._touching(FINGERS[1])):
                 return TrialOutcome(False, f"dropped_{phase}")
         if not (self._touching(FINGERS[0]) and self._touching(FINGERS[1])):

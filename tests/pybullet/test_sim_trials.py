@@ -74,6 +74,19 @@ def test_lift_rate_steps_down_from_the_closing_rate():
     assert lift_rate(PhysicsConfig(hz=60.0, rate_transition_s=0.0), 240.0, 0.0) == 60.0
 
 
+def test_lift_schedule_covers_the_whole_path_once():
+    from bingrasp.sim.config import PhysicsConfig
+    from bingrasp.sim.world import lift_schedule
+
+    ph = PhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.06)
+    steps = lift_schedule(ph, 240.0)
+    total = ph.lift_s + ph.shake_cycles / ph.shake_hz + ph.hold_s
+    assert total <= sum(1.0 / hz for hz, _, _ in steps) < total + 1.0 / ph.hz  # to the end, at most one step beyond
+    assert [hz for hz, _, _ in steps[:23]] == [240.0] * 15 + [120.0] * 7 + [60.0]  # a step starting before 0.06 s stays fine
+    assert steps[-1][1] == "hold" and steps[-1][2] == pytest.approx((0.0, 0.0, ph.lift_m))
+    assert [p for _, p, _ in steps].index("shake") > 0
+
+
 def test_hand_path_lifts_shakes_and_holds():
     from bingrasp.sim.config import PhysicsConfig
     from bingrasp.sim.world import hand_path
