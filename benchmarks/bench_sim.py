@@ -7,7 +7,7 @@ Prints, for the built-in cube and pybullet_data's random_urdfs/000:
   candidates with randomised parameters;
 * the ratio of 2 worker processes to 1 (same total work);
 * agreement of the fast settings with a high-fidelity reference (240 Hz, 50 solver
-  iterations) on the same trials (same candidates and parameters);
+  iterations run to PyBullet's default residual) on the same trials (same candidates and parameters);
 the reference's own noise floor (its agreement with itself when every pose error moves by
 0.1 mm, the Panda's repeatability), and the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
 Timings on a shared 2-core machine are pessimistic; compare ratios within one run.
@@ -40,6 +40,7 @@ from bingrasp.sim.stats import wilson_interval  # noqa: E402
 from bingrasp.sim.world import GraspWorld, ObjectBody  # noqa: E402
 
 
+REFERENCE_RESIDUAL = 1e-7  # PyBullet's default: all 50 iterations, every step
 NUDGE = np.array([1e-4, 0.0, 0.0, 0.0, 0.0, 0.0])  # m and rad, added to each trial's pose error
 
 
@@ -88,7 +89,7 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
         pool.map(run_trials, [(body, trials[:half], cfg.gripper, cfg.physics, urdf), (body, trials[half:2 * half], cfg.gripper, cfg.physics, urdf)])
         wall2 = time.perf_counter() - t0
     rate2 = 2 * half / wall2
-    ref_physics = dataclasses.replace(cfg.physics, hz=240.0, solver_iterations=50)
+    ref_physics = dataclasses.replace(cfg.physics, hz=240.0, solver_iterations=50, solver_residual=REFERENCE_RESIDUAL)
     agree_trials = trials[:n_agree]
     fast, _ = run_trials((body, agree_trials, cfg.gripper, cfg.physics, urdf))
     ref, dt_ref = run_trials((body, agree_trials, cfg.gripper, ref_physics, urdf))
@@ -102,7 +103,8 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     floor = float(np.mean(np.array(ref) == np.array(ref_nudged)))
     print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
           f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
-    print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz/{cfg.physics.solver_iterations} it vs 240 Hz/50 it: {agreement:.1%} "
+    print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz/{cfg.physics.solver_iterations} it/residual {cfg.physics.solver_residual:g} "
+          f"vs 240 Hz/50 it/residual {REFERENCE_RESIDUAL:g}: {agreement:.1%} "
           f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
     print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm")
     return rate1, rate2 / rate1, agreement

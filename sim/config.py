@@ -93,6 +93,7 @@ class PhysicsConfig:
     hz: float = 60.0  # physics rate of lift, shake and hold
     close_hz: float = 240.0  # physics rate while the jaw closes and the force ramps up (at least hz)
     solver_iterations: int = 50
+    solver_residual: float = 1e-4  # the solver stops early below this residual (PyBullet's default 1e-7 never does here)
     align_s: float = 0.03  # fingers keep closing at speed after both touch, so the object settles onto the pads
     settle_s: float = 0.05  # force ramp and hold after that, before gravity
     rate_transition_s: float = 0.06  # the lift starts at close_hz, halving the rate every this many s down to hz
@@ -227,6 +228,8 @@ def _validate(cfg: SimConfig) -> None:
     _check_interval("[trials] mass_kg", t.mass_kg, allow_empty=True)
     if t.force_fraction[1] > cfg.gripper.force_peak_n / cfg.gripper.force_continuous_n + 1e-9:
         raise ConfigError(f"[trials] force_fraction = {list(t.force_fraction)}: above the gripper's peak force")
+    if p.solver_residual < 0:
+        raise ConfigError(f"[physics] solver_residual = {p.solver_residual}: must be 0 (run every iteration) or more")
     if p.hz < 30:
         raise ConfigError(f"[physics] hz = {p.hz}: below 30 Hz PyBullet grasps are not reliable; use 60 or more")
     if c.stable_poses < 0 or c.max_stable_candidates < 0:

@@ -109,6 +109,7 @@ class GraspWorld:
         self._cid = c._client  # the raw client id: hot calls skip BulletClient's per-call wrapping
         c.setPhysicsEngineParameter(
             numSolverIterations=physics.solver_iterations,
+            solverResidualThreshold=physics.solver_residual,
             numSubSteps=0,
             deterministicOverlappingPairs=1,
             enableSAT=int(physics.sat_contacts),
