@@ -84,8 +84,8 @@ def build_planners(names, checkpoint, offset_m):
 
 
 def bench(args) -> int:
-    from ..sim.picking.bench import run_round
-    from ..sim.picking.world import PickingConfig, PickingWorld
+    from ..sim.picking.bench import run_fresh_round
+    from ..sim.picking.world import PickingConfig
 
     config = PickingConfig(depth_noise_m=args.depth_noise, dropout=args.dropout)
     if args.dataset:
@@ -98,25 +98,21 @@ def bench(args) -> int:
     results, shown = {}, []
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="bingrasp_picking_") as urdf_dir:
-        world = PickingWorld(config, urdf_dir)
-        try:
-            total = len(planners) * len(args.modes) * args.rounds
-            with tqdm(total=total, desc="picking rounds", unit="round") as bar:
-                for pname, planner in planners.items():
-                    for mode in args.modes:
-                        rounds, reasons = [], Counter()
-                        for i in range(args.rounds):
-                            log = run_round(world, planner, mode, i, args.seed, args.objects)
-                            rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
-                            reasons.update(a.reason for a in log.attempts)
-                            reasons.update([f"round ended: {log.end_reason}"])
-                            shown += [(f"{pname} {mode} r{i}", a) for a in log.attempts[:1]]
-                            bar.set_postfix_str(f"{pname}/{mode}: {log.removed}/{log.placed} picked")
-                            bar.update(1)
-                        results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
-                        results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
-        finally:
-            world.close()
+        total = len(planners) * len(args.modes) * args.rounds
+        with tqdm(total=total, desc="picking rounds", unit="round") as bar:
+            for pname, planner in planners.items():
+                for mode in args.modes:
+                    rounds, reasons = [], Counter()
+                    for i in range(args.rounds):
+                        log = run_fresh_round(config, urdf_dir, planner, mode, i, args.seed, args.objects)
+                        rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
+                        reasons.update(a.reason for a in log.attempts)
+                        reasons.update([f"round ended: {log.end_reason}"])
+                        shown += [(f"{pname} {mode} r{i}", a) for a in log.attempts[:1]]
+                        bar.set_postfix_str(f"{pname}/{mode}: {log.removed}/{log.placed} picked")
+                        bar.update(1)
+                    results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
+                    results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
     meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
             "checkpoint": str(args.checkpoint) if args.checkpoint else None, "depth_noise_m": args.depth_noise,
             "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start}

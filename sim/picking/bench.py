@@ -4,7 +4,8 @@ A planner is ``planner(depth_m, K, rng, workspace_mask) -> [(T_cam_grasp, width_
 best first; ``workspace_mask`` marks the pixels over the carrier's inside (the same crop
 for every planner). A round ends when the carrier is empty, the planner proposes nothing, two grasps fail
 in a row, or ``max_attempts`` is reached. Scenes are fixed by the seed of the round,
-so every planner faces the same scenes.
+so every planner faces the same scenes; :func:`run_fresh_round` also gives each round a
+world of its own, so nothing that ran before changes the physics of a round.
 """
 
 from __future__ import annotations
@@ -42,6 +43,16 @@ class RoundLog:
     @property
     def successes(self) -> int:
         return sum(a.success for a in self.attempts)
+
+
+def run_fresh_round(config, urdf_dir, planner, mode: str, round_index: int, seed: int, objects_per_round: int, **kwargs) -> RoundLog:
+    """:func:`run_round` in a world of its own: what ran before (other planners, other rounds) cannot
+    change the outcome through PyBullet's body ids, contact caches or solver state."""
+    world = PickingWorld(config, urdf_dir)
+    try:
+        return run_round(world, planner, mode, round_index, seed, objects_per_round, **kwargs)
+    finally:
+        world.close()
 
 
 def run_round(world: PickingWorld, planner, mode: str, round_index: int, seed: int, objects_per_round: int, max_attempts: int = 0, keep_depth: int = 3) -> RoundLog:

@@ -138,3 +138,22 @@ def test_packed_layout_leaves_gaps_a_finger_can_enter(tmp_path):
         assert all(abs(lo[0]) < L / 2 and abs(hi[0]) < L / 2 and abs(lo[1]) < W / 2 and abs(hi[1]) < W / 2 for lo, hi in boxes)
     finally:
         w.close()
+
+
+def test_a_fresh_round_does_not_depend_on_what_ran_before(tmp_path):
+    # planners run one after another in one process: each round gets a world of its own, so an
+    # earlier planner's picks (body ids, contact caches) cannot change a later planner's round
+    from bingrasp.picking.planners import HighestPointPlanner, RandomForegroundPlanner
+    from bingrasp.picking.planning import CameraPlanner
+    from bingrasp.sim.picking.bench import run_fresh_round
+
+    cfg = PickingConfig(width=160, height=120, fx=114.25, fy=114.25, cx=80.0, cy=60.0)
+    highest, random = CameraPlanner(HighestPointPlanner()), CameraPlanner(RandomForegroundPlanner())
+
+    def summary(log):
+        return [(a.reason, np.round(a.T_cam_grasp, 9).tolist()) for a in log.attempts], log.end_reason
+
+    alone = summary(run_fresh_round(cfg, tmp_path, highest, "pile", 1, 5, 4))
+    for i in range(2):
+        run_fresh_round(cfg, tmp_path, random, "pile", i, 5, 4)
+    assert summary(run_fresh_round(cfg, tmp_path, highest, "pile", 1, 5, 4)) == alone
