@@ -114,15 +114,16 @@ PRESETS = {
     # the README's main command: a few minutes on 2 CPU cores with a 10-20 scene dataset
     # (lr 3e-3 and grasp pixels weighted 5x learn far faster from few samples: held-out-object top-1 about 40 % vs 15 %
     # after 150 steps in benchmarks of this repo's synthetic data; the paper's plain MSE is preset "paper")
-    # positives "top_down": the demo's 24 scenes hold ~50 reachable grasps but ~1000 top-down ones not blocked by another
-    # object (the walls of the Blender carriers, up to 25 cm deep, block most of the rest for the 204 mm palm); "median"
+    # positives "reachable": since the library has top-down grasps in each resting pose the demo's 24 scenes hold ~100
+    # reachable grasps; learning only those (the hand fits there) made the network alone pick 76 % in both picking modes
+    # against 63 % (pile) and 57 % (packed) when every unblocked top-down grasp taught it (seed 0, 20 rounds); "median"
     # keeps heights metric, so the network sees the same object heights under the picking benchmark's camera; 144 px crops
     # (the carriers' objects are 20-40 px) train ~4x faster per image than 300 px (~100 img/s on 2 quiet cores: the
     # 6 epochs take about a minute and a half, well inside the time limit, so the result does not depend on the load);
     # quality target "quality": the library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the
     # better one paints the angle
     "quick": {"epochs": 6, "samples_per_epoch": 640, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 3e-3,
-              "positive_weight": 5.0, "positives": "top_down", "normalisation": "median", "crop_size": 144,
+              "positive_weight": 5.0, "positives": "reachable", "normalisation": "median", "crop_size": 144,
               "quality_target": "quality"},
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant"},
