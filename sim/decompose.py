@@ -19,6 +19,7 @@ import numpy as np
 import trimesh
 
 from .config import ObjectsConfig
+from .sampling import distance_from_mean, farthest_point_indices
 
 MANIFEST = "parts.json"
 
@@ -38,12 +39,7 @@ def simplify_hull(hull: trimesh.Trimesh, max_vertices: int) -> trimesh.Trimesh:
     v = np.asarray(hull.vertices, dtype=float)
     if len(v) <= max_vertices:
         return hull
-    chosen = [int(np.argmax(np.linalg.norm(v - v.mean(axis=0), axis=1)))]
-    dist = np.linalg.norm(v - v[chosen[0]], axis=1)
-    for _ in range(max_vertices - 1):
-        nxt = int(np.argmax(dist))
-        chosen.append(nxt)
-        dist = np.minimum(dist, np.linalg.norm(v - v[nxt], axis=1))
+    chosen = farthest_point_indices(v, max_vertices, first=int(np.argmax(distance_from_mean(v))))  # from the outermost
     return trimesh.convex.convex_hull(v[chosen])
 
 

@@ -22,6 +22,7 @@ from scipy.sparse.linalg import factorized
 from sklearn.cluster import KMeans
 
 from .config import SkeletonConfig
+from .sampling import distance_from_mean, farthest_point_indices
 
 
 @dataclass(frozen=True)
@@ -119,13 +120,7 @@ def farthest_points(points: np.ndarray, k: int) -> np.ndarray:
     """``k`` points spread over ``points`` by farthest-point sampling (deterministic)."""
     if len(points) <= k:
         return points.copy()
-    chosen = [int(np.argmin(np.linalg.norm(points - points.mean(axis=0), axis=1)))]
-    dist = np.linalg.norm(points - points[chosen[0]], axis=1)
-    for _ in range(k - 1):
-        nxt = int(np.argmax(dist))
-        chosen.append(nxt)
-        dist = np.minimum(dist, np.linalg.norm(points - points[nxt], axis=1))
-    return points[chosen]
+    return points[farthest_point_indices(points, k, first=int(np.argmin(distance_from_mean(points))))]  # from the centre
 
 
 def cluster_centres(points: np.ndarray, radius_m: float, max_clusters: int, n_clusters: int, rng: np.random.Generator) -> np.ndarray:
