@@ -113,7 +113,8 @@ def _evaluate(args) -> int:
     filt = GraspFilter(reachable_only=tc.get("reachable_only", True) and not args.all_grasps,
                        min_quality=tc.get("min_quality", 0.0) if args.min_quality is None else args.min_quality,
                        quality_target=tc.get("quality_target", "one"), objects=tuple(tc.get("objects", ())),
-                       positives=tc.get("positives", "reachable"), max_approach_deg=tc.get("max_approach_deg", 45.0))
+                       positives=tc.get("positives", "reachable"), max_approach_deg=tc.get("max_approach_deg", 45.0),
+                       exec_depth_m=tc.get("exec_depth_m", 0.025))
     infos = list_scenes(dataset)
     ids = {s.scene_id for s in infos}
     wanted = {"val": split["val_scenes"], "train": split["train_scenes"], "all": sorted(ids)}[args.split]

@@ -45,7 +45,8 @@ class TrainConfig:
     min_quality: float = field(default=0.0, metadata={"help": "drop annotated grasps with a lower quality"})
     reachable_only: bool = field(default=True, metadata={"help": "only grasps passing --positives teach (false: every annotated grasp)"})
     positives: str = field(default="reachable", metadata={"help": f"which grasps are positives: {', '.join(POSITIVES)} (see model/data.py)"})
-    max_approach_deg: float = field(default=45.0, metadata={"help": "positives 'top_down': largest approach angle to the optical axis (deg)"})
+    max_approach_deg: float = field(default=45.0, metadata={"help": "positives 'top_down' and 'executable': largest approach angle to the optical axis (deg)"})
+    exec_depth_m: float = field(default=0.025, metadata={"help": "positives 'executable': pad centre below the surface seen at the grasp centre (m), as the picking benchmark's --grasp-depth"})
     objects: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated object ids to use (default all)"})
     scenes: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated scene ids to use (default all)"})
     # input
@@ -87,6 +88,8 @@ class TrainConfig:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ConfigError(f"train.{name} = {v!r}: must be > 0")
+        if not 0 <= self.exec_depth_m <= 0.2:
+            raise ConfigError(f"train.exec_depth_m = {self.exec_depth_m!r}: must be in [0, 0.2] m")
         for name in ("weight_decay", "time_limit_s", "metric_offset_m", "noise_std_m", "noise_quadratic", "holes_max", "threads", "val_samples", "rotation_deg", "positive_weight"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"train.{name} = {getattr(self, name)!r}: must be >= 0")

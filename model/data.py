@@ -23,8 +23,10 @@ QUALITY_TARGETS = ("one", "success_rate", "quality")
 # which annotated grasps are positives: "reachable" (the annotator's full check: approach cone, carrier walls,
 # other objects), "top_down" (approach within ``max_approach_deg`` of the optical axis and not blocked by another
 # object, the floor or a cover: what a top-down planner such as GG-CNN can execute; carrier walls are the
-# robot's problem, not the grasp's), or "all"
-POSITIVES = ("reachable", "top_down", "all")
+# robot's problem, not the grasp's), "executable" (the "top_down" grasps where a top-down Panda hand, executed as
+# the picking benchmark does, pads ``exec_depth_m`` below the surface seen at the centre and the jaw open to the
+# width plus 2 cm, at least 8 cm, touches nothing in the depth image: model/hand_room.py), or "all"
+POSITIVES = ("reachable", "top_down", "executable", "all")
 _NOT_TOP_DOWN = ("blocked_by_object", "blocked_by_floor", "target_covered", "out_of_view", "width_out_of_stroke")
 
 
@@ -39,10 +41,13 @@ class GraspFilter:
     exclude_objects: tuple[str, ...] = ()
     positives: str = "reachable"  # see POSITIVES
     max_approach_deg: float = 45.0  # "top_down": largest angle between the approach (+z) and the camera's +z
+    exec_depth_m: float = 0.025  # "executable": pad centre below the surface seen at the grasp centre (m)
 
     def __post_init__(self):
         if self.positives not in POSITIVES:
             raise ValueError(f"positives must be one of {POSITIVES}, got {self.positives!r}")
+        if not 0 <= self.exec_depth_m <= 0.2:
+            raise ValueError(f"exec_depth_m must be in [0, 0.2] m, got {self.exec_depth_m}")
         if not 0 < self.max_approach_deg <= 180:
             raise ValueError(f"max_approach_deg must be in (0, 180], got {self.max_approach_deg}")
         if self.quality_target not in QUALITY_TARGETS:
@@ -80,6 +85,14 @@ class GraspFilter:
         if self.quality_target == "success_rate":
             return float(grasp.get("success_rate", grasp.get("quality", 1.0)))
         return float(grasp.get("quality", 1.0))
+
+
+def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter: GraspFilter) -> bool:
+    """Positives "executable": does the top-down Panda hand fit at this rectangle (model/hand_room.py)?"""
+    from .hand_room import TopDownExecution, executable_top_down
+
+    cu, cv, angle, width_px = (float(x) for x in rect[:4])
+    return executable_top_down(depth, K, cu, cv, angle, width_px, execution=TopDownExecution(grasp_depth_m=grasp_filter.exec_depth_m))
 
 
 @dataclass
@@ -141,6 +154,8 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             r = from_annotation(g["rect"])
             if not (0 <= r[0] < w and 0 <= r[1] < h) or r[3] <= 0:
                 continue  # centre out of the image or no opening: cannot be drawn
+            if grasp_filter.reachable_only and grasp_filter.positives == "executable" and not _executable(depth, K, r, grasp_filter):
+                continue
             rows.append(r)
             targets.append(grasp_filter.target(g))
             objs.append(oid)

@@ -51,7 +51,8 @@ def augment_config(cfg: TrainConfig) -> AugmentConfig:
 
 def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
     return GraspFilter(reachable_only=cfg.reachable_only, min_quality=cfg.min_quality, quality_target=cfg.quality_target,
-                       objects=cfg.objects, exclude_objects=tuple(exclude), positives=cfg.positives, max_approach_deg=cfg.max_approach_deg)
+                       objects=cfg.objects, exclude_objects=tuple(exclude), positives=cfg.positives, max_approach_deg=cfg.max_approach_deg,
+                       exec_depth_m=cfg.exec_depth_m)
 
 
 def _check_same_run(out: Path, cfg: TrainConfig) -> None:

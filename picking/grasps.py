@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.hand_room import pixel_depth  # noqa: F401  (re-exported: the planners' depth reading)
+
 
 @dataclass(frozen=True)
 class PixelGrasp:
@@ -32,17 +34,6 @@ class CameraGrasp:
     T_cam_grasp: np.ndarray
     width_m: float
     surface_depth_m: float
-
-
-def pixel_depth(depth: np.ndarray, u: float, v: float, radius_px: int = 2) -> float:
-    """Robust z-depth (m) at pixel (u, v): the median of valid depths in a small window."""
-    h, w = depth.shape
-    col, row = int(np.clip(np.floor(u), 0, w - 1)), int(np.clip(np.floor(v), 0, h - 1))
-    window = depth[max(0, row - radius_px) : row + radius_px + 1, max(0, col - radius_px) : col + radius_px + 1]
-    valid = window[np.isfinite(window) & (window > 0)]
-    if valid.size == 0:
-        raise ValueError(f"no valid depth around pixel ({u:.1f}, {v:.1f})")
-    return float(np.median(valid))
 
 
 def to_camera_grasp(grasp: PixelGrasp, depth: np.ndarray, K: np.ndarray, grasp_below_surface_m: float = 0.015) -> CameraGrasp:
