@@ -9,7 +9,7 @@ Prints, for the built-in cube and pybullet_data's random_urdfs/000:
 * agreement of the fast settings with a high-fidelity reference (240 Hz, 50 solver
   iterations run to PyBullet's default residual) on the same trials (same candidates and parameters);
 the reference's own noise floor (its agreement with itself when every pose error moves by
-0.1 mm, the Panda's repeatability), and the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
+0.1 mm, the Panda's repeatability, and with three times its solver iterations), and the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
 Timings on a shared 2-core machine are pessimistic; compare ratios within one run.
 """
 
@@ -101,12 +101,16 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     nudged = [(c, dataclasses.replace(p, pose_error=tuple(np.add(p.pose_error, NUDGE)))) for c, p in agree_trials]
     ref_nudged, _ = run_trials((body, nudged, cfg.gripper, ref_physics, urdf))
     floor = float(np.mean(np.array(ref) == np.array(ref_nudged)))
+    # the reference's own convergence: the same trials with three times the solver iterations
+    finer, _ = run_trials((body, agree_trials, cfg.gripper, dataclasses.replace(ref_physics, solver_iterations=3 * ref_physics.solver_iterations), urdf))
+    converged = float(np.mean(np.array(ref) == np.array(finer)))
     print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
           f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
     print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz/{cfg.physics.solver_iterations} it/residual {cfg.physics.solver_residual:g} "
           f"vs 240 Hz/50 it/residual {REFERENCE_RESIDUAL:g}: {agreement:.1%} "
           f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
-    print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm")
+    print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm, "
+          f"and on {converged:.1%} with {3 * ref_physics.solver_iterations} solver iterations instead of {ref_physics.solver_iterations}")
     return rate1, rate2 / rate1, agreement
 
 

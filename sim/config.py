@@ -97,6 +97,7 @@ class PhysicsConfig:
     align_s: float = 0.03  # fingers keep closing at speed after both touch, so the object settles onto the pads
     settle_s: float = 0.05  # force ramp and hold after that, before gravity
     rate_transition_s: float = 0.06  # the lift starts at close_hz, halving the rate every this many s down to hz
+    shake_rate_hz: float = 120.0  # physics rate during the shake (at least hz): its vertical half runs at 2 x shake_hz, which 60 Hz samples only 10 times a cycle
     lift_m: float = 0.1
     lift_s: float = 0.25
     shake_amplitude_m: float = 0.015
@@ -209,7 +210,8 @@ def _validate(cfg: SimConfig) -> None:
         "[candidates] max_candidates": c.max_candidates, "[candidates] pad_rays": c.pad_rays,
         "[candidates] stable_rolls": c.stable_rolls,
         "[trials] min_trials": t.min_trials, "[trials] batch": t.batch,
-        "[physics] hz": p.hz, "[physics] solver_iterations": p.solver_iterations, "[physics] check_every": p.check_every,
+        "[physics] hz": p.hz, "[physics] shake_rate_hz": p.shake_rate_hz,
+        "[physics] solver_iterations": p.solver_iterations, "[physics] check_every": p.check_every,
         "[objects] max_parts": o.max_parts,
     }
     for where, value in positive.items():

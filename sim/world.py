@@ -29,6 +29,8 @@ from .gripper import GripperSpec
 from .parameters import G, TrialParams
 
 FINGERS = (0, 1)
+CONSTRAINT_ERP = 0.2
+"""Share of a constraint's position error PyBullet corrects per step (its default, set explicitly)."""
 T_WORLD_GRASP0 = make_transform(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, 1.0])
 """Nominal grasp pose in the world: approach (+z) pointing down, 1 m above the origin."""
 
@@ -62,10 +64,13 @@ def pose_error_transform(error) -> np.ndarray:
 
 
 def lift_rate(ph: PhysicsConfig, close_hz: float, t: float) -> float:
-    """Physics rate (Hz) at ``t`` s into the lift: close_hz, halved every ``rate_transition_s``, down to ph.hz."""
-    rate = close_hz
-    while rate > ph.hz and t >= ph.rate_transition_s:
-        rate, t = max(rate / 2, ph.hz), t - ph.rate_transition_s
+    """Physics rate (Hz) of a step that starts ``t`` s into the lift: close_hz, halved every
+    ``rate_transition_s`` down to ph.hz, and at least ph.shake_rate_hz while the hand shakes."""
+    rate, since = close_hz, t
+    while rate > ph.hz and since >= ph.rate_transition_s:
+        rate, since = max(rate / 2, ph.hz), since - ph.rate_transition_s
+    if ph.lift_s <= t < ph.lift_s + ph.shake_cycles / ph.shake_hz:
+        rate = max(rate, ph.shake_rate_hz)
     return rate
 
 
@@ -113,6 +118,7 @@ class GraspWorld:
             numSubSteps=0,
             deterministicOverlappingPairs=1,
             enableSAT=int(physics.sat_contacts),
+            erp=CONSTRAINT_ERP,
         )
         self._sat_flag = pybullet.URDF_INITIALIZE_SAT_FEATURES if physics.sat_contacts else 0
         self.hand = c.loadURDF(str(urdf_path), useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE | self._sat_flag)
@@ -190,8 +196,16 @@ class GraspWorld:
         self._hz = hz
 
     def _set_hand_target(self, position, orientation):
-        """Move the hand's constraint target (world position in m, xyzw quaternion)."""
-        pybullet.changeConstraint(self.hand_cid, position, orientation, maxForce=self.physics.hand_max_force_n,
+        """Bring the hand to ``position`` (world, m) and ``orientation`` (xyzw) within the next step.
+
+        A robot arm follows its commanded path. PyBullet's constraint closes only CONSTRAINT_ERP of its
+        position error per step, so a hand that chased the path itself trailed the lift by up to 29 mm
+        at 60 Hz and 10 mm at 240 Hz: the shake was gentler than configured, and differently so at
+        each rate. The constraint's target is therefore set that much further along the error.
+        """
+        here = pybullet.getBasePositionAndOrientation(self.hand, physicsClientId=self._cid)[0]
+        lead = [h + (p - h) / CONSTRAINT_ERP for h, p in zip(here, position)]
+        pybullet.changeConstraint(self.hand_cid, lead, orientation, maxForce=self.physics.hand_max_force_n,
                                   physicsClientId=self._cid)
 
     def object_in_grasp_frame(self) -> np.ndarray:

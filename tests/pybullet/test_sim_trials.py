@@ -63,6 +63,29 @@ def test_grip_force_equals_the_trial_force_after_the_rate_changes(cube_world, mo
     assert np.median(forces) == pytest.approx(25.0, rel=0.05)
 
 
+def test_the_hand_follows_its_path_at_the_coarse_rates(cube_world, monkeypatch):
+    # driven by its constraint alone the hand trailed the lift by up to 29 mm at 60 Hz, so the shake
+    # was gentler than configured; it must stay on the commanded path while it holds a cube
+    world = cube_world
+    errors, targets = [], []
+    set_target, step = world._set_hand_target, world._step
+
+    def record_target(position, orientation):
+        targets.append(np.asarray(position))
+        set_target(position, orientation)
+
+    def record_step(squeeze_n):
+        step(squeeze_n)
+        if world._hz < world.physics.close_hz:
+            errors.append(np.linalg.norm(np.asarray(world.client.getBasePositionAndOrientation(world.hand)[0]) - targets[-1]))
+
+    monkeypatch.setattr(world, "_set_hand_target", record_target)
+    monkeypatch.setattr(world, "_step", record_step)
+    assert world.run_trial(TOP_DOWN, 0.066, 0.05, params(0.2, 30.0, 0.6)).success
+    assert world.physics.hz == 60.0 and len(errors) > 40
+    assert max(errors) < 0.002
+
+
 def test_lift_rate_steps_down_from_the_closing_rate():
     from bingrasp.sim.config import PhysicsConfig
     from bingrasp.sim.world import lift_rate
@@ -72,6 +95,10 @@ def test_lift_rate_steps_down_from_the_closing_rate():
     assert lift_rate(PhysicsConfig(hz=240.0, close_hz=240.0), 240.0, 0.5) == 240.0
     assert [lift_rate(PhysicsConfig(hz=80.0, rate_transition_s=0.05), 240.0, t) for t in (0.0, 0.05, 0.1, 1.0)] == [240, 120, 80, 80]
     assert lift_rate(PhysicsConfig(hz=60.0, rate_transition_s=0.0), 240.0, 0.0) == 60.0
+    # the shake runs at least at shake_rate_hz, the hold after it at hz again
+    ph = PhysicsConfig(hz=60.0, shake_rate_hz=120.0)
+    shake_end = ph.lift_s + ph.shake_cycles / ph.shake_hz
+    assert [lift_rate(ph, 240.0, t) for t in (ph.lift_s - 0.01, ph.lift_s, shake_end - 0.01, shake_end)] == [60, 120, 120, 60]
 
 
 def test_lift_schedule_covers_the_whole_path_once():
@@ -81,10 +108,10 @@ def test_lift_schedule_covers_the_whole_path_once():
     ph = PhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.06)
     steps = lift_schedule(ph, 240.0)
     total = ph.lift_s + ph.shake_cycles / ph.shake_hz + ph.hold_s
-    assert total <= sum(1.0 / hz for hz, _, _ in steps) < total + 1.0 / ph.hz  # to the end, at most one step beyond
-    assert [hz for hz, _, _ in steps[:23]] == [240.0] * 15 + [120.0] * 7 + [60.0]  # a step starting before 0.06 s stays fine
+    assert total <= sum(1.0 / hz for hz, *_ in steps) < total + 1.0 / ph.hz  # to the end, at most one step beyond
+    assert [hz for hz, *_ in steps[:23]] == [240.0] * 15 + [120.0] * 7 + [60.0]  # a step starting before 0.06 s stays fine
     assert steps[-1][1] == "hold" and steps[-1][2] == pytest.approx((0.0, 0.0, ph.lift_m))
-    assert [p for _, p, _ in steps].index("shake") > 0
+    assert [p for _, p, *_ in steps].index("shake") > 0
 
 
 def test_hand_path_lifts_shakes_and_holds():
