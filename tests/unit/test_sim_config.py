@@ -25,6 +25,7 @@ def test_presets_and_overrides(tmp_path):
     ({"trials": {"lateral_friction": [0.9, 0.1]}}, "lateral_friction"),
     ({"physics": {"hz": "fast"}}, "[physics] hz"),
     ({"physics": {"hz": 20}}, "below 30 Hz"),
+    ({"physics": {"shake_rate_hz": 0}}, "[physics] shake_rate_hz"),
     ({"nosuch": {"a": 1}}, "unknown section [nosuch]"),
     ({"gripper": {"stroke": 1}}, "unknown key(s) stroke"),
 ])
