@@ -106,7 +106,7 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     converged = float(np.mean(np.array(ref) == np.array(finer)))
     print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
           f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
-    print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz/{cfg.physics.solver_iterations} it/residual {cfg.physics.solver_residual:g} "
+    print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz (shake {cfg.physics.shake_rate_hz:.0f} Hz)/{cfg.physics.solver_iterations} it/residual {cfg.physics.solver_residual:g} "
           f"vs 240 Hz/50 it/residual {REFERENCE_RESIDUAL:g}: {agreement:.1%} "
           f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
     print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm, "
@@ -139,7 +139,8 @@ def main(argv=None):
     ap.add_argument("--skip-ring", action="store_true")
     args = ap.parse_args(argv)
     cfg = build_config(args.preset)
-    print(f"bingrasp sim benchmark: {os.cpu_count()} CPUs, physics {cfg.physics.hz:.0f} Hz / {cfg.physics.solver_iterations} iterations, "
+    print(f"bingrasp sim benchmark: {os.cpu_count()} CPUs, physics {cfg.physics.hz:.0f} Hz (closing {cfg.physics.close_hz:.0f} Hz, "
+          f"shake {cfg.physics.shake_rate_hz:.0f} Hz) / {cfg.physics.solver_iterations} iterations, "
           f"SAT contacts {cfg.physics.sat_contacts}")
     with tempfile.TemporaryDirectory(prefix="bench_sim_") as tmp:
         work = Path(tmp)
