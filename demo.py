@@ -43,7 +43,9 @@ def build_stages(out: Path, args) -> list[Stage]:
         Stage("sim report", [py, "-m", "bingrasp.sim", "report", str(library)], needs=("simulate",)),
         Stage(
             "render scenes",
-            [py, str(ROOT / "headless" / "generate.py"), "--library", str(library), "--out", str(dataset), "--scenes", str(args.scenes), "--seed", str(args.seed), "--preset", "quick"],
+            [py, str(ROOT / "headless" / "generate.py"), "--library", str(library), "--out", str(dataset), "--scenes", str(args.scenes), "--seed", str(args.seed), "--preset", "quick",
+             # shallow Euro containers like the picking benchmark's: the 204 mm palm leaves few executable grasps in deep bins
+             "--scene-preset", "shallow"],
             needs=("simulate",),
         ),
         Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",)),
@@ -52,8 +54,8 @@ def build_stages(out: Path, args) -> list[Stage]:
         Stage(
             "picking",
             [py, "-m", "bingrasp.picking", "bench", "--checkpoint", str(model), "--dataset", str(dataset), "--rounds", str(args.picking_rounds), "--objects", "5",
-             # the two baselines, and beside them the same baselines with the hand clearance check the GG-CNN planner uses
-             "--planners", "ggcnn+clearance", "random", "highest", "random+clearance", "highest+clearance", "--seed", str(args.seed), "--out", str(picking)],
+             # the network alone and with the hand clearance check, the two baselines alone and with the same check
+             "--planners", "ggcnn", "ggcnn+clearance", "random", "highest", "random+clearance", "highest+clearance", "--seed", str(args.seed), "--out", str(picking)],
             needs=("train",),
         ),
     ]
@@ -128,7 +130,8 @@ def figures(out: Path) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bingrasp", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    parser.add_argument("--scenes", type=int, default=24, help="scenes to render (default: 24)")
+    # 72 shallow-carrier scenes (~3 s each) hold ~480 grasps the top-down hand can execute to learn from (24 deep-carrier scenes: 58)
+    parser.add_argument("--scenes", type=int, default=72, help="scenes to render (default: 72)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
     # 20 rounds of 5 objects (~3-4 min on 2 cores for five planners): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points

@@ -201,6 +201,15 @@ RENDER_PRESETS = {
 }
 
 
+# scene presets: whole-section values applied under the TOML file and --set (which win key by key)
+SCENE_PRESETS = {
+    # shallow, wide Euro containers (outside 600 x 400 and 400 x 300 mm, 100-160 mm high) as in the picking benchmark
+    # (560 x 360 x 120 mm inside): the Panda's 204 mm palm meets the walls of the default 120-280 mm deep carriers,
+    # which leaves few grasps a top-down hand can execute to learn from
+    "shallow": {"carrier": {"footprints_m": [[0.4, 0.3], [0.6, 0.4]], "height_m": [0.10, 0.16]}},
+}
+
+
 @dataclass(frozen=True)
 class RenderConfig:
     """RGB rendering. Depth and masks never come from the renderer (exact ray casts)."""
@@ -287,14 +296,19 @@ def config_from_dict(tables: dict, source: str = "<config>") -> SceneConfig:
     return SceneConfig(**sections)
 
 
-def load_config(path: str | Path | None = None, overrides=(), preset: str | None = None) -> SceneConfig:
-    """Read a TOML config (``None``: defaults), apply ``section.key=value`` overrides and a render preset."""
+def load_config(path: str | Path | None = None, overrides=(), preset: str | None = None, scene_preset: str | None = None) -> SceneConfig:
+    """Read a TOML config (``None``: defaults) over a scene preset, apply ``section.key=value`` overrides and a render preset."""
     tables: dict = {}
     source = "<defaults>"
+    if scene_preset:
+        if scene_preset not in SCENE_PRESETS:
+            raise ConfigError(f"scene preset {scene_preset!r}: choose one of {', '.join(SCENE_PRESETS)}")
+        tables = {name: dict(table) for name, table in SCENE_PRESETS[scene_preset].items()}
     if path:
         path = Path(path).expanduser()
         source = str(path)
-        tables = read_toml(path, ConfigError)
+        for name, table in read_toml(path, ConfigError).items():
+            tables[name] = {**tables.get(name, {}), **table} if isinstance(table, dict) and isinstance(tables.get(name), dict) else table
     for item in overrides:
         section, key, value = parse_override(item)
         tables.setdefault(section, {})

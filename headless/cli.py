@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..addon.builtin_library import ensure_builtin_library
 from ..addon.config_fields import ConfigError
-from ..addon.scene_config import RENDER_PRESETS, load_config
+from ..addon.scene_config import RENDER_PRESETS, SCENE_PRESETS, load_config
 from ..common.library import LibraryError
 
 
@@ -42,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="run seed (default 0); scene i gets its own stream from it")
     p.add_argument("--shard", type=parse_shard, default=(0, 1), help="I/K: make every K-th scene starting at I (default 0/1)")
     p.add_argument("--preset", choices=sorted(RENDER_PRESETS), help="render preset (quick, final, eevee, preview, labels)")
+    p.add_argument("--scene-preset", choices=sorted(SCENE_PRESETS), help="scene preset under --config and --set (shallow: Euro containers "
+                   "100-160 mm high, as in the picking benchmark)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
     p.add_argument("--force", action="store_true", help="redo scenes that are already complete")
     p.add_argument("--reset", choices=("factory_once", "factory", "purge"), default="factory_once",
@@ -93,7 +95,7 @@ def resident_mb() -> float:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        config = load_config(args.config, args.set, args.preset)
+        config = load_config(args.config, args.set, args.preset, args.scene_preset)
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

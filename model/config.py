@@ -117,16 +117,19 @@ PRESETS = {
     # the README's main command: a few minutes on 2 CPU cores with a 10-20 scene dataset
     # (lr 3e-3 and grasp pixels weighted 5x learn far faster from few samples: held-out-object top-1 about 40 % vs 15 %
     # after 150 steps in benchmarks of this repo's synthetic data; the paper's plain MSE is preset "paper")
-    # positives "reachable": since the library has top-down grasps in each resting pose the demo's 24 scenes hold ~100
-    # reachable grasps; learning only those (the hand fits there) made the network alone pick 76 % in both picking modes
-    # against 63 % (pile) and 57 % (packed) when every unblocked top-down grasp taught it (seed 0, 20 rounds); "median"
+    # positives "executable": the top-down grasps at which the Panda hand, executed as the picking benchmark executes
+    # the network's grasps (pads 25 mm below the surface seen at the centre, jaw at least 8 cm open), touches nothing
+    # in the depth image (model/hand_room.py). In the demo's 72 shallow-carrier scenes (headless --scene-preset
+    # shallow) that is ~480 grasps; the network alone then picked 91 % (packed) / 81 % (pile), against 77 % / 76 %
+    # with the 103 "reachable" grasps of 24 deep-carrier scenes and 71 % / 72 % with the ~720 "reachable" grasps of
+    # the 72 shallow scenes (seed 0, 20 rounds; a retrained seed gave 83 % / 75 %: +-8 points is the noise); "median"
     # keeps heights metric, so the network sees the same object heights under the picking benchmark's camera; 144 px crops
     # (the carriers' objects are 20-40 px) train ~4x faster per image than 300 px (~100 img/s on 2 quiet cores: the
     # 6 epochs take about a minute and a half, well inside the time limit, so the result does not depend on the load);
     # quality target "quality": the library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the
     # better one paints the angle
     "quick": {"epochs": 6, "samples_per_epoch": 640, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 3e-3,
-              "positive_weight": 5.0, "positives": "reachable", "normalisation": "median", "crop_size": 144,
+              "positive_weight": 5.0, "positives": "executable", "normalisation": "median", "crop_size": 144,
               "quality_target": "quality"},
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant"},

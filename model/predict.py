@@ -68,10 +68,31 @@ def grasp_in_camera(rect, depth: np.ndarray, K: Intrinsics, depth_offset_m: floa
     return {"T_cam_grasp": T.tolist(), "position_m": p.tolist(), "width_m": width_px * scale, "jaw_m": jaw_px * scale, "surface_depth_m": z_surface}
 
 
-def predict_depth(predictor, depth: np.ndarray, meta: dict, post: PostprocessConfig, K: Intrinsics | None = None, depth_offset_m: float = 0.0):
-    """(grasp dicts best first, decoded maps) for one depth image in metres."""
+FLIPS = ((), (1,), (0,), (0, 1))  # image axes mirrored: none, left-right, up-down, both (a half turn)
+
+
+def flip_averaged_heads(predictor, x: np.ndarray, flips=FLIPS) -> np.ndarray:
+    """Raw heads (4, H, W) averaged over mirrored copies of the input ``x`` (H, W) (test-time augmentation).
+
+    Each copy's heads are mirrored back; a single mirror turns a closing angle a into -a, so its
+    sin 2a head changes sign (a half turn keeps the angle). The average of (cos 2a, sin 2a) is
+    decoded as usual (model/postprocess.py), so disagreeing angles lower neither quality nor width.
+    """
+    total = None
+    for axes in flips:
+        heads = np.asarray(predictor(np.flip(x, axes).copy() if axes else x)[0], dtype=np.float32)
+        heads = np.flip(heads, tuple(a + 1 for a in axes)) if axes else heads
+        if len(axes) == 1:
+            heads = heads * np.array([1, 1, -1, 1], np.float32)[:, None, None]
+        total = heads if total is None else total + heads
+    return total / len(flips)
+
+
+def predict_depth(predictor, depth: np.ndarray, meta: dict, post: PostprocessConfig, K: Intrinsics | None = None, depth_offset_m: float = 0.0,
+                  flips=((),)):
+    """(grasp dicts best first, decoded maps) for one depth image in metres; ``flips``: mirrored copies to average (:data:`FLIPS`)."""
     norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
-    heads = predictor(norm(depth))[0]
+    heads = flip_averaged_heads(predictor, norm(depth), flips)
     maps = decode(heads[0], heads[1], heads[2], heads[3], meta["width_scale_px"], post)
     rects, qual = grasps_from_maps(maps, post)
     grasps = []

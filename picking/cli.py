@@ -51,7 +51,7 @@ def parse_intrinsics(text: str) -> dict:
 CLEARANCE = "+clearance"
 
 
-def build_planners(names, checkpoint, offset_m):
+def build_planners(names, checkpoint, offset_m, flips: bool = False):
     """Camera planners by name: ggcnn, random, highest, each optionally with ``+clearance``.
 
     ``+clearance`` (picking/planning.py, picking/clearance.py): the planner's proposals are
@@ -72,7 +72,7 @@ def build_planners(names, checkpoint, offset_m):
                 raise SystemExit("planner 'ggcnn' needs --checkpoint (a model trained with python -m bingrasp.model train)")
             from .ggcnn_planner import GGCNNPlanner
 
-            pixel = GGCNNPlanner(checkpoint)
+            pixel = GGCNNPlanner(checkpoint, flips=flips)
         elif base == "random":
             pixel = RandomForegroundPlanner()
         elif base == "highest":
@@ -92,7 +92,7 @@ def bench(args) -> int:
         config = replace(config, **intrinsics_from_dataset(Path(args.dataset)))
     elif args.intrinsics:
         config = replace(config, **parse_intrinsics(args.intrinsics))
-    planners = build_planners(args.planners, args.checkpoint, args.grasp_depth)
+    planners = build_planners(args.planners, args.checkpoint, args.grasp_depth, args.ggcnn_flips)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results, shown = {}, []
@@ -114,7 +114,7 @@ def bench(args) -> int:
                     results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
                     results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
     meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
-            "checkpoint": str(args.checkpoint) if args.checkpoint else None, "depth_noise_m": args.depth_noise,
+            "checkpoint": str(args.checkpoint) if args.checkpoint else None, "ggcnn_flips": args.ggcnn_flips, "depth_noise_m": args.depth_noise,
             "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start}
     write_results(out, results, meta)
     attempts_picture(out / "attempts.png", shown, config.K)
@@ -140,6 +140,7 @@ def main(argv=None) -> int:
     b.add_argument("--depth-noise", type=float, default=0.0, help="std of depth noise in metres (0: ideal sensor)")
     b.add_argument("--dropout", type=float, default=0.0, help="share of depth pixels lost (0..1)")
     b.add_argument("--grasp-depth", type=float, default=0.025, help="grasp centre below the seen surface (m); +clearance planners go only as deep as the fingers fit (default: %(default)s)")
+    b.add_argument("--ggcnn-flips", action="store_true", help="average the GG-CNN's heads over the depth image and its mirror images (test-time augmentation)")
     b.add_argument("--out", default="outputs/picking")
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.objects < 1:

@@ -17,13 +17,17 @@ class GGCNNPlanner:
 
     Peaks are looked for only on the foreground (workspace pixels at least ``margin_m``
     above the carrier floor, the same mask the baselines use; ``margin_m=None``: the whole
-    workspace): a grasp centre on the bare floor cannot close on anything.
+    workspace): a grasp centre on the bare floor cannot close on anything. ``flips``: the
+    network's heads are averaged over the depth image and its mirror images (model/predict.py,
+    :data:`~bingrasp.model.predict.FLIPS`; ``False``, the default: the image alone; measured on the
+    demo's model, seed 0, the average changed the network alone's success by -3 to +6 points between
+    models, inside the benchmark's noise).
     """
 
     name = "ggcnn"
 
     def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 10, threshold: float | None = None,
-                 margin_m: float | None = 0.01):
+                 margin_m: float | None = 0.01, flips: bool = False):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor
         from ..model.postprocess import PostprocessConfig
@@ -36,11 +40,12 @@ class GGCNNPlanner:
         self.post = PostprocessConfig(**{**saved, "top_k": top_k, "threshold": floor})
         self.predictor = Predictor(model, backend=backend, device="cpu")
         self.margin_m = margin_m
+        self.flips = flips
 
     def __call__(self, depth: np.ndarray, K: np.ndarray, rng: np.random.Generator, workspace: np.ndarray | None = None) -> list:
-        from ..model.predict import predict_depth
+        from ..model.predict import FLIPS, predict_depth
 
-        _, maps, _ = predict_depth(self.predictor, depth, self.meta, self.post)
+        _, maps, _ = predict_depth(self.predictor, depth, self.meta, self.post, flips=FLIPS if self.flips else ((),))
         mask = workspace
         if self.margin_m is not None:
             fg = foreground_mask(depth, self.margin_m, workspace)

@@ -1,0 +1,34 @@
+"""Scene presets (addon/scene_config.py SCENE_PRESETS, headless --scene-preset): under the TOML file and --set."""
+
+import pytest
+
+from bingrasp.addon.config_fields import ConfigError
+from bingrasp.addon.scene_config import SCENE_PRESETS, load_config
+from bingrasp.headless.cli import build_parser
+
+
+def test_shallow_preset_gives_euro_containers_and_leaves_the_rest_default():
+    config = load_config(scene_preset="shallow")
+    assert config.carrier.footprints_m == ((0.4, 0.3), (0.6, 0.4))
+    assert config.carrier.height_m == (0.10, 0.16)
+    default = load_config()
+    assert config.objects == default.objects and config.carrier.draft_deg == default.carrier.draft_deg
+    assert default.carrier.height_m == (0.12, 0.28)
+
+
+def test_file_and_overrides_win_key_by_key(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_text("[carrier]\nheight_m = [0.2, 0.3]\n")
+    config = load_config(path, ["carrier.draft_deg=[0.0, 1.0]"], "quick", "shallow")
+    assert config.carrier.height_m == (0.2, 0.3)  # the file's key
+    assert config.carrier.footprints_m == ((0.4, 0.3), (0.6, 0.4))  # the preset's other key stays
+    assert config.carrier.draft_deg == (0.0, 1.0) and config.render.samples == 8
+    assert SCENE_PRESETS["shallow"]["carrier"]["height_m"] == [0.10, 0.16]  # the preset table is not changed by loading
+
+
+def test_unknown_preset_is_named():
+    with pytest.raises(ConfigError, match="shallow"):
+        load_config(scene_preset="deep")
+    assert build_parser().parse_args(["--out", "x", "--scene-preset", "shallow"]).scene_preset == "shallow"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["--out", "x", "--scene-preset", "deep"])
