@@ -134,6 +134,6 @@ def test_config_errors_name_the_key(tmp_path):
     good = tmp_path / "g.toml"
     good.write_text("[train]\nepochs = 3\nnetwork = 'ggcnn2'\nobjects = ['a', 'b']\n")
     cfg = load_config("quick", good, {"epochs": "4"})
-    assert cfg.epochs == 4 and cfg.network == "ggcnn2" and cfg.objects == ("a", "b") and cfg.samples_per_epoch == 640 and cfg.positives == "reachable"
+    assert cfg.epochs == 4 and cfg.network == "ggcnn2" and cfg.objects == ("a", "b") and cfg.samples_per_epoch == 640 and cfg.positives == "executable"
     with pytest.raises(ConfigError, match="network"):
         load_config("default", None, {"network": "resnet"})
