@@ -19,9 +19,9 @@ class GGCNNPlanner:
     above the carrier floor, the same mask the baselines use; ``margin_m=None``: the whole
     workspace): a grasp centre on the bare floor cannot close on anything. ``flips``: the
     network's heads are averaged over the depth image and its mirror images (model/predict.py,
-    :data:`~bingrasp.model.predict.FLIPS`; ``False``, the default: the image alone; measured on the
-    demo's model, seed 0, the average changed the network alone's success by -3 to +6 points between
-    models, inside the benchmark's noise).
+    :data:`~bingrasp.model.predict.FLIPS`; ``False``, the default: the image alone; on four models, 20 rounds, the
+    average changed the network alone's success by -3 to +6 points and the ``+clearance`` planner's
+    by -6 to +1, inside the benchmark's noise).
     """
 
     name = "ggcnn"
