@@ -10,6 +10,7 @@ reading (ratio). A few seconds for 72 scenes on 2 cores.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT.parent))
 
+from bingrasp.common.dataset_layout import DatasetError  # noqa: E402
 from bingrasp.model.data import GraspFilter, list_scenes, load_scene  # noqa: E402
 from bingrasp.model.hand_room import executable_top_down  # noqa: E402
 
@@ -41,8 +43,20 @@ def count(dataset: Path) -> None:
           f"(ratio {seconds['executable'] / max(seconds['top_down'], 1e-9):.2f})")
 
 
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("datasets", nargs="+", type=Path, metavar="DATASET", help="dataset folders written by headless/generate.py")
+    args = parser.parse_args(argv)
+    failed = []
+    for dataset in args.datasets:
+        try:
+            count(dataset)
+        except DatasetError as exc:
+            print(f"skipped: {exc}", file=sys.stderr)
+            failed.append(dataset)
+    if failed:
+        sys.exit(f"{len(failed)} of {len(args.datasets)} datasets could not be read: {', '.join(map(str, failed))}")
+
+
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
-        sys.exit(__doc__)
-    for arg in sys.argv[1:]:
-        count(Path(arg))
+    main()
