@@ -393,8 +393,7 @@ class PickingWorld:
         self._move(T_stop, T_lift, 0.8)
         for _ in range(int(0.25 * cfg.hz)):
             c.stepSimulation()
-        rim = cfg.carrier_inner_m[2]
-        held = [b for b in self.objects if self._touching(0, b) and self._touching(1, b) and c.getBasePositionAndOrientation(b)[0][2] > rim]
+        held = self.held_bodies()
         self._park()
         moved = {b: float(np.linalg.norm(np.array(c.getBasePositionAndOrientation(b)[0][:2]) - p[:2])) for b, p in start_pos.items() if b not in held}
         outcome = GraspOutcome(
@@ -408,6 +407,16 @@ class PickingWorld:
             del self.objects[held[0]]
         self.settle(max_steps=240)
         return outcome
+
+    def held_bodies(self) -> list:
+        """Objects that touch both finger pads with their centre of mass above the carrier's rim.
+
+        Held however they hang: an object pinched off its centre that swings in the jaw still
+        touches both pads, and a robot would carry it out of the carrier.
+        """
+        rim_z = self.config.carrier_inner_m[2]  # world frame, metres
+        return [b for b in self.objects
+                if self._touching(0, b) and self._touching(1, b) and self.client.getBasePositionAndOrientation(b)[0][2] > rim_z]
 
     def _park(self):
         """Open the hand and move it out of the scene."""

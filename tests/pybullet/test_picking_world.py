@@ -157,3 +157,34 @@ def test_a_fresh_round_does_not_depend_on_what_ran_before(tmp_path):
     for i in range(2):
         run_fresh_round(cfg, tmp_path, random, "pile", i, 5, 4)
     assert summary(run_fresh_round(cfg, tmp_path, highest, "pile", 1, 5, 4)) == alone
+
+
+def test_an_object_that_swings_in_the_jaw_still_counts_as_held(world):
+    """A bar pinched 4 cm off its centre and hanging 50 deg from level touches both pads: held."""
+    import pybullet
+    from scipy.spatial.transform import Rotation
+
+    c, gripper = world.client, world.config.gripper
+    pinch = np.array([0.0, 0.0, world.config.carrier_inner_m[2] + 0.15])
+    T_world_hand = top_down(world, pinch, yaw=np.pi / 2) @ invert(gripper.T_hand_grasp)  # closing along world y
+    pos, orn = T_world_hand[:3, 3].tolist(), Rotation.from_matrix(T_world_hand[:3, :3]).as_quat().tolist()
+    c.resetBasePositionAndOrientation(world.hand, pos, orn)
+    world._hand_target(T_world_hand)
+    for j in (0, 1):
+        c.resetJointState(world.hand, j, 0.02, 0.0)
+    swing = Rotation.from_euler("y", 50, degrees=True)  # about the closing axis, as a pendulum swings
+    centre = pinch + swing.apply([0.04, 0.0, 0.0])
+    body = world._create(ObjectSpec("bar", primitive="box", size_m=(0.12, 0.02, 0.02), mass_kg=0.1), centre.tolist(), swing.as_quat().tolist())
+    c.setGravity(0, 0, 0)
+    for j in (0, 1):
+        c.setJointMotorControl2(world.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=-0.1, force=world.config.force_n)
+    for _ in range(60):
+        c.stepSimulation()
+    c.setGravity(0, 0, -9.81)
+    for _ in range(60):
+        c.stepSimulation()
+    centre_now, orn_now = c.getBasePositionAndOrientation(body)
+    tilt_deg = np.degrees(np.arccos(abs(Rotation.from_quat(orn_now).apply([1.0, 0.0, 0.0])[0])))
+    assert tilt_deg > 40  # still hanging off level: the pinch did not square it up
+    assert np.linalg.norm(np.array(centre_now) - pinch) > 0.03  # its centre is far from the pads' midpoint
+    assert world.held_bodies() == [body]
