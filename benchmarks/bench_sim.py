@@ -8,8 +8,10 @@ Prints, for the built-in cube and pybullet_data's random_urdfs/000:
 * the ratio of 2 worker processes to 1 (same total work);
 * agreement of the fast settings with a high-fidelity reference (240 Hz, 50 solver
   iterations run to PyBullet's default residual) on the same trials (same candidates and parameters);
-the reference's own noise floor (its agreement with itself when every pose error moves by
-0.1 mm, the Panda's repeatability, and with three times its solver iterations), and the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
+* the reference's own noise floor: its agreement with itself when every pose error moves by
+  0.1 mm (the Panda's repeatability), with three times its solver iterations, and at 480 Hz
+  throughout (no setting can agree with the reference better than it agrees with those);
+* the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
 Timings on a shared 2-core machine are pessimistic; compare ratios within one run.
 """
 
@@ -80,13 +82,14 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     trials = make_trials(cands, intervals, n_trials)
     outcomes, dt = run_trials((body, trials, cfg.gripper, cfg.physics, urdf))
     rate1 = n_trials / dt
-    # 2 workers, same total work; time the parallel section only (after each world is built)
+    # 2 workers, same total work, dealt alternately so both get the same mix of candidates
+    # (contiguous halves differ in how many trials end early); time the parallel section only
     half = n_trials // 2
     ctx = multiprocessing.get_context("spawn")
     with ctx.Pool(2) as pool:
         pool.map(run_trials, [(body, trials[:2], cfg.gripper, cfg.physics, urdf)] * 2)  # start and import
         t0 = time.perf_counter()
-        pool.map(run_trials, [(body, trials[:half], cfg.gripper, cfg.physics, urdf), (body, trials[half:2 * half], cfg.gripper, cfg.physics, urdf)])
+        pool.map(run_trials, [(body, trials[0:2 * half:2], cfg.gripper, cfg.physics, urdf), (body, trials[1:2 * half:2], cfg.gripper, cfg.physics, urdf)])
         wall2 = time.perf_counter() - t0
     rate2 = 2 * half / wall2
     ref_physics = dataclasses.replace(cfg.physics, hz=240.0, solver_iterations=50, solver_residual=REFERENCE_RESIDUAL)
@@ -104,13 +107,18 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     # the reference's own convergence: the same trials with three times the solver iterations
     finer, _ = run_trials((body, agree_trials, cfg.gripper, dataclasses.replace(ref_physics, solver_iterations=3 * ref_physics.solver_iterations), urdf))
     converged = float(np.mean(np.array(ref) == np.array(finer)))
+    # and with half its time step: the reference's own convergence in time
+    halved = dataclasses.replace(ref_physics, hz=2 * ref_physics.hz, close_hz=2 * ref_physics.hz, shake_rate_hz=2 * ref_physics.hz)
+    finer_dt, _ = run_trials((body, agree_trials, cfg.gripper, halved, urdf))
+    converged_dt = float(np.mean(np.array(ref) == np.array(finer_dt)))
     print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
           f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
     print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz (shake {cfg.physics.shake_rate_hz:.0f} Hz)/{cfg.physics.solver_iterations} it/residual {cfg.physics.solver_residual:g} "
           f"vs 240 Hz/50 it/residual {REFERENCE_RESIDUAL:g}: {agreement:.1%} "
           f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
     print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm, "
-          f"and on {converged:.1%} with {3 * ref_physics.solver_iterations} solver iterations instead of {ref_physics.solver_iterations}")
+          f"on {converged:.1%} with {3 * ref_physics.solver_iterations} solver iterations instead of {ref_physics.solver_iterations}, "
+          f"and on {converged_dt:.1%} at {halved.hz:.0f} Hz throughout (held {np.mean(finer_dt):.0%})")
     return rate1, rate2 / rate1, agreement
 
 
