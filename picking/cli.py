@@ -27,7 +27,7 @@ from ..common.seeding import derive_rng
 from .figures import RoundResult, markdown_table, summarise
 from .planners import HighestPointPlanner, RandomForegroundPlanner
 from .planning import CameraPlanner
-from .report import attempts_picture, outcome_table, write_results
+from .report import attempts_picture, choose_panels, example_attempts, outcome_table, write_results
 
 
 def intrinsics_from_dataset(dataset: Path) -> dict:
@@ -95,7 +95,7 @@ def bench(args) -> int:
     planners = build_planners(args.planners, args.checkpoint, args.grasp_depth, args.ggcnn_flips)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    results, shown = {}, []
+    results, examples = {}, {}
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="bingrasp_picking_") as urdf_dir:
         total = len(planners) * len(args.modes) * args.rounds
@@ -108,7 +108,7 @@ def bench(args) -> int:
                         rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
                         reasons.update(a.reason for a in log.attempts)
                         reasons.update([f"round ended: {log.end_reason}"])
-                        shown += [(f"{pname} {mode} r{i}", a) for a in log.attempts[:1]]
+                        example_attempts(examples, f"{pname} {mode}", log.attempts)
                         bar.set_postfix_str(f"{pname}/{mode}: {log.removed}/{log.placed} picked")
                         bar.update(1)
                     results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
@@ -117,7 +117,7 @@ def bench(args) -> int:
             "checkpoint": str(args.checkpoint) if args.checkpoint else None, "ggcnn_flips": args.ggcnn_flips, "depth_noise_m": args.depth_noise,
             "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start}
     write_results(out, results, meta)
-    attempts_picture(out / "attempts.png", shown, config.K)
+    attempts_picture(out / "attempts.png", choose_panels(examples), config.K)
     print(markdown_table(results))
     print(outcome_table(results))
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")

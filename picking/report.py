@@ -48,8 +48,40 @@ def outcome_table(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def attempts_picture(path: Path, attempts: list, K: np.ndarray, max_panels: int = 6) -> Path | None:
-    """Depth images with the chosen grasp drawn (green: success, red: failure)."""
+def example_attempts(examples: dict, title: str, attempts: list) -> None:
+    """Keep the first picked and the first failed attempt (with its depth image) under ``title``.
+
+    ``examples[(title, success)] = (label, attempt)``; a bounded set, so a long benchmark does not
+    hold every depth image.
+    """
+    for attempt in attempts:
+        key = (title, bool(attempt.success))
+        if attempt.depth is not None and key not in examples:
+            examples[key] = (f"{title}: {attempt.reason or ('picked' if attempt.success else 'failed')}", attempt)
+
+
+def choose_panels(examples: dict, max_panels: int = 8) -> list:
+    """(label, attempt) pairs in the order the groups ran: a picked, then a failed attempt per group."""
+    titles = list(dict.fromkeys(title for title, _ in examples))
+    ordered = [examples[(t, ok)] for t in titles for ok in (True, False) if (t, ok) in examples]
+    return ordered[:max_panels]
+
+
+def _crop_to_carrier(depth: np.ndarray, margin_px: int = 6) -> tuple:
+    """Row and column bounds of what stands above the ground (carrier and objects), with a margin."""
+    valid = depth > 0
+    ground = np.nanmax(np.where(valid, depth, np.nan))
+    raised = valid & (depth < ground - 0.005)
+    if not raised.any():
+        raised = valid
+    rows, cols = np.nonzero(raised)
+    h, w = depth.shape
+    return (max(rows.min() - margin_px, 0), min(rows.max() + 1 + margin_px, h),
+            max(cols.min() - margin_px, 0), min(cols.max() + 1 + margin_px, w))
+
+
+def attempts_picture(path: Path, attempts: list, K: np.ndarray, max_panels: int = 8) -> Path | None:
+    """Depth images cropped to the carrier with the chosen grasp drawn (green: picked, red: failed, with why)."""
     shown = [(title, a) for title, a in attempts if a.depth is not None][:max_panels]
     if not shown:
         return None
@@ -58,24 +90,23 @@ def attempts_picture(path: Path, attempts: list, K: np.ndarray, max_panels: int 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cols = min(3, len(shown))
-    rows = int(np.ceil(len(shown) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.2 * rows), squeeze=False)
+    n_cols = min(4, len(shown))
+    n_rows = int(np.ceil(len(shown) / n_cols))
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(3.6 * n_cols, 3.0 * n_rows), squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
     for ax, (title, attempt) in zip(axes.ravel(), shown):
-        valid = attempt.depth > 0
-        rows, cols = np.nonzero(valid)
-        r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1  # crop to what the camera saw
-        depth = np.where(valid, attempt.depth, np.nan)[r0:r1, c0:c1]
-        lo, hi = np.nanpercentile(depth, [1, 99])
+        r0, r1, c0, c1 = _crop_to_carrier(attempt.depth)
+        depth = np.where(attempt.depth > 0, attempt.depth, np.nan)[r0:r1, c0:c1]
+        floor = float(np.nanmedian(depth))  # the carrier floor fills most of the crop
+        lo, hi = floor - 0.06, floor + 0.005  # colours for the objects on it (a few cm tall); the walls saturate
         ax.imshow(depth, cmap="viridis_r", vmin=lo, vmax=hi, extent=(c0, c1, r1, r0))
         g = to_pixel_grasp(attempt.T_cam_grasp, attempt.width_m, K)
         d = 0.5 * g.width_px * np.array([np.cos(g.angle_rad), np.sin(g.angle_rad)])
         colour = "lime" if attempt.success else "red"
         ax.plot([g.u - d[0], g.u + d[0]], [g.v - d[1], g.v + d[1]], color=colour, lw=2.5)
         ax.plot([g.u], [g.v], "o", color=colour, ms=4)
-        ax.set_title(f"{title}: {'picked' if attempt.success else 'failed'}", fontsize=9)
+        ax.set_title(title, fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
