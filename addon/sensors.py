@@ -8,32 +8,11 @@ by a few pixels, so give your calibration with ``[camera] intrinsics = "custom"`
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from ..common.camera import Intrinsics
 
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics in pixels for an image of ``width`` x ``height``."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    @property
-    def K(self) -> np.ndarray:
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    def scaled(self, factor: float) -> "Intrinsics":
-        """The same camera at ``factor`` times the resolution (pixel edges scale, so cx scales with width)."""
-        w = max(1, int(round(self.width * factor)))
-        h = max(1, int(round(self.height * factor)))
-        sx, sy = w / self.width, h / self.height
-        return Intrinsics(self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy, w, h)
+__all__ = ["Intrinsics", "PRESET_NAMES", "preset_description", "preset_intrinsics"]
 
 
 # name: (width, height, horizontal FOV deg, vertical FOV deg, description)

@@ -156,7 +156,10 @@ def _predict(args) -> int:
     from .predict import Intrinsics, predict_files
 
     set_threads(args.threads)
-    K = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
+    try:
+        K = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
+    except ValueError as exc:
+        raise SystemExit(f"--intrinsics: {exc}") from None
     results = predict_files(args.model, args.depth, args.out, backend=args.backend, device=args.device, top_k=args.top_k, png_scale_m=args.png_scale,
                             intrinsics=K, depth_offset_m=args.depth_offset, overlay=not args.no_overlay, progress=not args.no_progress)
     failed = 0

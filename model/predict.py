@@ -10,43 +10,17 @@ from __future__ import annotations
 
 import json
 import logging
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..common.atomic import write_json_atomic
+from ..common.camera import Intrinsics
 from .depth_io import DepthError, Normaliser, read_depth
 from .postprocess import PostprocessConfig, decode, grasps_from_maps
 from .rect import to_annotation
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics in pixels (OpenCV convention, pixel (0, 0) centre at (0.5, 0.5))."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-    @classmethod
-    def parse(cls, text: str) -> "Intrinsics":
-        """From 'fx,fy,cx,cy' or a JSON file holding K (3x3) or a scene annotation's camera.K."""
-        path = Path(text)
-        if path.suffix == ".json" and path.is_file():
-            doc = json.loads(path.read_text(encoding="utf-8"))
-            K = doc.get("K") or doc.get("camera", {}).get("K")
-            if K is None:
-                raise ValueError(f"{path}: no 'K' or 'camera.K' in it")
-            return cls(K[0][0], K[1][1], K[0][2], K[1][2])
-        try:
-            fx, fy, cx, cy = (float(v) for v in text.split(","))
-        except ValueError:
-            raise ValueError(f"intrinsics {text!r}: give 'fx,fy,cx,cy' in pixels or a .json file with K") from None
-        return cls(fx, fy, cx, cy)
 
 
 def grasp_in_camera(rect, depth: np.ndarray, K: Intrinsics, depth_offset_m: float = 0.0) -> dict | None:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from ..common.camera import Intrinsics
 from ..common.dataset_layout import load_annotation, scene_dirs
 from ..common.seeding import derive_rng
 from .figures import RoundResult, markdown_table, summarise
@@ -35,17 +36,15 @@ def intrinsics_from_dataset(dataset: Path) -> dict:
     dirs = scene_dirs(dataset)
     if not dirs:
         raise SystemExit(f"{dataset}: no complete scene to read the camera intrinsics from")
-    cam = load_annotation(dirs[0])["camera"]
-    K = cam["K"]
-    return {"fx": K[0][0], "fy": K[1][1], "cx": K[0][2], "cy": K[1][2], "width": int(cam["width"]), "height": int(cam["height"])}
+    return Intrinsics.from_camera(load_annotation(dirs[0])["camera"]).as_dict()
 
 
 def parse_intrinsics(text: str) -> dict:
+    """--intrinsics fx,fy,cx,cy,width,height (pixels) or a JSON file with K, width and height."""
     try:
-        fx, fy, cx, cy, w, h = (float(v) for v in text.split(","))
-    except ValueError:
-        raise SystemExit(f"--intrinsics {text!r}: give fx,fy,cx,cy,width,height in pixels") from None
-    return {"fx": fx, "fy": fy, "cx": cx, "cy": cy, "width": int(w), "height": int(h)}
+        return Intrinsics.parse(text, need_size=True).as_dict()
+    except ValueError as exc:
+        raise SystemExit(f"--intrinsics: {exc}") from None
 
 
 CLEARANCE = "+clearance"

@@ -1,0 +1,86 @@
+"""Pinhole camera intrinsics shared by the Blender side, the network and the picking benchmark.
+
+Pixels, OpenCV convention: +u right, +v down, the centre of pixel (0, 0) at (0.5, 0.5)
+in continuous coordinates, so a centred principal point of a W x H image is (W/2, H/2).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """fx, fy, cx, cy in pixels for an image of ``width`` x ``height`` (0: size not given)."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int = 0
+    height: int = 0
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def has_size(self) -> bool:
+        return self.width > 0 and self.height > 0
+
+    def scaled(self, factor: float) -> "Intrinsics":
+        """The same camera at ``factor`` times the resolution (pixel edges scale, so cx scales with width)."""
+        if not self.has_size:
+            raise ValueError("intrinsics without an image size cannot be scaled")
+        w = max(1, int(round(self.width * factor)))
+        h = max(1, int(round(self.height * factor)))
+        sx, sy = w / self.width, h / self.height
+        return Intrinsics(self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy, w, h)
+
+    def as_dict(self) -> dict:
+        return {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy, "width": self.width, "height": self.height}
+
+    @classmethod
+    def from_K(cls, K, width: int = 0, height: int = 0) -> "Intrinsics":
+        K = np.asarray(K, dtype=float)
+        if K.shape != (3, 3):
+            raise ValueError(f"K must be 3x3, got shape {K.shape}")
+        return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), int(width), int(height))
+
+    @classmethod
+    def from_camera(cls, camera: dict) -> "Intrinsics":
+        """From a scene annotation's ``camera`` block (K, width, height)."""
+        return cls.from_K(camera["K"], camera.get("width", 0), camera.get("height", 0))
+
+    @classmethod
+    def parse(cls, text: str, need_size: bool = False) -> "Intrinsics":
+        """From 'fx,fy,cx,cy' or 'fx,fy,cx,cy,width,height' (pixels), or a JSON file holding K (3x3,
+        with optional width and height) or a scene annotation's camera block."""
+        path = Path(text)
+        if path.suffix == ".json":
+            if not path.is_file():
+                raise ValueError(f"intrinsics file {path}: not found")
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            block = doc if "K" in doc else doc.get("camera", {})
+            if "K" not in block:
+                raise ValueError(f"{path}: no 'K' or 'camera.K' in it")
+            intrinsics = cls.from_camera(block)
+        else:
+            try:
+                values = [float(v) for v in text.split(",")]
+            except ValueError:
+                values = []
+            if len(values) not in (4, 6):
+                raise ValueError(f"intrinsics {text!r}: give 'fx,fy,cx,cy' or 'fx,fy,cx,cy,width,height' in pixels, or a .json file with K")
+            fx, fy, cx, cy = values[:4]
+            width, height = (int(values[4]), int(values[5])) if len(values) == 6 else (0, 0)
+            intrinsics = cls(fx, fy, cx, cy, width, height)
+        if min(intrinsics.fx, intrinsics.fy) <= 0:
+            raise ValueError(f"intrinsics {text!r}: focal lengths must be positive")
+        if need_size and not intrinsics.has_size:
+            raise ValueError(f"intrinsics {text!r}: the image size is needed too (fx,fy,cx,cy,width,height)")
+        return intrinsics
