@@ -37,8 +37,11 @@ class AugmentConfig:
     edge_threshold_m: float = 0.01
     heldout_margin_px: int = 5  # held-out objects' masks grown by this before they leave the loss
     positive_weight: float = 1.0  # loss weight of grasp pixels relative to the rest (1: GG-CNN's plain MSE)
+    input_scale: float = 1.0  # network pixels per source pixel: every crop is also magnified by this
 
     def __post_init__(self):
+        if not 0 < self.input_scale <= 1:
+            raise ValueError(f"input_scale must be in (0, 1], got {self.input_scale}")
         if self.crop_size < 12 or self.crop_size % 12:
             raise ValueError(f"crop_size must be a positive multiple of 12 (GG-CNN's strides), got {self.crop_size}")
         if not 0 < self.zoom_min <= self.zoom_max:
@@ -65,7 +68,7 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
     h, w = scene.shape
     s = cfg.crop_size
     angle = float(rng.uniform(-cfg.rotation_rad, cfg.rotation_rad)) if augment else 0.0
-    zoom = float(rng.uniform(cfg.zoom_min, cfg.zoom_max)) if augment else 1.0
+    zoom = cfg.input_scale * (float(rng.uniform(cfg.zoom_min, cfg.zoom_max)) if augment else 1.0)
     half = 0.5 * s / zoom
     if len(scene.rects) and rng.random() < cfg.focus_grasps:
         centre = scene.rects[int(rng.integers(len(scene.rects))), :2] + rng.uniform(-half / 2, half / 2, size=2)
@@ -75,7 +78,7 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
     c, si = np.cos(angle) * zoom, np.sin(angle) * zoom
     L = np.array([[c, -si], [si, c]])
     t = np.array([s / 2, s / 2]) - L @ centre
-    if not augment:
+    if not augment and cfg.input_scale == 1.0:
         t = np.round(t)  # a plain crop: whole-pixel shift, no resampling
     return np.hstack([L, t[:, None]])
 

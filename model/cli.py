@@ -132,7 +132,7 @@ def _evaluate(args) -> int:
     backends = [args.backend] + ([args.compare_backend] if args.compare_backend else [])
     summaries = {}
     for i, backend in enumerate(backends):
-        predictor = Predictor(model, backend=backend, device=args.device)
+        predictor = Predictor(model, backend=backend, device=args.device, input_scale=meta.get("input_scale", 1.0))
         common = dict(normaliser=norm, width_scale=meta["width_scale_px"], post=post, progress=not args.no_progress)
         res = evaluate_scenes(predictor, cache, chosen, overlay_dir=out / "overlays" if i == 0 else None, max_overlays=args.overlays, **common)
         held = evaluate_scenes(predictor, cache, held_scenes, heldout_objects=heldout, image_wise=False, **common)

@@ -53,7 +53,9 @@ class TrainConfig:
     normalisation: str = field(default="minmax", metadata={"help": f"depth normalisation: {', '.join(NORMALISATIONS)}"})
     metric_offset_m: float = field(default=0.0, metadata={"help": "metres subtracted in 'metric' normalisation"})
     width_scale_px: float = field(default=150.0, metadata={"help": "width head = opening / this (pixels)"})
-    crop_size: int = field(default=300, metadata={"help": "training crop (pixels, multiple of 12)"})
+    crop_size: int = field(default=300, metadata={"help": "training crop (network pixels, multiple of 12)"})
+    input_scale: float = field(default=1.0, metadata={"help": "network pixels per image pixel, in (0, 1]: 0.5 shows the network the image at half "
+                                                              "resolution, so its receptive field covers twice as much of the scene"})
     # augmentation (training only)
     rotation_deg: float = field(default=180.0, metadata={"help": "random rotation within +-this"})
     zoom_min: float = field(default=0.8, metadata={"help": "smallest random magnification"})

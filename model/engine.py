@@ -48,11 +48,20 @@ def set_threads(threads: int = 0) -> int:
 
 
 class Predictor:
-    """Callable: normalised depth (B, 1, H, W) or (H, W) numpy -> raw heads (B, 4, H, W) float32."""
+    """Callable: normalised depth (B, 1, H, W) or (H, W) numpy -> raw heads (B, 4, H, W) float32.
 
-    def __init__(self, model: torch.nn.Module, backend: str = "channels_last", device: str | torch.device = "cpu", example_hw: tuple[int, int] = (300, 300)):
+    ``input_scale`` < 1 (a model trained with it, model.json "input_scale"): the network runs on the
+    image resized by that factor and its heads come back at the image's size, the width head in
+    image pixels, so callers see the same heads either way.
+    """
+
+    def __init__(self, model: torch.nn.Module, backend: str = "channels_last", device: str | torch.device = "cpu", example_hw: tuple[int, int] = (300, 300),
+                 input_scale: float = 1.0):
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
+        if not 0 < input_scale <= 1:
+            raise ValueError(f"input_scale must be in (0, 1], got {input_scale}")
+        self.input_scale = float(input_scale)
         self.backend = backend
         if backend == "onnx" and device == "auto":
             device = "cpu"  # ONNX Runtime's CPU provider
@@ -78,6 +87,15 @@ class Predictor:
             x = x[None, None]
         elif x.ndim == 3:
             x = x[:, None]
+        if self.input_scale == 1.0:
+            return self._run(x)
+        size = tuple(x.shape[-2:])
+        small = torch.nn.functional.interpolate(x, scale_factor=self.input_scale, mode="area")
+        heads = torch.nn.functional.interpolate(torch.from_numpy(self._run(small)), size=size, mode="bilinear", align_corners=False)
+        heads[:, 3] /= self.input_scale  # the width head measures network pixels
+        return heads.numpy()
+
+    def _run(self, x: torch.Tensor) -> np.ndarray:
         x, (h, w) = pad_to_multiple(x, self.multiple)
         if self._ort is not None:
             heads = self._ort.run(None, {"depth": x.numpy()})

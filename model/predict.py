@@ -93,7 +93,7 @@ def predict_files(model_path, paths, out: str | Path, *, backend: str = "channel
     model, meta = load_model(model_path)
     saved = {k: v for k, v in meta.get("postprocess", {}).items() if k in {f.name for f in dataclasses.fields(PostprocessConfig)}}
     post = PostprocessConfig(**{**saved, "top_k": top_k})
-    predictor = Predictor(model, backend=backend, device=device)
+    predictor = Predictor(model, backend=backend, device=device, input_scale=meta.get("input_scale", 1.0))
     out = Path(out)
     results = []
     items = list(paths)

@@ -46,7 +46,7 @@ RUN_KEYS_FREE = {"epochs", "time_limit_s", "device", "threads", "eval_backend", 
 def augment_config(cfg: TrainConfig) -> AugmentConfig:
     return AugmentConfig(crop_size=cfg.crop_size, rotation_rad=math.radians(cfg.rotation_deg), zoom_min=cfg.zoom_min, zoom_max=cfg.zoom_max,
                          noise_std_m=cfg.noise_std_m, noise_quadratic=cfg.noise_quadratic, holes_max=cfg.holes_max, edge_dropout=cfg.edge_dropout,
-                         positive_weight=cfg.positive_weight)
+                         positive_weight=cfg.positive_weight, input_scale=cfg.input_scale)
 
 
 def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
@@ -168,7 +168,7 @@ class Trainer:
         import copy
 
         net = copy.deepcopy(self.model).float().to(memory_format=torch.contiguous_format)
-        predictor = Predictor(net, backend=self.cfg.eval_backend, device=self.device)
+        predictor = Predictor(net, backend=self.cfg.eval_backend, device=self.device, input_scale=self.cfg.input_scale)
         k = self.cfg.top_k
         common = dict(normaliser=self.normaliser, width_scale=self.cfg.width_scale_px, post=self.post)
         val = evaluate_scenes(predictor, self.eval_cache, self.split["val_scenes"], **common)
@@ -181,7 +181,7 @@ class Trainer:
     def _meta(self, epoch: int, metrics: dict) -> dict:
         return {"network": self.cfg.network, "input_channels": 1, "parameters": count_parameters(self.model),
                 "normalisation": {"mode": self.cfg.normalisation, "offset_m": self.cfg.metric_offset_m},
-                "width_scale_px": self.cfg.width_scale_px, "crop_size": self.cfg.crop_size,
+                "width_scale_px": self.cfg.width_scale_px, "crop_size": self.cfg.crop_size, "input_scale": self.cfg.input_scale,
                 "postprocess": dataclasses.asdict(self.post), "epoch": epoch, "metrics": metrics, "dataset": str(self.dataset),
                 "split": SPLIT_NAME, "train": self.cfg.to_dict(), "versions": {"bingrasp": __version__, "torch": torch.__version__}}
 

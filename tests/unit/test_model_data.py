@@ -276,3 +276,18 @@ def test_a_broken_scene_is_skipped_by_the_reader(dataset, tmp_path):
     (copy / "scenes" / "scene_000003" / "depth.npy").unlink()
     with pytest.raises(ValueError, match="depth.npy"):
         load_scene(copy / "scenes" / "scene_000003")
+
+
+def test_input_scale_shrinks_every_crop_and_its_rectangles(dataset):
+    scene = load_scene(scene_dirs(dataset)[1])
+    half = AugmentConfig(crop_size=96, input_scale=0.5)
+    A = view_matrix(np.random.default_rng(0), scene, half, augment=False)
+    assert np.allclose(A[:, :2], 0.5 * np.eye(2))  # a validation crop covers 192 source pixels
+    for seed in range(5):
+        L = view_matrix(np.random.default_rng(seed), scene, half, augment=True)[:, :2]
+        zoom = np.sqrt(abs(np.linalg.det(L)))
+        assert 0.5 * half.zoom_min - 1e-9 <= zoom <= 0.5 * half.zoom_max + 1e-9
+    rects = warp_rects(scene.rects[:1], A)
+    assert rects[0, 3] == pytest.approx(0.5 * scene.rects[0, 3]) and rects[0, 4] == pytest.approx(0.5 * scene.rects[0, 4])
+    with pytest.raises(ValueError, match="input_scale"):
+        AugmentConfig(input_scale=0.0)

@@ -101,3 +101,28 @@ def test_ggcnn2_runs_on_any_image_size():
     ref = Predictor(model, backend="eager")(x)
     assert ref.shape == (1, 4, 143, 201)
     assert np.abs(Predictor(model, backend="channels_last")(x) - ref).max() < 1e-4
+
+
+class _Probe(torch.nn.Module):
+    """Heads that show what the network saw: quality = its input, width = 1 network pixel."""
+
+    def forward(self, x):
+        ones = torch.ones_like(x)
+        return x, ones, 0 * x, ones
+
+
+def test_input_scale_runs_the_network_on_a_smaller_image_and_returns_image_sized_heads():
+    seen = []
+    probe = _Probe()
+    probe.register_forward_hook(lambda module, args, out: seen.append(tuple(args[0].shape[-2:])))
+    x = np.zeros((60, 80), np.float32)
+    x[:, 40:] = 1.0  # a step edge at column 40
+    heads = Predictor(probe, backend="eager", input_scale=0.5)(x)
+    assert seen == [(30, 40)] and heads.shape == (1, 4, 60, 80)
+    np.testing.assert_allclose(heads[0, 3], 2.0)  # 1 network pixel is 2 image pixels
+    np.testing.assert_allclose(heads[0, 0, :, :38], 0.0, atol=1e-6)
+    np.testing.assert_allclose(heads[0, 0, :, 42:], 1.0, atol=1e-6)  # the edge comes back where it was
+    same = Predictor(probe, backend="eager")(x)
+    np.testing.assert_allclose(same[0, 0], x) and np.testing.assert_allclose(same[0, 3], 1.0)
+    with pytest.raises(ValueError, match="input_scale"):
+        Predictor(probe, backend="eager", input_scale=1.5)
