@@ -38,7 +38,7 @@ class GGCNNPlanner:
         # threshold); a finite floor keeps masked-out pixels (-inf) from ever being peaks
         floor = -float(np.finfo(np.float32).max) if threshold is None else threshold
         self.post = PostprocessConfig(**{**saved, "top_k": top_k, "threshold": floor})
-        self.predictor = Predictor(model, backend=backend, device="cpu")
+        self.predictor = Predictor(model, backend=backend, device="cpu", input_scale=self.meta.get("input_scale", 1.0))
         self.margin_m = margin_m
         self.flips = flips
 
