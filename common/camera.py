@@ -64,9 +64,12 @@ class Intrinsics:
         if path.suffix == ".json":
             if not path.is_file():
                 raise ValueError(f"intrinsics file {path}: not found")
-            doc = json.loads(path.read_text(encoding="utf-8"))
-            block = doc if "K" in doc else doc.get("camera", {})
-            if "K" not in block:
+            try:
+                doc = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+                raise ValueError(f"intrinsics file {path}: not readable as JSON ({exc})") from None
+            block = doc if isinstance(doc, dict) and "K" in doc else (doc.get("camera", {}) if isinstance(doc, dict) else {})
+            if not isinstance(block, dict) or "K" not in block:
                 raise ValueError(f"{path}: no 'K' or 'camera.K' in it")
             intrinsics = cls.from_camera(block)
         else:

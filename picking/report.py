@@ -70,12 +70,14 @@ def choose_panels(examples: dict, max_panels: int = 8) -> list:
 def _crop_to_carrier(depth: np.ndarray, margin_px: int = 6) -> tuple:
     """Row and column bounds of what stands above the ground (carrier and objects), with a margin."""
     valid = depth > 0
-    ground = np.nanmax(np.where(valid, depth, np.nan))
+    h, w = depth.shape
+    if not valid.any():
+        return 0, h, 0, w
+    ground = float(depth[valid].max())
     raised = valid & (depth < ground - 0.005)
     if not raised.any():
         raised = valid
     rows, cols = np.nonzero(raised)
-    h, w = depth.shape
     return (max(rows.min() - margin_px, 0), min(rows.max() + 1 + margin_px, h),
             max(cols.min() - margin_px, 0), min(cols.max() + 1 + margin_px, w))
 

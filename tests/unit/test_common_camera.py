@@ -39,6 +39,10 @@ def test_from_json_k_or_a_scene_annotation(tmp_path):
     annotation = tmp_path / "annotation.json"
     annotation.write_text(json.dumps({"camera": {"K": [[500, 0, 80], [0, 501, 60], [0, 0, 1]], "width": 160, "height": 120}}))
     assert Intrinsics.parse(str(annotation), need_size=True) == Intrinsics(500.0, 501.0, 80.0, 60.0, 160, 120)
+    broken = tmp_path / "broken.json"
+    broken.write_text("{not json")
+    with pytest.raises(ValueError, match="broken.json: not readable as JSON"):
+        Intrinsics.parse(str(broken))
     empty = tmp_path / "empty.json"
     empty.write_text("{}")
     with pytest.raises(ValueError, match="no 'K'"):

@@ -34,6 +34,7 @@ def test_crop_keeps_the_carrier_and_drops_the_ground_around_it():
     assert (r0, r1, c0, c1) == (8, 42, 18, 72)
     flat = np.full((60, 80), 0.6, np.float32)
     assert _crop_to_carrier(flat, margin_px=0) == (0, 60, 0, 80)  # nothing raised: the whole view
+    assert _crop_to_carrier(np.zeros((60, 80), np.float32)) == (0, 60, 0, 80)  # no reading at all: the whole view
 
 
 def test_picture_is_written_with_the_chosen_panels(tmp_path):
