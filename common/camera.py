@@ -87,3 +87,18 @@ class Intrinsics:
         if need_size and not intrinsics.has_size:
             raise ValueError(f"intrinsics {text!r}: the image size is needed too (fx,fy,cx,cy,width,height)")
         return intrinsics
+
+
+def top_down_grasp_pose(u: float, v: float, angle_rad: float, z_m: float, K) -> np.ndarray:
+    """T_cam_grasp (4x4) of a grasp approaching along the optical axis at pixel (u, v), depth ``z_m``.
+
+    Grasp frame: +z the camera's +z (the approach), +y the closing axis in the image plane at
+    ``angle_rad`` from +u towards +v, +x = y x z; the origin is the back-projected pixel.
+    """
+    K = np.asarray(K, dtype=float)
+    y_axis = np.array([np.cos(angle_rad), np.sin(angle_rad), 0.0])
+    z_axis = np.array([0.0, 0.0, 1.0])
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([np.cross(y_axis, z_axis), y_axis, z_axis])
+    T[:3, 3] = [(u - K[0, 2]) * z_m / K[0, 0], (v - K[1, 2]) * z_m / K[1, 1], z_m]
+    return T

@@ -101,6 +101,8 @@ class TrainConfig:
         for name in ("min_quality", "edge_dropout"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ConfigError(f"train.{name} = {getattr(self, name)!r}: must be in [0, 1]")
+        if not 0 < self.input_scale <= 1:
+            raise ConfigError(f"train.input_scale = {self.input_scale!r}: must be in (0, 1]")
         if self.crop_size < 12 or self.crop_size % 12:
             raise ConfigError(f"train.crop_size = {self.crop_size}: must be a positive multiple of 12 (GG-CNN's strides)")
         if self.zoom_min > self.zoom_max:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.dataset_layout import DatasetError, load_annotation, load_depth, scene_dirs, scene_file
+from .hand_room import TopDownExecution, executable_top_down
 from .rect import from_annotation
 
 log = logging.getLogger(__name__)
@@ -89,8 +90,6 @@ class GraspFilter:
 
 def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter: GraspFilter) -> bool:
     """Positives "executable": does the top-down Panda hand fit at this rectangle (model/hand_room.py)?"""
-    from .hand_room import TopDownExecution, executable_top_down
-
     cu, cv, angle, width_px = (float(x) for x in rect[:4])
     return executable_top_down(depth, K, cu, cv, angle, width_px, execution=TopDownExecution(grasp_depth_m=grasp_filter.exec_depth_m))
 

@@ -8,15 +8,15 @@ at the surface depth (median of the valid depth in a 5x5 window) plus ``depth_of
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
 import numpy as np
 
 from ..common.atomic import write_json_atomic
-from ..common.camera import Intrinsics
+from ..common.camera import Intrinsics, top_down_grasp_pose
 from .depth_io import DepthError, Normaliser, read_depth
+from .hand_room import pixel_depth
 from .postprocess import PostprocessConfig, decode, grasps_from_maps
 from .rect import to_annotation
 
@@ -26,18 +26,12 @@ log = logging.getLogger(__name__)
 def grasp_in_camera(rect, depth: np.ndarray, K: Intrinsics, depth_offset_m: float = 0.0) -> dict | None:
     """T_cam_grasp (4x4), width_m and surface depth of a pixel grasp; None where depth is missing."""
     cu, cv, angle, width_px, jaw_px = (float(v) for v in rect)
-    r, c = int(cv), int(cu)
-    win = depth[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3]
-    valid = win[win > 0]
-    if valid.size == 0:
+    try:
+        z_surface = pixel_depth(depth, cu, cv)
+    except ValueError:
         return None
-    z_surface = float(np.median(valid))
-    z = z_surface + depth_offset_m
-    p = np.array([(cu - K.cx) * z / K.fx, (cv - K.cy) * z / K.fy, z])
-    y = np.array([np.cos(angle), np.sin(angle), 0.0])
-    zax = np.array([0.0, 0.0, 1.0])
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, zax), y, zax, p
+    T = top_down_grasp_pose(cu, cv, angle, z_surface + depth_offset_m, K.K)
+    p = T[:3, 3]
     scale = np.hypot(np.cos(angle) / K.fx, np.sin(angle) / K.fy) * z_surface
     return {"T_cam_grasp": T.tolist(), "position_m": p.tolist(), "width_m": width_px * scale, "jaw_m": jaw_px * scale, "surface_depth_m": z_surface}
 

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.hand_room import pixel_depth  # noqa: F401  (re-exported: the planners' depth reading)
+from ..common.camera import top_down_grasp_pose
+from ..model.hand_room import pixel_depth
 
 
 @dataclass(frozen=True)
@@ -45,15 +46,7 @@ def to_camera_grasp(grasp: PixelGrasp, depth: np.ndarray, K: np.ndarray, grasp_b
     """
     K = np.asarray(K, dtype=float)
     z_surface = pixel_depth(depth, grasp.u, grasp.v)
-    z = z_surface + grasp_below_surface_m
-    x = (grasp.u - K[0, 2]) * z / K[0, 0]
-    y = (grasp.v - K[1, 2]) * z / K[1, 1]
-    y_axis = np.array([np.cos(grasp.angle_rad), np.sin(grasp.angle_rad), 0.0])
-    z_axis = np.array([0.0, 0.0, 1.0])
-    x_axis = np.cross(y_axis, z_axis)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x_axis, y_axis, z_axis])
-    T[:3, 3] = [x, y, z]
+    T = top_down_grasp_pose(grasp.u, grasp.v, grasp.angle_rad, z_surface + grasp_below_surface_m, K)
     width_m = grasp.width_px * z_surface / K[0, 0]
     return CameraGrasp(T_cam_grasp=T, width_m=float(width_m), surface_depth_m=z_surface)
 

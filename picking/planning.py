@@ -14,8 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..common.camera import top_down_grasp_pose
+from ..model.hand_room import pixel_depth
 from .clearance import ClearanceConfig, HandShape, refine
-from .grasps import pixel_depth, to_camera_grasp
+from .grasps import to_camera_grasp
 
 
 @dataclass(frozen=True)
@@ -69,9 +71,6 @@ class CameraPlanner:
 
 def _top_down(K, u, v, angle_rad, centre_depth_m, depth_m) -> np.ndarray:
     """T_cam_grasp: approach along the optical axis through pixel (u, v) at ``centre_depth_m``, pads at ``depth_m``."""
-    y = np.array([np.cos(angle_rad), np.sin(angle_rad), 0.0])
-    z = np.array([0.0, 0.0, 1.0])
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([np.cross(y, z), y, z])
-    T[:3, 3] = [(u - K[0, 2]) * centre_depth_m / K[0, 0], (v - K[1, 2]) * centre_depth_m / K[1, 1], depth_m]
+    T = top_down_grasp_pose(u, v, angle_rad, centre_depth_m, K)
+    T[2, 3] = depth_m
     return T

@@ -56,3 +56,15 @@ def test_scaling_keeps_the_field_of_view():
     assert half.as_dict() == {"fx": 100.0, "fy": 100.0, "cx": 40.0, "cy": 30.0, "width": 80, "height": 60}
     with pytest.raises(ValueError, match="image size"):
         Intrinsics(1.0, 1.0, 0.5, 0.5).scaled(2.0)
+
+
+def test_top_down_grasp_pose_back_projects_the_pixel_and_turns_the_jaw():
+    from bingrasp.common.camera import top_down_grasp_pose
+
+    K = Intrinsics(500.0, 400.0, 320.0, 240.0).K
+    T = top_down_grasp_pose(420.0, 200.0, np.pi / 2, 0.8, K)
+    np.testing.assert_allclose(T[:3, 3], [0.16, -0.08, 0.8])  # (100 px / 500) * 0.8, (-40 px / 400) * 0.8
+    np.testing.assert_allclose(T[:3, 1], [0.0, 1.0, 0.0], atol=1e-12)  # closing along +v
+    np.testing.assert_allclose(T[:3, 2], [0.0, 0.0, 1.0])  # approach along the optical axis
+    np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(T[:3, :3]) > 0
