@@ -89,14 +89,38 @@ class Intrinsics:
         return intrinsics
 
 
+def image_direction(angle_rad: float, K) -> tuple[np.ndarray, float]:
+    """The camera-frame unit vector (z = 0) of the image direction at ``angle_rad`` (from +u towards
+    +v) and the metres one pixel along it spans per metre of depth.
+
+    With square pixels the vector is (cos a, sin a, 0) and the span 1 / f; with fx != fy both
+    follow the pixel aspect (a pixel step (cos a, sin a) is (cos a / fx, sin a / fy) m at 1 m depth).
+    """
+    K = np.asarray(K, dtype=float)
+    if K[0, 0] == K[1, 1]:  # exact for square pixels
+        return np.array([np.cos(angle_rad), np.sin(angle_rad), 0.0]), 1.0 / K[0, 0]
+    step = np.array([np.cos(angle_rad) / K[0, 0], np.sin(angle_rad) / K[1, 1], 0.0])
+    span = float(np.linalg.norm(step))
+    return step / span, span
+
+
+def pixel_length_to_m(length_px: float, angle_rad: float, z_m: float, K) -> float:
+    """Metres spanned at depth ``z_m`` by ``length_px`` pixels along the image direction ``angle_rad``."""
+    K = np.asarray(K, dtype=float)
+    if K[0, 0] == K[1, 1]:
+        return float(length_px) * float(z_m) / K[0, 0]
+    return float(length_px) * float(z_m) * image_direction(angle_rad, K)[1]
+
+
 def top_down_grasp_pose(u: float, v: float, angle_rad: float, z_m: float, K) -> np.ndarray:
     """T_cam_grasp (4x4) of a grasp approaching along the optical axis at pixel (u, v), depth ``z_m``.
 
-    Grasp frame: +z the camera's +z (the approach), +y the closing axis in the image plane at
-    ``angle_rad`` from +u towards +v, +x = y x z; the origin is the back-projected pixel.
+    Grasp frame: +z the camera's +z (the approach), +y the closing axis in the image plane along
+    the image direction ``angle_rad`` (from +u towards +v; :func:`image_direction`), +x = y x z;
+    the origin is the back-projected pixel.
     """
     K = np.asarray(K, dtype=float)
-    y_axis = np.array([np.cos(angle_rad), np.sin(angle_rad), 0.0])
+    y_axis = image_direction(angle_rad, K)[0]
     z_axis = np.array([0.0, 0.0, 1.0])
     T = np.eye(4)
     T[:3, :3] = np.column_stack([np.cross(y_axis, z_axis), y_axis, z_axis])

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..common.camera import pixel_length_to_m
+
 
 def pixel_depth(depth: np.ndarray, u: float, v: float, radius_px: int = 2) -> float:
     """Robust z-depth (m) at pixel (u, v): the median of valid depths in a small window."""
@@ -186,6 +188,6 @@ def executable_top_down(depth, K, u, v, angle_rad, width_px, hand: HandShape = H
     except ValueError:
         return False
     target = surface + execution.grasp_depth_m
-    opening = execution.opening(width_px * surface / K[0, 0], hand)
+    opening = execution.opening(pixel_length_to_m(width_px, angle_rad, surface, K), hand)
     free = deepest_free(depth, K, u, v, angle_rad, opening, hand, target, execution.margin_m, execution.clearance_m)
     return bool(free >= target)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.atomic import write_json_atomic
-from ..common.camera import Intrinsics, top_down_grasp_pose
+from ..common.camera import Intrinsics, pixel_length_to_m, top_down_grasp_pose
 from .depth_io import DepthError, Normaliser, read_depth
 from .hand_room import pixel_depth
 from .postprocess import PostprocessConfig, decode, grasps_from_maps
@@ -32,8 +32,9 @@ def grasp_in_camera(rect, depth: np.ndarray, K: Intrinsics, depth_offset_m: floa
         return None
     T = top_down_grasp_pose(cu, cv, angle, z_surface + depth_offset_m, K.K)
     p = T[:3, 3]
-    scale = np.hypot(np.cos(angle) / K.fx, np.sin(angle) / K.fy) * z_surface
-    return {"T_cam_grasp": T.tolist(), "position_m": p.tolist(), "width_m": width_px * scale, "jaw_m": jaw_px * scale, "surface_depth_m": z_surface}
+    width_m = pixel_length_to_m(width_px, angle, z_surface, K.K)  # along the closing axis
+    jaw_m = pixel_length_to_m(jaw_px, angle + np.pi / 2, z_surface, K.K)  # the finger size, across it
+    return {"T_cam_grasp": T.tolist(), "position_m": p.tolist(), "width_m": width_m, "jaw_m": jaw_m, "surface_depth_m": z_surface}
 
 
 FLIPS = ((), (1,), (0,), (0, 1))  # image axes mirrored: none, left-right, up-down, both (a half turn)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..common.camera import top_down_grasp_pose
+from ..common.camera import pixel_length_to_m, top_down_grasp_pose
 from ..model.hand_room import pixel_depth
 
 
@@ -47,7 +47,7 @@ def to_camera_grasp(grasp: PixelGrasp, depth: np.ndarray, K: np.ndarray, grasp_b
     K = np.asarray(K, dtype=float)
     z_surface = pixel_depth(depth, grasp.u, grasp.v)
     T = top_down_grasp_pose(grasp.u, grasp.v, grasp.angle_rad, z_surface + grasp_below_surface_m, K)
-    width_m = grasp.width_px * z_surface / K[0, 0]
+    width_m = pixel_length_to_m(grasp.width_px, grasp.angle_rad, z_surface, K)
     return CameraGrasp(T_cam_grasp=T, width_m=float(width_m), surface_depth_m=z_surface)
 
 
@@ -57,8 +57,9 @@ def to_pixel_grasp(T_cam_grasp: np.ndarray, width_m: float, K: np.ndarray, quali
     p = np.asarray(T_cam_grasp)[:3, 3]
     u, v = K[0, 0] * p[0] / p[2] + K[0, 2], K[1, 1] * p[1] / p[2] + K[1, 2]
     closing = np.asarray(T_cam_grasp)[:3, 1]
-    angle = float(np.arctan2(closing[1], closing[0]))
+    angle = float(np.arctan2(closing[1] * K[1, 1], closing[0] * K[0, 0]))  # the closing axis as an image direction
     angle = (angle + np.pi / 2) % np.pi - np.pi / 2
     if angle == -np.pi / 2:
         angle = np.pi / 2
-    return PixelGrasp(u=float(u), v=float(v), angle_rad=angle, width_px=float(width_m * K[0, 0] / p[2]), quality=quality)
+    width_px = width_m / pixel_length_to_m(1.0, angle, p[2], K)
+    return PixelGrasp(u=float(u), v=float(v), angle_rad=angle, width_px=float(width_px), quality=quality)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..common.camera import top_down_grasp_pose
+from ..common.camera import pixel_length_to_m, top_down_grasp_pose
 from ..model.hand_room import pixel_depth
 from .clearance import ClearanceConfig, HandShape, refine
 from .grasps import to_camera_grasp
@@ -48,7 +48,7 @@ class CameraPlanner:
                 z_surface = pixel_depth(depth, grasp.u, grasp.v)
             except ValueError:  # no valid depth under the proposal
                 continue
-            planned = grasp.width_px * z_surface / K[0, 0]
+            planned = pixel_length_to_m(grasp.width_px, grasp.angle_rad, z_surface, K)
             openings = [min(self.hand.stroke_m, max(planned + self.opening_margin_m, self.min_opening_m))]
             target = z_surface + self.grasp_below_surface_m
             placement = refine(depth, K, grasp.u, grasp.v, grasp.angle_rad, z_surface, target, openings, self.hand, self.clearance)

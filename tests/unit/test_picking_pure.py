@@ -39,6 +39,42 @@ def test_conversion_round_trip(angle):
     assert back.width_px == pytest.approx(40.0)
 
 
+K_TALL = np.array([[500.0, 0.0, 320.0], [0.0, 250.0, 240.0], [0.0, 0.0, 1.0]])  # pixels twice as tall as wide
+
+
+def test_non_square_pixels_known_answer():
+    # 40 px along the image diagonal: 40 cos45 / 500 m across and 40 sin45 / 250 m down at 1 m depth
+    depth = np.full((480, 640), 1.0, dtype=np.float32)
+    g = to_camera_grasp(PixelGrasp(u=320.0, v=240.0, angle_rad=np.pi / 4, width_px=40.0), depth, K_TALL, grasp_below_surface_m=0.0)
+    step = np.array([40 * np.cos(np.pi / 4) / 500, 40 * np.sin(np.pi / 4) / 250])
+    assert g.width_m == pytest.approx(np.linalg.norm(step))
+    np.testing.assert_allclose(g.T_cam_grasp[:2, 1], step / np.linalg.norm(step))  # the closing axis points where the pixels do
+
+
+@pytest.mark.parametrize("angle", [-1.2, -0.3, 0.0, 0.7, np.pi / 2])
+def test_round_trip_with_non_square_pixels(angle):
+    depth = np.full((480, 640), 0.7, dtype=np.float32)
+    g = PixelGrasp(u=100.5, v=380.5, angle_rad=angle, width_px=40.0)
+    back = to_pixel_grasp(*(lambda c: (c.T_cam_grasp, c.width_m))(to_camera_grasp(g, depth, K_TALL, grasp_below_surface_m=0.0)), K_TALL)
+    assert back.u == pytest.approx(g.u) and back.v == pytest.approx(g.v)
+    assert back.angle_rad == pytest.approx(angle)
+    assert back.width_px == pytest.approx(40.0)
+
+
+def test_network_and_benchmark_agree_on_the_opening():
+    from bingrasp.common.camera import Intrinsics
+    from bingrasp.model.predict import grasp_in_camera
+
+    depth = np.full((480, 640), 0.9, dtype=np.float32)
+    for angle in (0.0, 0.5, np.pi / 2):
+        bench = to_camera_grasp(PixelGrasp(u=300.0, v=200.0, angle_rad=angle, width_px=30.0), depth, K_TALL, grasp_below_surface_m=0.0)
+        net = grasp_in_camera((300.0, 200.0, angle, 30.0, 10.0), depth, Intrinsics.from_K(K_TALL))
+        assert net["width_m"] == pytest.approx(bench.width_m)
+        np.testing.assert_allclose(net["T_cam_grasp"], bench.T_cam_grasp)
+        # the finger size lies across the closing axis
+        assert net["jaw_m"] == pytest.approx(10.0 * 0.9 * np.hypot(np.sin(angle) / 500, np.cos(angle) / 250))
+
+
 def test_pixel_depth_ignores_holes():
     depth = np.full((10, 10), 0.5)
     depth[5, 5] = 0.0
