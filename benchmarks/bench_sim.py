@@ -1,6 +1,6 @@
 """Grasp simulation benchmark: trials per second per core, 2-worker scaling, fidelity, whole-object time.
 
-    python benchmarks/bench_sim.py [--trials 600] [--agreement 400] [--skip-ring]
+    python benchmarks/bench_sim.py [--trials 600] [--agreement 500] [--skip-ring] [--frontier]
 
 Prints, for the built-in cube and pybullet_data's random_urdfs/000:
 * trials/s on one core with the default (fast) physics settings, on the object's real
@@ -11,7 +11,11 @@ Prints, for the built-in cube and pybullet_data's random_urdfs/000:
 * the reference's own noise floor: its agreement with itself when every pose error moves by
   0.1 mm (the Panda's repeatability), with three times its solver iterations, and at 480 Hz
   throughout (no setting can agree with the reference better than it agrees with those);
-* the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers.
+* the whole-object time (skeleton, candidates, 10 trials each) of the ring on 2 workers;
+* with ``--frontier``: trials/s and agreement of other physics rates on the same trials
+  (60 Hz throughout, the rate a plain PyBullet probe reaches 250 trials/s with; a 60 Hz
+  shake; 120 Hz throughout; a 120 Hz closing), so the trade between speed and fidelity is
+  printed beside the default's.
 Timings on a shared 2-core machine are pessimistic; compare ratios within one run.
 """
 
@@ -77,7 +81,26 @@ def run_trials(args):
     return out, dt
 
 
-def bench_object(name, cfg, work, urdf, n_trials, n_agree):
+FRONTIER = {
+    "60 Hz throughout": {"close_hz": 60.0, "shake_rate_hz": 60.0},
+    "shake at 60 Hz": {"shake_rate_hz": 60.0},
+    "closing at 120 Hz": {"close_hz": 120.0},
+    "120 Hz throughout": {"hz": 120.0, "close_hz": 120.0, "shake_rate_hz": 120.0},
+}
+"""Other physics rates than the default's, compared on the same trials (``--frontier``)."""
+
+
+def bench_frontier(name, body, trials, ref, cfg, urdf):
+    """Trials/s on one core and agreement with the reference outcomes ``ref`` of each FRONTIER setting."""
+    for label, change in FRONTIER.items():
+        physics = dataclasses.replace(cfg.physics, **change)
+        out, dt = run_trials((body, trials, cfg.gripper, physics, urdf))
+        same = np.array(out) == np.array(ref)
+        lo, hi = wilson_interval(int(same.sum()), len(same))
+        print(f"{'':11s} {label:18s} {len(trials) / dt:6.0f} trials/s/core, agreement {same.mean():.1%} [{lo:.1%}-{hi:.1%}], held {np.mean(out):.0%}")
+
+
+def bench_object(name, cfg, work, urdf, n_trials, n_agree, frontier=False):
     body, cands, intervals = setup(name, cfg, work)
     trials = make_trials(cands, intervals, n_trials)
     outcomes, dt = run_trials((body, trials, cfg.gripper, cfg.physics, urdf))
@@ -119,6 +142,8 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree):
     print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm, "
           f"on {converged:.1%} with {3 * ref_physics.solver_iterations} solver iterations instead of {ref_physics.solver_iterations}, "
           f"and on {converged_dt:.1%} at {halved.hz:.0f} Hz throughout (held {np.mean(finer_dt):.0%})")
+    if frontier:
+        bench_frontier(name, body, agree_trials, ref, cfg, urdf)
     return rate1, rate2 / rate1, agreement
 
 
@@ -145,6 +170,7 @@ def main(argv=None):
     ap.add_argument("--agreement", type=int, default=500, help="trials compared with the reference (a few hundred: +-1.5 %%)")
     ap.add_argument("--preset", default="full")
     ap.add_argument("--skip-ring", action="store_true")
+    ap.add_argument("--frontier", action="store_true", help="also time other physics rates and print their agreement")
     args = ap.parse_args(argv)
     cfg = build_config(args.preset)
     print(f"bingrasp sim benchmark: {os.cpu_count()} CPUs, physics {cfg.physics.hz:.0f} Hz (closing {cfg.physics.close_hz:.0f} Hz, "
@@ -154,7 +180,7 @@ def main(argv=None):
         work = Path(tmp)
         urdf = str(write_urdf(cfg.gripper, work))
         for name in ("cube", "random_000"):
-            bench_object(name, cfg, work, urdf, args.trials, args.agreement)
+            bench_object(name, cfg, work, urdf, args.trials, args.agreement, args.frontier)
         if not args.skip_ring:
             bench_ring(cfg, work)
 

@@ -25,7 +25,7 @@ from tqdm import tqdm
 from ..common.camera import Intrinsics
 from ..common.dataset_layout import load_annotation, scene_dirs
 from ..common.seeding import derive_rng
-from .figures import RoundResult, markdown_table, summarise
+from .figures import RoundResult, markdown_table, paired_table, summarise
 from .planners import HighestPointPlanner, RandomForegroundPlanner
 from .planning import CameraPlanner
 from .report import attempts_picture, choose_panels, example_attempts, outcome_table, write_results
@@ -115,9 +115,10 @@ def bench(args) -> int:
     meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
             "checkpoint": str(args.checkpoint) if args.checkpoint else None, "ggcnn_flips": args.ggcnn_flips, "depth_noise_m": args.depth_noise,
             "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start}
-    write_results(out, results, meta)
+    write_results(out, results, meta, derive_rng(args.seed, "bootstrap", "paired"))
     attempts_picture(out / "attempts.png", choose_panels(examples), config.K)
     print(markdown_table(results))
+    print(paired_table(results, derive_rng(args.seed, "bootstrap", "paired")))
     print(outcome_table(results))
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
     return 0

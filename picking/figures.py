@@ -46,13 +46,80 @@ def ratio_with_interval(numerators, denominators, rng: np.random.Generator, resa
 
 
 def summarise(rounds: list, rng: np.random.Generator) -> dict:
-    """Success rate and percent cleared of a list of :class:`RoundResult`."""
+    """Success rate and percent cleared of a list of :class:`RoundResult` (kept under ``per_round``)."""
     return {
         "success": ratio_with_interval([r.successes for r in rounds], [r.attempts for r in rounds], rng),
         "cleared": ratio_with_interval([r.removed for r in rounds], [r.placed for r in rounds], rng),
         "rounds": len(rounds),
         "attempts": int(sum(r.attempts for r in rounds)),
+        "per_round": list(rounds),
     }
+
+
+def _pooled(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """100 * sum(num) / sum(den) along the last axis (nan where the denominator is 0)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return 100.0 * num.sum(axis=-1) / den.sum(axis=-1)
+
+
+def paired_difference(rounds_a: list, rounds_b: list, rng: np.random.Generator, resamples: int = 2000, confidence: float = 0.95) -> dict:
+    """Planner a minus planner b on the same scenes: success and cleared differences (percentage points).
+
+    Round i of both lists must be the same scene (the benchmark's seeds make it so); the
+    bootstrap resamples round indices for both planners at once, so the interval reflects
+    how the two differ on a scene, not how much scenes differ from each other.
+    """
+    if len(rounds_a) != len(rounds_b) or not rounds_a:
+        raise ValueError(f"paired rounds must match and be non-empty, got {len(rounds_a)} and {len(rounds_b)}")
+    if any(a.placed != b.placed for a, b in zip(rounds_a, rounds_b)):
+        raise ValueError("paired rounds must be the same scenes (the number of objects placed differs)")
+    idx = rng.integers(0, len(rounds_a), size=(resamples, len(rounds_a)))
+    alpha = (1 - confidence) / 2
+    out = {}
+    for key, num, den in (("success", "successes", "attempts"), ("cleared", "removed", "placed")):
+        na, da = (np.array([getattr(r, f) for r in rounds_a], float) for f in (num, den))
+        nb, db = (np.array([getattr(r, f) for r in rounds_b], float) for f in (num, den))
+        value = float(_pooled(na, da) - _pooled(nb, db))
+        boot = _pooled(na[idx], da[idx]) - _pooled(nb[idx], db[idx])
+        boot = boot[np.isfinite(boot)]
+        low, high = np.quantile(boot, [alpha, 1 - alpha]) if boot.size else (np.nan, np.nan)
+        out[key] = Figure(value, float(low), float(high))
+    return out
+
+
+def baseline_pairs(planners) -> list:
+    """(network planner, baseline) pairs compared like with like: each ``ggcnn...`` planner against
+    each baseline with the same suffix (``ggcnn`` vs ``highest``; ``ggcnn+clearance`` vs ``highest+clearance``)."""
+    names = list(dict.fromkeys(planners))
+    nets = [n for n in names if n.startswith("ggcnn")]
+    pairs = []
+    for net in nets:
+        suffix = net[len("ggcnn"):]
+        pairs += [(net, b) for b in names if not b.startswith("ggcnn") and b[len(b.split("+")[0]):] == suffix]
+    return pairs
+
+
+def paired_table(results: dict, rng: np.random.Generator) -> str:
+    """Markdown: for each network planner, mode and like-for-like baseline, the paired differences."""
+    planners = [p for p, _ in results]
+    modes = list(dict.fromkeys(m for _, m in results))
+    lines = ["| planner | baseline | mode | success difference, points (95 % CI) | cleared difference, points (95 % CI) | ahead on both |",
+             "|---|---|---|---|---|---|"]
+    def cell(f: Figure) -> str:
+        return "n/a" if not np.isfinite(f.value) else f"{f.value:+.1f} ({f.low:+.1f} to {f.high:+.1f})"
+
+    rows = 0
+    for net, base in baseline_pairs(planners):
+        for mode in modes:
+            if (net, mode) not in results or (base, mode) not in results:
+                continue
+            d = paired_difference(results[(net, mode)]["per_round"], results[(base, mode)]["per_round"], rng)
+            sure = all(np.isfinite(d[k].low) and d[k].low > 0 for k in ("success", "cleared"))
+            ahead = all(d[k].value > 0 for k in ("success", "cleared"))
+            verdict = "yes, both intervals above 0" if sure else ("yes, inside the noise" if ahead else "no")
+            lines.append(f"| {net} | {base} | {mode} | {cell(d['success'])} | {cell(d['cleared'])} | {verdict} |")
+            rows += 1
+    return "\n".join(lines) + "\n" if rows else ""
 
 
 def markdown_table(results: dict) -> str:

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.atomic import write_json_atomic, write_text_atomic
-from .figures import markdown_table
+from .figures import markdown_table, paired_table
 from .grasps import to_pixel_grasp
 
 
@@ -16,8 +16,9 @@ def _finite(x):
     return None if x is None or not np.isfinite(x) else float(x)
 
 
-def write_results(out: Path, results: dict, meta: dict) -> Path:
-    """``results[(planner, mode)] = summarise(...)`` as results.json and results.md in ``out``."""
+def write_results(out: Path, results: dict, meta: dict, rng: np.random.Generator | None = None) -> Path:
+    """``results[(planner, mode)] = summarise(...)`` as results.json and results.md in ``out``
+    (``per_round`` as [placed, attempts, successes, removed]); ``rng`` draws the paired bootstrap."""
     rows = []
     for (planner, mode), s in sorted(results.items()):
         rows.append({
@@ -25,10 +26,15 @@ def write_results(out: Path, results: dict, meta: dict) -> Path:
             "success_pct": _finite(s["success"].value), "success_ci": [_finite(s["success"].low), _finite(s["success"].high)],
             "cleared_pct": _finite(s["cleared"].value), "cleared_ci": [_finite(s["cleared"].low), _finite(s["cleared"].high)],
             "outcomes": s.get("outcomes", {}),
+            "per_round": [[r.placed, r.attempts, r.successes, r.removed] for r in s.get("per_round", [])],
         })
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})
     table = markdown_table(results)
     text = "# Closed-loop picking benchmark\n\n" + table + "\nIntervals: 95 % bootstrap over rounds.\n"
+    paired = paired_table(results, rng if rng is not None else np.random.default_rng(0))
+    if paired:
+        text += ("\n## The network against the baselines, scene by scene\n\n" + paired
+                 + "\nEvery planner faces the same scenes, so the differences are bootstrapped over rounds in pairs.\n")
     outcomes = outcome_table(results)
     if outcomes:
         text += "\n## What happened to the attempts, and why rounds ended\n\n" + outcomes

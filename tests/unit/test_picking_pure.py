@@ -116,6 +116,47 @@ def test_figures_and_table():
     assert "| ggcnn | pile | 81.8" in table and "VGN (GIGA paper) | packed | 74.5" in table
 
 
+def test_paired_difference_known_answers():
+    from bingrasp.picking.figures import baseline_pairs, paired_difference
+
+    rng = np.random.default_rng(0)
+    clean = [RoundResult(placed=5, attempts=5, successes=5, removed=5) for _ in range(10)]
+    half = [RoundResult(placed=5, attempts=4, successes=2, removed=2) for _ in range(10)]
+    d = paired_difference(clean, half, rng)
+    assert d["success"].value == pytest.approx(50.0) and d["success"].low == pytest.approx(50.0) == d["success"].high
+    assert d["cleared"].value == pytest.approx(60.0)
+    same = paired_difference(half, half, rng)
+    assert same["success"].value == 0.0 and same["success"].low == 0.0 == same["success"].high
+    # a lead on some scenes and a loss on others: the interval straddles zero
+    mixed = [RoundResult(5, 5, 5, 5) if i % 2 else RoundResult(5, 5, 1, 1) for i in range(20)]
+    steady = [RoundResult(5, 5, 3, 3) for _ in range(20)]
+    m = paired_difference(mixed, steady, rng)
+    assert m["success"].low < 0 < m["success"].high
+    with pytest.raises(ValueError, match="same scenes"):
+        paired_difference(clean, [RoundResult(4, 4, 4, 4)] * 10, rng)
+    with pytest.raises(ValueError, match="must match"):
+        paired_difference(clean, clean[:3], rng)
+    assert baseline_pairs(["ggcnn+clearance", "random", "highest", "ggcnn", "highest+clearance"]) == [
+        ("ggcnn+clearance", "highest+clearance"), ("ggcnn", "random"), ("ggcnn", "highest")]
+
+
+def test_results_keep_rounds_and_compare_in_pairs(tmp_path):
+    import json
+
+    from bingrasp.picking.report import write_results
+
+    rng = np.random.default_rng(0)
+    net = [RoundResult(5, 5, 5, 5), RoundResult(5, 6, 4, 4), RoundResult(5, 5, 5, 5)]
+    base = [RoundResult(5, 7, 3, 3), RoundResult(5, 6, 3, 3), RoundResult(5, 5, 4, 4)]
+    results = {("ggcnn", "pile"): summarise(net, rng), ("highest", "pile"): summarise(base, rng)}
+    write_results(tmp_path, results, {"seed": 0})
+    rows = {r["planner"]: r for r in json.loads((tmp_path / "results.json").read_text())["results"]}
+    assert rows["ggcnn"]["per_round"] == [[5, 5, 5, 5], [5, 6, 4, 4], [5, 5, 5, 5]]
+    text = (tmp_path / "results.md").read_text()
+    # 14/16 against 10/18 attempts, 14/15 against 10/15 objects
+    assert "| ggcnn | highest | pile | +31.9 (" in text and "| +26.7 (" in text
+
+
 def test_rounds_without_attempts_write_valid_json(tmp_path):
     import json
 
