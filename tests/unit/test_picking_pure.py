@@ -29,16 +29,6 @@ def test_pixel_to_camera_grasp_known_answer():
     assert g.surface_depth_m == pytest.approx(0.8)
 
 
-@pytest.mark.parametrize("angle", [-1.2, -0.3, 0.0, 0.7, np.pi / 2])
-def test_conversion_round_trip(angle):
-    depth = np.full((480, 640), 0.7, dtype=np.float32)
-    g = PixelGrasp(u=100.5, v=380.5, angle_rad=angle, width_px=40.0)
-    back = to_pixel_grasp(*(lambda c: (c.T_cam_grasp, c.width_m))(to_camera_grasp(g, depth, K, grasp_below_surface_m=0.0)), K)
-    assert back.u == pytest.approx(g.u) and back.v == pytest.approx(g.v)
-    assert back.angle_rad == pytest.approx(angle)
-    assert back.width_px == pytest.approx(40.0)
-
-
 K_TALL = np.array([[500.0, 0.0, 320.0], [0.0, 250.0, 240.0], [0.0, 0.0, 1.0]])  # pixels twice as tall as wide
 
 
@@ -51,11 +41,12 @@ def test_non_square_pixels_known_answer():
     np.testing.assert_allclose(g.T_cam_grasp[:2, 1], step / np.linalg.norm(step))  # the closing axis points where the pixels do
 
 
+@pytest.mark.parametrize("camera", [K, K_TALL], ids=["square pixels", "tall pixels"])
 @pytest.mark.parametrize("angle", [-1.2, -0.3, 0.0, 0.7, np.pi / 2])
-def test_round_trip_with_non_square_pixels(angle):
+def test_conversion_round_trip(angle, camera):
     depth = np.full((480, 640), 0.7, dtype=np.float32)
     g = PixelGrasp(u=100.5, v=380.5, angle_rad=angle, width_px=40.0)
-    back = to_pixel_grasp(*(lambda c: (c.T_cam_grasp, c.width_m))(to_camera_grasp(g, depth, K_TALL, grasp_below_surface_m=0.0)), K_TALL)
+    back = to_pixel_grasp(*(lambda c: (c.T_cam_grasp, c.width_m))(to_camera_grasp(g, depth, camera, grasp_below_surface_m=0.0)), camera)
     assert back.u == pytest.approx(g.u) and back.v == pytest.approx(g.v)
     assert back.angle_rad == pytest.approx(angle)
     assert back.width_px == pytest.approx(40.0)
