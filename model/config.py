@@ -16,7 +16,7 @@ from pathlib import Path
 from .data import POSITIVES, QUALITY_TARGETS
 from .depth_io import NORMALISATIONS
 
-NETWORK_NAMES = ("ggcnn", "ggcnn2")
+NETWORK_NAMES = ("ggcnn", "ggcnn2", "ggcnn_context")
 PRECISIONS = ("bf16", "fp32")
 
 

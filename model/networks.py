@@ -75,6 +75,33 @@ class GGCNN2(nn.Module):
         return self.pos_output(x), self.cos_output(x), self.sin_output(x), self.width_output(x)
 
 
+def height_context(x: torch.Tensor, radius_px: int) -> torch.Tensor:
+    """How far the highest surface within a (2r+1)-pixel square around each pixel rises above it.
+
+    ``x``: normalised depth (B, 1, H, W), nearer (higher) is lower, as every normalisation here
+    has it; the result is in the same units, clipped to [0, 3], from a separable min-pool.
+    """
+    k = 2 * radius_px + 1
+    highest = -F.max_pool2d(-x, kernel_size=(1, k), stride=1, padding=(0, radius_px))
+    highest = -F.max_pool2d(-highest, kernel_size=(k, 1), stride=1, padding=(radius_px, 0))
+    return (x - highest).clamp(0, 3)
+
+
+class GGCNNContext(GGCNN):
+    """GG-CNN whose first layer also sees :func:`height_context` of its input, a fixed channel:
+    the Panda palm (204 mm, ~115 px at 0.8 m with fx 457) reaches well beyond GG-CNN's ~66 px
+    receptive field, so on its own a pixel cannot know of the wall or the tall neighbour the palm
+    will meet. Same input, heads and export as GG-CNN."""
+
+    context_px = 60
+
+    def __init__(self, input_channels: int = 1):
+        super().__init__(input_channels + 1)
+
+    def forward(self, x: torch.Tensor):
+        return super().forward(torch.cat([x, height_context(x, self.context_px)], dim=1))
+
+
 def _init(model: nn.Module) -> None:
     """Xavier-uniform weights as in the reference code (a seeded torch generator is set by the caller)."""
     for m in model.modules():
@@ -82,7 +109,7 @@ def _init(model: nn.Module) -> None:
             nn.init.xavier_uniform_(m.weight, gain=1)
 
 
-NETWORKS = {"ggcnn": GGCNN, "ggcnn2": GGCNN2}
+NETWORKS = {"ggcnn": GGCNN, "ggcnn2": GGCNN2, "ggcnn_context": GGCNNContext}
 
 
 def build(name: str, input_channels: int = 1) -> nn.Module:

@@ -9,7 +9,7 @@ torch = pytest.importorskip("torch")
 
 from bingrasp.model.checkpoint import load_model, load_state, save_model, save_state  # noqa: E402
 from bingrasp.model.engine import Predictor  # noqa: E402
-from bingrasp.model.networks import build, compute_loss, count_parameters, pad_to_multiple  # noqa: E402
+from bingrasp.model.networks import build, compute_loss, count_parameters, height_context, pad_to_multiple  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -18,13 +18,38 @@ def net():
     return build("ggcnn").eval()
 
 
-@pytest.mark.parametrize("name, params", [("ggcnn", 62_420), ("ggcnn2", 66_676)])
+@pytest.mark.parametrize("name, params", [("ggcnn", 62_420), ("ggcnn2", 66_676), ("ggcnn_context", 62_420 + 32 * 81)])
 def test_parameter_counts_and_output_shape(name, params):
     model = build(name)
     assert count_parameters(model) == params
     with torch.no_grad():
         out = model(torch.zeros(2, 1, 300, 300))
     assert len(out) == 4 and all(o.shape == (2, 1, 300, 300) for o in out)
+
+
+def test_height_context_sees_tall_surfaces_within_its_radius():
+    x = torch.zeros(1, 1, 200, 200)
+    x[..., 100:111, 100:111] = -1.0  # a block 0.1 m (one unit) higher than the floor around it
+    c = height_context(x, 60)
+    assert float(c[0, 0, 105, 45]) == pytest.approx(1.0)  # 55 px left of the block: the palm would reach it
+    assert float(c[0, 0, 40, 40]) == pytest.approx(1.0)  # diagonally, inside the square
+    assert float(c[0, 0, 105, 30]) == 0.0  # 70 px away: out of reach
+    assert float(c[0, 0, 105, 105]) == 0.0  # on the block: nothing is higher
+    x[..., 0, 0] = -9.0
+    assert float(height_context(x, 60)[0, 0, 5, 5]) == 3.0  # clipped
+
+
+def test_context_network_feeds_the_context_to_its_first_layer():
+    torch.manual_seed(0)
+    model = build("ggcnn_context").eval()
+    x = torch.zeros(1, 1, 300, 300)
+    x[..., 150:160, 200:210] = -1.0
+    seen = {}
+    model.conv1.register_forward_hook(lambda module, inputs, output: seen.update(x=inputs[0]))
+    with torch.no_grad():
+        heads = model(x)
+    assert seen["x"].shape == (1, 2, 300, 300) and len(heads) == 4 and heads[0].shape == (1, 1, 300, 300)
+    assert torch.equal(seen["x"][:, :1], x) and torch.equal(seen["x"][:, 1:], height_context(x, model.context_px))
 
 
 def test_unknown_network_is_named():
