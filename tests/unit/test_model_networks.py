@@ -83,6 +83,17 @@ def test_fp32_backends_match_eager(net, backend):
         assert np.abs(got - ref).max() < 1e-4
 
 
+@pytest.mark.parametrize("backend", ["torchscript", "onnx"])
+def test_context_network_exports(backend):
+    if backend == "onnx":
+        pytest.importorskip("onnx")
+        pytest.importorskip("onnxruntime")
+    torch.manual_seed(0)
+    model = build("ggcnn_context").eval()
+    x = _inputs()[1]
+    assert np.abs(Predictor(model, backend=backend)(x) - Predictor(model, backend="eager")(x)).max() < 1e-4
+
+
 def test_bf16_backend_is_close_and_leaves_the_network_alone(net):
     x = _inputs()[0]
     ref = Predictor(net, backend="eager")(x)
