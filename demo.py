@@ -122,8 +122,9 @@ def figures(out: Path) -> list[str]:
         lines.append("GG-CNN IoU accuracy: " + "; ".join(parts))
     table = out / "picking" / "results.md"
     if table.is_file():
-        lines.append("picking benchmark:")
-        lines += ["  " + line for line in table.read_text().splitlines() if line.startswith("|")]
+        lines.append("picking benchmark (the outcome counts are in results.md):")
+        text = table.read_text().split("## What happened")[0]  # the figures and the scene-by-scene comparison
+        lines += ["  " + line for line in text.splitlines() if line.startswith("|")]
     return lines
 
 
