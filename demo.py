@@ -135,7 +135,7 @@ def main(argv=None) -> int:
     parser.add_argument("--scenes", type=int, default=72, help="scenes to render (default: 72)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
-    # 20 rounds of 5 objects (~5 min on 2 cores for the six planners): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points
+    # 20 rounds of 5 objects (~6 min on 2 cores for the six planners, the network's over four mirror images): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points
     parser.add_argument("--picking-rounds", type=int, default=20, help="rounds per mode and planner of the picking benchmark (default: 20)")
     args = parser.parse_args(argv)
     out = args.out.expanduser().resolve()

@@ -50,7 +50,7 @@ def parse_intrinsics(text: str) -> dict:
 CLEARANCE = "+clearance"
 
 
-def build_planners(names, checkpoint, offset_m, flips: bool = False):
+def build_planners(names, checkpoint, offset_m, flips: bool = True):
     """Camera planners by name: ggcnn, random, highest, each optionally with ``+clearance``.
 
     ``+clearance`` (picking/planning.py, picking/clearance.py): the planner's proposals are
@@ -140,7 +140,8 @@ def main(argv=None) -> int:
     b.add_argument("--depth-noise", type=float, default=0.0, help="std of depth noise in metres (0: ideal sensor)")
     b.add_argument("--dropout", type=float, default=0.0, help="share of depth pixels lost (0..1)")
     b.add_argument("--grasp-depth", type=float, default=0.025, help="grasp centre below the seen surface (m); +clearance planners go only as deep as the fingers fit (default: %(default)s)")
-    b.add_argument("--ggcnn-flips", action="store_true", help="average the GG-CNN's heads over the depth image and its mirror images (test-time augmentation)")
+    b.add_argument("--ggcnn-flips", action=argparse.BooleanOptionalAction, default=True,
+                   help="average the GG-CNN's heads over the depth image and its three mirror images (test-time augmentation; default: on)")
     b.add_argument("--out", default="outputs/picking")
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.objects < 1:

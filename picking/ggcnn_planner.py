@@ -17,17 +17,17 @@ class GGCNNPlanner:
 
     Peaks are looked for only on the foreground (workspace pixels at least ``margin_m``
     above the carrier floor, the same mask the baselines use; ``margin_m=None``: the whole
-    workspace): a grasp centre on the bare floor cannot close on anything. ``flips``: the
-    network's heads are averaged over the depth image and its mirror images (model/predict.py,
-    :data:`~bingrasp.model.predict.FLIPS`; ``False``, the default: the image alone; on four models, 20 rounds, the
-    average changed the network alone's success by -3 to +6 points and the ``+clearance`` planner's
-    by -6 to +1, inside the benchmark's noise).
+    workspace): a grasp centre on the bare floor cannot close on anything. ``flips`` (the
+    default): the network's heads are averaged over the depth image and its mirror images
+    (model/predict.py, :data:`~bingrasp.model.predict.FLIPS`); ``False``: the image alone. On 60
+    fresh rounds (seed 100) and three training seeds the average raised the network alone's success
+    by 1 to 9 points on pile scenes (cleared 1 to 15) and by 2 to 7 on packed ones (cleared 5 to 8).
     """
 
     name = "ggcnn"
 
     def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 10, threshold: float | None = None,
-                 margin_m: float | None = 0.01, flips: bool = False):
+                 margin_m: float | None = 0.01, flips: bool = True):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor
         from ..model.postprocess import PostprocessConfig
