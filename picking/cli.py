@@ -115,10 +115,11 @@ def bench(args) -> int:
     meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
             "checkpoint": str(args.checkpoint) if args.checkpoint else None, "ggcnn_flips": args.ggcnn_flips, "depth_noise_m": args.depth_noise,
             "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start}
-    write_results(out, results, meta, derive_rng(args.seed, "bootstrap", "paired"))
+    paired = paired_table(results, derive_rng(args.seed, "bootstrap", "paired"))
+    write_results(out, results, meta, paired)
     attempts_picture(out / "attempts.png", choose_panels(examples), config.K)
     print(markdown_table(results))
-    print(paired_table(results, derive_rng(args.seed, "bootstrap", "paired")))
+    print(paired)
     print(outcome_table(results))
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
     return 0

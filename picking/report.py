@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.atomic import write_json_atomic, write_text_atomic
-from .figures import markdown_table, paired_table
+from .figures import markdown_table
 from .grasps import to_pixel_grasp
 
 
@@ -16,9 +16,10 @@ def _finite(x):
     return None if x is None or not np.isfinite(x) else float(x)
 
 
-def write_results(out: Path, results: dict, meta: dict, rng: np.random.Generator | None = None) -> Path:
+def write_results(out: Path, results: dict, meta: dict, paired: str = "") -> Path:
     """``results[(planner, mode)] = summarise(...)`` as results.json and results.md in ``out``
-    (``per_round`` as [placed, attempts, successes, removed]); ``rng`` draws the paired bootstrap."""
+    (``per_round`` as [placed, attempts, successes, removed]); ``paired``: the scene-by-scene
+    table (figures.paired_table), written after the figures when given."""
     rows = []
     for (planner, mode), s in sorted(results.items()):
         rows.append({
@@ -31,7 +32,6 @@ def write_results(out: Path, results: dict, meta: dict, rng: np.random.Generator
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})
     table = markdown_table(results)
     text = "# Closed-loop picking benchmark\n\n" + table + "\nIntervals: 95 % bootstrap over rounds.\n"
-    paired = paired_table(results, rng if rng is not None else np.random.default_rng(0))
     if paired:
         text += ("\n## The network against the baselines, scene by scene\n\n" + paired
                  + "\nEvery planner faces the same scenes, so the differences are bootstrapped over rounds in pairs.\n")

@@ -134,13 +134,14 @@ def test_paired_difference_known_answers():
 def test_results_keep_rounds_and_compare_in_pairs(tmp_path):
     import json
 
+    from bingrasp.picking.figures import paired_table
     from bingrasp.picking.report import write_results
 
     rng = np.random.default_rng(0)
     net = [RoundResult(5, 5, 5, 5), RoundResult(5, 6, 4, 4), RoundResult(5, 5, 5, 5)]
     base = [RoundResult(5, 7, 3, 3), RoundResult(5, 6, 3, 3), RoundResult(5, 5, 4, 4)]
     results = {("ggcnn", "pile"): summarise(net, rng), ("highest", "pile"): summarise(base, rng)}
-    write_results(tmp_path, results, {"seed": 0})
+    write_results(tmp_path, results, {"seed": 0}, paired_table(results, rng))
     rows = {r["planner"]: r for r in json.loads((tmp_path / "results.json").read_text())["results"]}
     assert rows["ggcnn"]["per_round"] == [[5, 5, 5, 5], [5, 6, 4, 4], [5, 5, 5, 5]]
     text = (tmp_path / "results.md").read_text()
