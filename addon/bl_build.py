@@ -15,7 +15,7 @@ from mathutils import Matrix
 
 from ..common import frames
 from . import bl_compat
-from .scene_plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
+from ..scene.plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
 
 TAG = "bingrasp"
 GROUND_SIZE_M = 8.0

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from . import shapes
+from ..scene import shapes
 from .bl_build import mesh_object, to_matrix
-from .scene_config import PhysicsConfig
+from ..scene.config import PhysicsConfig
 
 MIN_MASS_KG = 0.001
 

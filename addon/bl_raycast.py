@@ -12,7 +12,7 @@ import numpy as np
 from mathutils import Vector
 from mathutils.bvhtree import BVHTree
 
-from .reachability import NO_HIT, Hits
+from ..scene.reachability import NO_HIT, Hits
 
 MAX_SKIPS = 16
 SKIP_EPS = 1e-6

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import bpy
 
-from . import bl_compat, png
-from .scene_config import RenderConfig
+from . import bl_compat
+from ..common import png
+from ..scene.config import RenderConfig
 
 GPU_BACKENDS = ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")
 

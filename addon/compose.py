@@ -28,12 +28,12 @@ import numpy as np
 from ..common import frames, seeding
 from ..common.library import GraspLibrary, LibraryError, grasp_arrays
 from . import bl_build, bl_render
-from .builtin_library import ensure_builtin_library
+from ..scene.builtin_library import ensure_builtin_library
 from .generator import SceneRejected, build_scene, generate_scene, observe, prepare_context, prepare_run, reachability_records
 from .library_browser import LIBRARY_PROP, OBJECT_ID_PROP, REACHABILITY_PROP
-from .scene_config import RENDER_PRESETS, RenderConfig, SceneConfig
-from .scene_plan import CameraSpec, InstanceSpec
-from .sensors import Intrinsics
+from ..scene.config import RENDER_PRESETS, RenderConfig, SceneConfig
+from ..scene.plan import CameraSpec, InstanceSpec
+from ..scene.sensors import Intrinsics
 
 COLLECTION_NAME = "BinGrasp Bin"
 WORK_SCENE_NAME = "BinGrasp Dataset"

@@ -17,12 +17,12 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from ..common.atomic import write_text_atomic
 from ..common.library import LibraryError
 from . import compose
-from .config_fields import ConfigError
+from ..common.config_fields import ConfigError
 from .config_properties import add_item, config_from_properties, config_to_properties, ensure_defaults, remove_item
-from .dataset_store import DatasetStoreError
+from ..scene.dataset_writer import DatasetStoreError
 from .generator import SceneRejected
 from .preferences import get_preferences
-from .scene_config import SceneConfig, config_to_toml, load_config
+from ..scene.config import SceneConfig, config_to_toml, load_config
 
 USER_ERRORS = (ConfigError, LibraryError, compose.ComposeError, SceneRejected, DatasetStoreError, OSError)
 

@@ -17,8 +17,8 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, IntVectorProperty
 from bpy.props import PointerProperty, StringProperty
 
-from .config_prop_spec import EMPTY_CHOICE, PropSpec, from_property, section_specs, to_property
-from .scene_config import RENDER_PRESETS, SECTIONS, SceneConfig, config_from_dict
+from ..scene.config_prop_spec import EMPTY_CHOICE, PropSpec, from_property, section_specs, to_property
+from ..scene.config import RENDER_PRESETS, SECTIONS, SceneConfig, config_from_dict
 
 PREFIX = "BINGRASP_PG_cfg_"
 SOURCE = "BinGrasp composition settings"
@@ -184,7 +184,7 @@ def properties_to_tables(props, resolve_path=None) -> dict:
 
 def config_from_properties(props, resolve_path=None) -> SceneConfig:
     """The validated :class:`SceneConfig` of the properties (a ConfigError names the section, key and fix)."""
-    from .config_fields import ConfigError
+    from ..common.config_fields import ConfigError
 
     try:
         tables = properties_to_tables(props, resolve_path)

@@ -27,11 +27,12 @@ from .. import __version__
 from ..common import frames, seeding
 from ..common.dataset_layout import scene_id as make_scene_id
 from ..common.library import GraspLibrary
-from . import annotation as ann
-from . import bl_build, bl_physics, bl_raycast, bl_render, carrier_geometry, compose_spawn, reachability, scene_rules, scene_sampling, silhouette
-from .dataset_store import DatasetStore
-from .scene_config import SceneConfig, config_to_toml
-from .scene_library import PACKAGING_CLASS, load_scene_objects, read_mesh
+from ..scene import annotation as ann
+from . import bl_build, bl_physics, bl_raycast, bl_render
+from ..scene import carrier_geometry, spawn as compose_spawn, reachability, rules as scene_rules, sampling as scene_sampling, silhouette
+from ..scene.dataset_writer import DatasetStore
+from ..scene.config import SceneConfig, config_to_toml
+from ..scene.library import PACKAGING_CLASS, load_scene_objects, read_mesh
 
 STAGES = ("compose", "physics", "depth_masks", "reachability", "render", "write")
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..common.library import GraspLibrary, LibraryError, grasp_arrays
 from . import mesh_io
-from .glyphs import glyph_batch, quality_colour, reason_colour
+from ..scene.glyphs import glyph_batch, quality_colour, reason_colour
 
 OBJECT_ID_PROP = "bingrasp_object_id"
 LIBRARY_PROP = "bingrasp_library"

@@ -11,9 +11,9 @@ from bpy.props import BoolProperty, StringProperty
 
 from ..common.library import LibraryError
 from . import library_browser, session
-from .interpreter import check_interpreter
+from ..common.interpreter import check_interpreter
 from .preferences import get_preferences
-from .sim_process import SimulationProcess, SimulationRequest
+from ..common.sim_process import SimulationProcess, SimulationRequest
 
 
 def _settings(context):

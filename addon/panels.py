@@ -2,7 +2,7 @@
 
 import bpy
 
-from .grasp_filter import grasp_visible, sort_order
+from ..scene.grasp_filter import grasp_visible, sort_order
 from .preferences import get_preferences
 
 

@@ -6,7 +6,7 @@ new config field is drawn without code here.
 
 import bpy
 
-from .scene_config import SECTIONS
+from ..scene.config import SECTIONS
 
 
 class BINGRASP_PT_compose(bpy.types.Panel):

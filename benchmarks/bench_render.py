@@ -27,9 +27,9 @@ from generate import _bootstrap  # noqa: E402
 
 _bootstrap()
 
-from bingrasp.addon.builtin_library import ensure_builtin_library  # noqa: E402
+from bingrasp.scene.builtin_library import ensure_builtin_library  # noqa: E402
 from bingrasp.addon.generator import STAGES, generate_scene, prepare_run  # noqa: E402
-from bingrasp.addon.scene_config import load_config  # noqa: E402
+from bingrasp.scene.config import load_config  # noqa: E402
 from bingrasp.headless.cli import resident_mb  # noqa: E402
 
 SCENE = ["camera.intrinsics='realsense_l515'", "objects.total_count=[8, 8]", "objects.count_per_object=[2, 4]",

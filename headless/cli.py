@@ -9,9 +9,9 @@ import time
 import traceback
 from pathlib import Path
 
-from ..addon.builtin_library import ensure_builtin_library
-from ..addon.config_fields import ConfigError
-from ..addon.scene_config import RENDER_PRESETS, SCENE_PRESETS, load_config
+from ..scene.builtin_library import ensure_builtin_library
+from ..common.config_fields import ConfigError
+from ..scene.config import RENDER_PRESETS, SCENE_PRESETS, load_config
 from ..common.library import LibraryError
 
 

@@ -25,14 +25,16 @@ HEAVY = {
 RULES = {
     "common": (set(), {"common"}),
     "schemas": (set(), {"common"}),
-    "addon": ({"blender"}, {"addon", "common"}),
-    "headless": ({"blender"}, {"headless", "addon", "common"}),
-    "sim": ({"pybullet", "trimesh", "scipy", "cv2"}, {"sim", "common"}),
-    "model": ({"torch", "cv2", "scipy"}, {"model", "common"}),
-    "dataset": ({"cv2", "scipy"}, {"dataset", "common"}),
-    "picking": ({"scipy", "cv2"}, {"picking", "sim", "model", "common", "dataset"}),
+    # the plain scene core: numpy and common/ only, so every side can use it
+    "scene": (set(), {"scene", "common"}),
+    "addon": ({"blender"}, {"addon", "scene", "common"}),
+    "headless": ({"blender"}, {"headless", "addon", "scene", "common"}),
+    "sim": ({"pybullet", "trimesh", "scipy", "cv2"}, {"sim", "scene", "common"}),
+    "model": ({"torch", "cv2", "scipy"}, {"model", "scene", "common"}),
+    "dataset": ({"cv2", "scipy"}, {"dataset", "scene", "common"}),
+    "picking": ({"scipy", "cv2"}, {"picking", "sim", "model", "scene", "common", "dataset"}),
     # the root package modules (demo.py) drive sides through subprocesses or plain imports
-    "": ({"cv2"}, {"addon", "common", "sim", "model", "dataset"}),
+    "": ({"cv2"}, {"addon", "scene", "common", "sim", "model", "dataset"}),
 }
 UNCHECKED = {"tests", "benchmarks", "scripts", ".venv", ".git", "build", "dist", "outputs"}
 SIDES_IN_PACKAGE = {name for name in RULES if name}

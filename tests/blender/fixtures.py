@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bingrasp.addon import shapes
+from bingrasp.scene import shapes
 from bingrasp.common import schemas
 
 CUBE = 0.04

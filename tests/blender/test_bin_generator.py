@@ -13,9 +13,9 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from bingrasp.addon import png  # noqa: E402
+from bingrasp.common import png  # noqa: E402
 from bingrasp.addon.generator import generate_scene, prepare_run  # noqa: E402
-from bingrasp.addon.scene_config import load_config  # noqa: E402
+from bingrasp.scene.config import load_config  # noqa: E402
 from bingrasp.common import dataset_index, schemas  # noqa: E402
 from bingrasp.common.dataset_layout import load_annotation, load_depth, scene_dirs  # noqa: E402
 

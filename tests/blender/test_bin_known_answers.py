@@ -5,12 +5,13 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from bingrasp.addon import bl_build, bl_compat, bl_raycast, bl_render, reachability, shapes  # noqa: E402
-from bingrasp.addon.carrier_geometry import CarrierSpec, carrier_mesh  # noqa: E402
-from bingrasp.addon.scene_config import ReachabilityConfig, RenderConfig  # noqa: E402
-from bingrasp.addon.scene_plan import CameraSpec  # noqa: E402
-from bingrasp.addon.scene_sampling import camera_pose  # noqa: E402
-from bingrasp.addon.sensors import Intrinsics  # noqa: E402
+from bingrasp.addon import bl_build, bl_compat, bl_raycast, bl_render
+from bingrasp.scene import reachability, shapes  # noqa: E402
+from bingrasp.scene.carrier_geometry import CarrierSpec, carrier_mesh  # noqa: E402
+from bingrasp.scene.config import ReachabilityConfig, RenderConfig  # noqa: E402
+from bingrasp.scene.plan import CameraSpec  # noqa: E402
+from bingrasp.scene.sampling import camera_pose  # noqa: E402
+from bingrasp.scene.sensors import Intrinsics  # noqa: E402
 from bingrasp.common import frames  # noqa: E402
 
 from .fixtures import CUBE, CUBE_GRASPS  # noqa: E402

@@ -5,10 +5,11 @@ import bpy
 import numpy as np
 import pytest
 
-from bingrasp.addon import bl_build, bl_physics, carrier_geometry, generator, shapes
-from bingrasp.addon.builtin_library import ensure_builtin_library
-from bingrasp.addon.scene_config import PhysicsConfig, load_config
-from bingrasp.addon.scene_plan import InstanceSpec
+from bingrasp.addon import bl_build, bl_physics, generator
+from bingrasp.scene import carrier_geometry, shapes
+from bingrasp.scene.builtin_library import ensure_builtin_library
+from bingrasp.scene.config import PhysicsConfig, load_config
+from bingrasp.scene.plan import InstanceSpec
 from bingrasp.common import frames
 
 SPEC = carrier_geometry.CarrierSpec("procedural", 0.3, 0.2, 0.15, 0.004, 0.005, np.radians(2.0), 0.01, 0.008, (0.1, 0.2, 0.5), 0.4)
@@ -117,7 +118,7 @@ def test_the_annotated_pose_is_the_rendered_pose_for_a_cube_lying_at_90_degrees_
 
 
 def test_projected_silhouettes_give_the_ray_cast_counts_of_a_settled_bin(tmp_path):
-    from bingrasp.addon import silhouette
+    from bingrasp.scene import silhouette
 
     library = ensure_builtin_library(tmp_path / "lib")
     cfg = load_config(None, ["objects.total_count=[8, 8]", "packaging.flips_count=[6, 6]", "packaging.crumpled_count=[1, 1]"])

@@ -5,7 +5,7 @@ import bpy
 import pytest
 
 from bingrasp.addon.generator import generate_scene, prepare_run
-from bingrasp.addon.scene_config import load_config
+from bingrasp.scene.config import load_config
 from bingrasp.common.dataset_layout import scene_dirs
 
 from .fixtures import FAST, write_cube_library

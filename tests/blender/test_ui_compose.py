@@ -16,9 +16,9 @@ from mathutils import Matrix
 
 from bingrasp.addon import compose, session
 from bingrasp.addon.config_properties import _read, config_from_properties, config_to_properties
-from bingrasp.addon.glyphs import REASON_COLOURS
+from bingrasp.scene.glyphs import REASON_COLOURS
 from bingrasp.addon.library_browser import REACHABILITY_PROP
-from bingrasp.addon.scene_config import SECTIONS, SceneConfig, load_config
+from bingrasp.scene.config import SECTIONS, SceneConfig, load_config
 from bingrasp.common.dataset_layout import load_annotation
 
 from .fixtures import FAST, write_cube_library

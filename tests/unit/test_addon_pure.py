@@ -2,13 +2,14 @@
 
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from bingrasp.addon.glyphs import glyph_batch, glyph_segments, quality_colour
-from bingrasp.addon.grasp_filter import grasp_visible, sort_order
-from bingrasp.addon.sim_process import SimulationProcess, SimulationRequest, SimulationStatus, apply_event
+from bingrasp.scene.glyphs import glyph_batch, glyph_segments, quality_colour
+from bingrasp.scene.grasp_filter import grasp_visible, sort_order
+from bingrasp.common.sim_process import SimulationProcess, SimulationRequest, SimulationStatus, apply_event
 
 
 def test_grasp_filter():
@@ -91,7 +92,10 @@ def test_missing_interpreter(tmp_path):
         SimulationProcess(SimulationRequest(python=str(tmp_path / "nope"), library_dir=str(tmp_path)))
 
 
-PURE_MODULES = ("interpreter", "sim_process", "glyphs", "grasp_filter", "scene_config", "sensors", "reachability", "annotation", "scene_sampling", "carrier_geometry")
+REPO = Path(__file__).resolve().parents[2]
+PURE_MODULES = sorted(
+    f"bingrasp.{side}.{path.stem}" for side in ("scene", "common") for path in (REPO / side).glob("*.py") if path.stem != "__init__"
+)
 
 NO_BPY_SCRIPT = r"""
 import importlib, importlib.abc, sys
@@ -101,13 +105,51 @@ class Block(importlib.abc.MetaPathFinder):
             raise ImportError(name + " is blocked")
 sys.meta_path.insert(0, Block())
 for name in sys.argv[1:]:
-    importlib.import_module("bingrasp.addon." + name)
+    importlib.import_module(name)
 print("ok")
 """
 
 
-def test_pure_addon_modules_import_without_bpy():
+def test_scene_core_and_common_import_without_bpy():
     import subprocess
 
+    assert "bingrasp.scene.config" in PURE_MODULES and "bingrasp.common.png" in PURE_MODULES
     proc = subprocess.run([sys.executable, "-c", NO_BPY_SCRIPT, *PURE_MODULES], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-2000:]
+
+
+def _blender_modules_in_addon() -> tuple[set, set]:
+    """(addon modules that reach bpy directly or through a sibling, all addon modules)."""
+    import ast
+
+    blender_roots = {"bpy", "mathutils", "bmesh", "gpu", "gpu_extras", "bpy_extras", "blf"}
+    imports = {}
+    for path in (REPO / "addon").glob("*.py"):
+        if path.stem == "__init__":
+            continue
+        names = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                if node.level == 0:
+                    names.add((node.module or "").split(".")[0])
+                elif node.level == 1:
+                    names |= {f"addon.{node.module}"} if node.module else {f"addon.{a.name}" for a in node.names}
+        imports[path.stem] = names
+    blender = {m for m, names in imports.items() if names & blender_roots}
+    grew = True
+    while grew:
+        grew = False
+        for m, names in imports.items():
+            if m not in blender and any(n.startswith("addon.") and n[6:] in blender for n in names):
+                blender.add(m)
+                grew = True
+    return blender, set(imports)
+
+
+def test_every_addon_module_is_blender_code():
+    """The plain scene core lives in scene/: a bpy-free module in addon/ is in the wrong place."""
+    blender, every = _blender_modules_in_addon()
+    assert "bl_build" in blender and "session" in blender  # session reaches bpy through overlay
+    assert every - blender == set(), f"bpy-free modules in addon/ (move them to scene/ or common/): {sorted(every - blender)}"

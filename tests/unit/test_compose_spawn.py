@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from bingrasp.addon import carrier_geometry, compose_spawn, shapes
-from bingrasp.addon.scene_plan import InstanceSpec
-from bingrasp.addon.scene_sampling import random_rotation
+from bingrasp.scene import carrier_geometry, spawn as compose_spawn, shapes
+from bingrasp.scene.plan import InstanceSpec
+from bingrasp.scene.sampling import random_rotation
 
 SPEC = carrier_geometry.CarrierSpec("procedural", 0.3, 0.2, 0.2, 0.004, 0.005, np.radians(2.0), 0.01, 0.008, (0.1, 0.2, 0.5), 0.4)
 

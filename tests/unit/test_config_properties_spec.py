@@ -6,9 +6,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from bingrasp.addon import config_fields as cf
-from bingrasp.addon.config_prop_spec import EMPTY_CHOICE, field_spec, from_property, label, restore_float, section_specs, to_property
-from bingrasp.addon.scene_config import SECTIONS, SceneConfig, config_from_dict, load_config
+from bingrasp.common import config_fields as cf
+from bingrasp.scene.config_prop_spec import EMPTY_CHOICE, field_spec, from_property, label, restore_float, section_specs, to_property
+from bingrasp.scene.config import SECTIONS, SceneConfig, config_from_dict, load_config
 
 
 def _as_blender_stores(spec, value):

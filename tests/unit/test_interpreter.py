@@ -2,7 +2,7 @@
 
 import sys
 
-from bingrasp.addon.interpreter import check_interpreter
+from bingrasp.common.interpreter import check_interpreter
 
 
 def test_reports_found_and_missing_modules():

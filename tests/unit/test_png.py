@@ -4,7 +4,7 @@ import struct
 
 import numpy as np
 
-from bingrasp.addon.png import _chunk, decode_png, encode_png, without_text
+from bingrasp.common.png import _chunk, decode_png, encode_png, without_text
 
 
 def test_text_chunks_are_dropped_and_the_pixels_kept():

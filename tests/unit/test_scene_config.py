@@ -2,9 +2,9 @@
 
 import pytest
 
-from bingrasp.addon import sensors
-from bingrasp.addon.config_fields import ConfigError
-from bingrasp.addon.scene_config import config_from_dict, config_to_toml, load_config
+from bingrasp.scene import sensors
+from bingrasp.common.config_fields import ConfigError
+from bingrasp.scene.config import config_from_dict, config_to_toml, load_config
 
 
 def test_defaults_are_valid_and_cover_the_common_carriers():

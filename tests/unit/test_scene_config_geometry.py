@@ -6,14 +6,15 @@ import os
 import numpy as np
 import pytest
 
-from bingrasp.addon import annotation, builtin_library, carrier_geometry, png, shapes
-from bingrasp.addon.dataset_store import DatasetStore, DatasetStoreError, encode_depth_mm
-from bingrasp.addon.reachability import approach_angle, in_view
-from bingrasp.addon.scene_config import load_config
-from bingrasp.addon.scene_library import load_scene_objects
-from bingrasp.addon.scene_plan import InstanceSpec
-from bingrasp.addon.scene_rules import check_rules
-from bingrasp.addon.scene_sampling import camera_pose, sample_plan
+from bingrasp.scene import annotation, builtin_library, carrier_geometry, shapes
+from bingrasp.common import png
+from bingrasp.scene.dataset_writer import DatasetStore, DatasetStoreError, encode_depth_mm
+from bingrasp.scene.reachability import approach_angle, in_view
+from bingrasp.scene.config import load_config
+from bingrasp.scene.library import load_scene_objects
+from bingrasp.scene.plan import InstanceSpec
+from bingrasp.scene.rules import check_rules
+from bingrasp.scene.sampling import camera_pose, sample_plan
 from bingrasp.common import frames, schemas
 from bingrasp.common.library import GraspLibrary
 from bingrasp.headless.cli import shard_indices

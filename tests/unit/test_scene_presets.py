@@ -2,8 +2,8 @@
 
 import pytest
 
-from bingrasp.addon.config_fields import ConfigError
-from bingrasp.addon.scene_config import SCENE_PRESETS, load_config
+from bingrasp.common.config_fields import ConfigError
+from bingrasp.scene.config import SCENE_PRESETS, load_config
 from bingrasp.headless.cli import build_parser
 
 

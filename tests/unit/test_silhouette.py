@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from bingrasp.addon import shapes, silhouette
-from bingrasp.addon.scene_plan import CameraSpec
-from bingrasp.addon.sensors import Intrinsics
+from bingrasp.scene import shapes, silhouette
+from bingrasp.scene.plan import CameraSpec
+from bingrasp.scene.sensors import Intrinsics
 
 CAM = CameraSpec(Intrinsics(100.0, 100.0, 80.0, 60.0, 160, 120), np.eye(4), None, 0.05, 10.0)  # OpenCV camera at the origin
 

@@ -120,7 +120,7 @@ def _object_doc(object_id, name, kind, params, mesh_rel, sha):
         "version": "1.0",
         "object_id": object_id,
         "name": name,
-        "generator": {"name": "bingrasp.addon.builtin_library", "bingrasp": __version__, "builtin_version": BUILTIN_VERSION, "simulated": False,
+        "generator": {"name": "bingrasp.scene.builtin_library", "bingrasp": __version__, "builtin_version": BUILTIN_VERSION, "simulated": False,
                       "note": "analytic antipodal grasps; quality from a formula, NOT simulated"},
         "mesh": {"path": mesh_rel, "source": f"builtin:{kind}", "sha256": sha, "unit": "m", "scale_to_m": 1.0,
                  "extents_m": [float(e) for e in extents], "volume_m3": volume, "watertight": True, "repairs": []},
@@ -157,6 +157,6 @@ def ensure_builtin_library(root: str | Path) -> Path:
         entries.append({"object_id": object_id, "name": name, "file": f"objects/{object_id}.json", "num_grasps": len(quality),
                         "mean_quality": float(np.mean(quality)) if quality else None, "mesh_sha256": sha})
     write_json_atomic(index_path, {"format": "bingrasp.grasp_library_index", "version": "1.0",
-                                   "generator": {"name": "bingrasp.addon.builtin_library", "builtin_version": BUILTIN_VERSION, "simulated": False},
+                                   "generator": {"name": "bingrasp.scene.builtin_library", "builtin_version": BUILTIN_VERSION, "simulated": False},
                                    "objects": entries})
     return root

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config_fields import ConfigError
+from ..common.config_fields import ConfigError
 
 EMPTY_CHOICE = "__EMPTY__"
 """Enum identifier that stands for the empty string option (Blender enum ids must not be empty)."""

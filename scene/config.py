@@ -15,24 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import sensors
-from .config_fields import (
-    ConfigError,
-    build_section,
-    choice,
-    choices,
-    dumps_toml,
-    flag,
-    int_interval,
-    integer,
-    interval,
-    number,
-    parse_override,
-    section_to_dict,
-    strings,
-    table_of_int_intervals,
-    text,
-    vectors,
-)
+from ..common.config_fields import ConfigError, build_section, choice, choices, dumps_toml, flag, int_interval, integer, interval, number, parse_override, section_to_dict, strings, table_of_int_intervals, text, vectors
 
 LIGHT_TYPES = ("AREA", "POINT", "SPOT", "SUN")
 ENGINES = ("CYCLES", "EEVEE", "WORKBENCH", "NONE")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .carrier_geometry import CarrierSpec, inside_violation
-from .scene_config import ObjectsConfig
+from .config import ObjectsConfig
 
 
 def check_rules(carrier: CarrierSpec, instances: list, cfg: ObjectsConfig, penetration=None) -> list[str]:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene_config import CarrierConfig
+from .config import CarrierConfig
 
 
 @dataclass(frozen=True)

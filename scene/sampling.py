@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import carrier_geometry, shapes
-from .scene_config import SceneConfig
-from .scene_library import CARRIER_CLASS, PACKAGING_CLASS
-from .scene_plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
+from .config import SceneConfig
+from .library import CARRIER_CLASS, PACKAGING_CLASS
+from .plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:

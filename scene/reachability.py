@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene_config import ReachabilityConfig
+from .config import ReachabilityConfig
 
 NO_HIT = -1
 GROUND_ID = 0

@@ -22,7 +22,7 @@ import numpy as np
 from ..common import dataset_index
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.dataset_layout import ANNOTATION_NAME, DATASET_META, INDEX_NAME, SCENES_DIR, scene_id
-from . import png
+from ..common import png
 
 CONFIG_NAME = "config.toml"
 
