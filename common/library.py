@@ -8,8 +8,9 @@ Layout (see schemas/grasp_library_*.schema.json)::
       meshes/<object_id>.<ext>
 
 Every path read from a library file is resolved and checked to stay inside the
-library folder before it is used. A missing or corrupt file raises
-:class:`LibraryError` naming the file and what to do about it.
+library folder before it is used. Every file read is validated against its schema
+(common/schemas.py, no jsonschema needed): a missing, corrupt or invalid file raises
+:class:`LibraryError` naming the file, the field and what to do about it.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from . import schemas
 
 INDEX_NAME = "index.json"
 OBJECT_FORMAT = "bingrasp.grasp_library_object"
@@ -41,12 +44,20 @@ def resolve_inside(root: Path, relative: str, what: str) -> Path:
     return path
 
 
+_SCHEMA_OF = {OBJECT_FORMAT: schemas.GRASP_LIBRARY_OBJECT, INDEX_FORMAT: schemas.GRASP_LIBRARY_INDEX}
+
+
 def read_json(path: Path, expected_format: str) -> dict:
-    """Parse a library JSON file and check its format tag and major version."""
+    """Parse a library JSON file, check its format tag and major version, validate it against its schema."""
+    path = Path(path)
+    if path.is_dir():
+        raise LibraryError(f"{path}: is a folder, not a {expected_format} file; pass the library folder, not a file inside it")
     try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+        doc = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise LibraryError(f"{path}: file not found; rerun the grasp simulation to recreate it") from None
+    except OSError as err:
+        raise LibraryError(f"{path}: cannot be read ({err.strerror}); check its permissions") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise LibraryError(f"{path}: corrupt JSON ({err}); delete it and rerun the grasp simulation for this object") from None
     if not isinstance(doc, dict) or doc.get("format") != expected_format:
@@ -54,6 +65,13 @@ def read_json(path: Path, expected_format: str) -> dict:
     version = str(doc.get("version", ""))
     if version.split(".")[0] != SUPPORTED_MAJOR:
         raise LibraryError(f"{path}: format version {version!r} is not supported (this bingrasp reads {SUPPORTED_MAJOR}.x); upgrade bingrasp or regenerate the library")
+    problems = schemas.find_errors(doc, _SCHEMA_OF[expected_format])
+    if problems:
+        where, message = problems[0]
+        more = f" (and {len(problems) - 1} more problem(s))" if len(problems) > 1 else ""
+        fix = ("rerun the grasp simulation for this object (it redoes an invalid file) or correct the field"
+               if expected_format == OBJECT_FORMAT else "rerun the grasp simulation into this folder to rebuild the index, or correct the field")
+        raise LibraryError(f"{path}: field {where}: {message}{more}; {fix}")
     return doc
 
 
