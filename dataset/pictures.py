@@ -18,7 +18,7 @@ import numpy as np
 from ..common.atomic import write_bytes_atomic
 from ..common.dataset_layout import DatasetError
 from .config import PicturesConfig
-from .rects import Rect
+from ..common.rects import Rect
 from .reader import Dataset, Scene
 
 REASON_CODES = {

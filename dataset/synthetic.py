@@ -25,9 +25,9 @@ import numpy as np
 from ..common import dataset_index, dataset_layout, frames
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.library import GraspLibrary
+from ..common.rects import project_grasp
 from ..common.seeding import derive_int_seed, derive_rng
 from .raycast import Box, cast
-from .rects import wrap_half_turn
 from .synthetic_library import DEFAULT_BOXES, FINGER_WIDTH_M, STROKE_M, write_box_library
 
 LIBRARY_DIR = "library"
@@ -196,16 +196,6 @@ def _reachability(g_world, width_m, scene, inst, K, T_cam_world, size):
     return True, None, None
 
 
-def _rect(T_cam_grasp, width_m, K):
-    c = T_cam_grasp[:3, 3]
-    y = T_cam_grasp[:3, 1]
-    ends = frames.project_points(K, np.stack([c - y * width_m / 2, c + y * width_m / 2]))
-    centre = frames.project_points(K, c[None])[0]
-    d = ends[1] - ends[0]
-    return {"center_px": centre.tolist(), "angle_rad": wrap_half_turn(math.atan2(d[1], d[0])),
-            "width_px": float(np.hypot(*d)), "jaw_px": float(K[0, 0] * FINGER_WIDTH_M / c[2])}
-
-
 def _shade(depth, ids, normals, colors, lights, rng):
     light_dir = np.array([0.3, -0.2, 1.0])
     light_dir /= np.linalg.norm(light_dir)
@@ -275,7 +265,7 @@ def render_scene(scene_dir: Path, index: int, cfg: SyntheticConfig, library: Gra
                 "instance_id": inst["instance_id"], "object_id": inst["object_id"], "grasp_id": g["grasp_id"],
                 "T_cam_grasp": T_cam_grasp.tolist(), "width_m": g["width_m"], "quality": g["quality"],
                 "success_rate": g["stats"]["success_rate"], "success_interval": [g["stats"]["wilson_low"], g["stats"]["wilson_high"]],
-                "reachable": ok, "reason": reason, "blocker_instance_id": blocker, "rect": _rect(T_cam_grasp, g["width_m"], K),
+                "reachable": ok, "reason": reason, "blocker_instance_id": blocker, "rect": project_grasp(K, T_cam_grasp, g["width_m"], FINGER_WIDTH_M),
             })
     rgb = _shade(depth, ids, normals, colors, sc["lights"], rng)
     _png(scene_dir / "rgb.png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))

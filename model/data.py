@@ -16,7 +16,7 @@ import numpy as np
 
 from ..common.dataset_layout import DatasetError, load_annotation, load_depth, scene_dirs, scene_file
 from .hand_room import TopDownExecution, executable_top_down
-from .rect import from_annotation
+from ..common.rects import from_annotation
 
 log = logging.getLogger(__name__)
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..common.camera import pixel_length_to_m
+from ..common.rects import wrap_half_pi
 
 
 def pixel_depth(depth: np.ndarray, u: float, v: float, radius_px: int = 2) -> float:
@@ -150,7 +151,7 @@ def refine(depth, K, u, v, angle_rad, surface_depth_m, target_depth_m, openings_
     for rot in rotations(config):
         if abs(rot) > limit + 1e-9:
             continue
-        angle = float((angle_rad + rot + np.pi / 2) % np.pi - np.pi / 2)
+        angle = wrap_half_pi(angle_rad + rot)
         for opening in openings_m:
             free = deepest_free(depth, K, u, v, angle, opening, hand, target_depth_m, config.margin_m, config.clearance_m, points)
             z = min(target_depth_m, free)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rect import ANGLE, CU, CV, JAW, WIDTH, as_rects
+from ..common.rects import ANGLE, CU, CV, JAW, WIDTH, as_rects
 
 CENTRE_FRACTION = 1.0 / 3.0
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rect import ANGLE, angle_difference, as_rects, iou
+from ..common.rects import ANGLE, angle_difference, as_rects, iou
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.atomic import write_bytes_atomic
-from .rect import as_rects, corners
+from ..common.rects import as_rects, corners
 
 GT_COLOUR = (255, 160, 0)
 MATCH_COLOUR = (0, 200, 0)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .rect import wrap_angle
+from ..common.rects import wrap_half_pi
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def decode(q_raw, cos_raw, sin_raw, width_raw, width_scale: float, config: Postp
     s = gaussian_filter(sin_raw, config.angle_sigma)
     angle = 0.5 * np.arctan2(s, c)
     width = gaussian_filter(np.asarray(width_raw, np.float32) * width_scale, config.width_sigma)
-    return DecodedMaps(quality=q, angle=wrap_angle(angle).astype(np.float32), width=np.maximum(width, 0).astype(np.float32))
+    return DecodedMaps(quality=q, angle=wrap_half_pi(angle).astype(np.float32), width=np.maximum(width, 0).astype(np.float32))
 
 
 def grasps_from_maps(maps: DecodedMaps, config: PostprocessConfig = PostprocessConfig(), mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

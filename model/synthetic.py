@@ -19,6 +19,7 @@ import numpy as np
 from ..common import frames
 from ..common.atomic import write_bytes_atomic, write_json_atomic
 from ..common.dataset_layout import ANNOTATION_FORMAT, ANNOTATION_NAME, DATASET_META, SCENES_DIR, scene_id
+from ..common.rects import project_grasp
 from ..common.schemas import FORMAT_VERSION, SCENE_ANNOTATION, validate
 from ..common.seeding import derive_int_seed, derive_rng
 
@@ -185,16 +186,6 @@ def render_scene(rng: np.random.Generator, cfg: SynthConfig) -> dict:
     return {"K": K, "T_world_cam": T_world_cam, "objects": objects, "depth": depth, "instances": inst.reshape(cfg.height, cfg.width).astype(np.uint16)}
 
 
-def _rect_of(K: np.ndarray, T_cam_grasp: np.ndarray, width_m: float) -> dict:
-    """The annotation rect of a grasp: projected origin, finger line angle and length, jaw size."""
-    o, y = T_cam_grasp[:3, 3], T_cam_grasp[:3, 1]
-    pts = frames.project_points(K, np.stack([o, o - y * width_m / 2, o + y * width_m / 2]))
-    du, dv = pts[2] - pts[1]
-    angle = float(np.arctan2(dv, du))
-    angle = angle - np.pi if angle > np.pi / 2 else angle + np.pi if angle <= -np.pi / 2 else angle
-    return {"center_px": [float(pts[0, 0]), float(pts[0, 1])], "angle_rad": angle, "width_px": float(np.hypot(du, dv)), "jaw_px": float(JAW_M * K[0, 0] / o[2])}
-
-
 def _blocked(T_world_grasp: np.ndarray, width_m: float, own: int, objects) -> bool:
     """True when a finger (placed 1 cm outside the opening) lands inside a neighbour's footprint."""
     o, y = T_world_grasp[:3, 3], T_world_grasp[:3, 1]
@@ -225,7 +216,7 @@ def scene_annotation(rng: np.random.Generator, cfg: SynthConfig, index: int, sce
                           "T_world_obj": T_world_obj.tolist(), "bbox": bbox, "visible_pixels": int(mask.sum()), "visible_fraction": 1.0 if mask.any() else 0.0})
         for gid, T_obj_grasp, width_m in _grasp_frames(oid):
             T_cam_grasp = T_cam_obj @ T_obj_grasp
-            rect = _rect_of(K, T_cam_grasp, width_m)
+            rect = project_grasp(K, T_cam_grasp, width_m, JAW_M)
             success = float(np.clip(rng.beta(6, 2), 0, 1))
             u, v = rect["center_px"]
             if not (0 <= u < cfg.width and 0 <= v < cfg.height):

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..common.camera import pixel_length_to_m, top_down_grasp_pose
+from ..common.rects import wrap_half_pi
 from ..model.hand_room import pixel_depth
 
 
@@ -58,8 +59,6 @@ def to_pixel_grasp(T_cam_grasp: np.ndarray, width_m: float, K: np.ndarray, quali
     u, v = K[0, 0] * p[0] / p[2] + K[0, 2], K[1, 1] * p[1] / p[2] + K[1, 2]
     closing = np.asarray(T_cam_grasp)[:3, 1]
     angle = float(np.arctan2(closing[1] * K[1, 1], closing[0] * K[0, 0]))  # the closing axis as an image direction
-    angle = (angle + np.pi / 2) % np.pi - np.pi / 2
-    if angle == -np.pi / 2:
-        angle = np.pi / 2
+    angle = wrap_half_pi(angle)
     width_px = width_m / pixel_length_to_m(1.0, angle, p[2], K)
     return PixelGrasp(u=float(u), v=float(v), angle_rad=angle, width_px=float(width_px), quality=quality)

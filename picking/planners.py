@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..common.rects import wrap_half_pi
 from .grasps import PixelGrasp
 
 
@@ -97,6 +98,6 @@ def _surface_grasp(depth, K, rr, cc, width_m, quality) -> PixelGrasp:
     u, v = pts[nearest] + 0.5
     eigvals, eigvecs = np.linalg.eigh(np.cov((pts - centre).T))
     minor = eigvecs[:, 0]
-    angle = float((np.arctan2(minor[1], minor[0]) + np.pi / 2) % np.pi - np.pi / 2)
+    angle = wrap_half_pi(np.arctan2(minor[1], minor[0]))
     z = float(depth[int(v), int(u)])
     return PixelGrasp(float(u), float(v), angle, default_width_px(z, K, width_m), quality)

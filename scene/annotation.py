@@ -1,11 +1,6 @@
 """Building a scene's annotation (schemas/scene_annotation.schema.json) from plain arrays (no bpy).
 
-2D grasp rectangle convention (as in the schema): ``center_px`` is where the grasp
-origin projects (pixel (0, 0) has its centre at (0.5, 0.5)); ``angle_rad`` is the
-direction of the closing axis (+y of the grasp frame) in the image, from +u towards
-+v (clockwise on screen), wrapped to (-pi/2, pi/2]; ``width_px`` is the opening and
-``jaw_px`` the finger size across the closing axis, both in pixels at the grasp's
-depth (metres x focal length / z).
+The 2D grasp rectangles follow :mod:`bingrasp.common.rects` (the one home of their projection).
 """
 
 from __future__ import annotations
@@ -14,6 +9,7 @@ import numpy as np
 
 from ..common import frames
 from ..common.dataset_layout import ANNOTATION_FORMAT
+from ..common.rects import project_grasps
 from ..common.schemas import FORMAT_VERSION, SCENE_ANNOTATION
 
 FILES = {
@@ -23,33 +19,6 @@ FILES = {
     "instance_mask": "instances.png",
     "class_mask": "classes.png",
 }
-
-
-def wrap_half_pi(angle):
-    """Wrap angles to (-pi/2, pi/2] (a rectangle's orientation is defined modulo pi)."""
-    a = np.mod(np.asarray(angle, dtype=float) + np.pi / 2, np.pi) - np.pi / 2  # [-pi/2, pi/2)
-    return np.where(a <= -np.pi / 2 + 1e-12, a + np.pi, a)
-
-
-def grasp_rectangles(K, T_cam_grasp, width_m, jaw_m) -> dict:
-    """Arrays center_px (N,2), angle_rad (N,), width_px (N,), jaw_px (N,) of grasps in the camera frame."""
-    T = np.asarray(T_cam_grasp, dtype=float).reshape(-1, 4, 4)
-    K = np.asarray(K, dtype=float)
-    origin = T[:, :3, 3]
-    z = np.maximum(origin[:, 2], 1e-9)
-    centre = frames.project_points(K, origin) if len(T) else np.zeros((0, 2))
-    axis = T[:, :3, 1]
-    # image direction of the closing axis: derivative of the projection along it
-    du = K[0, 0] * (axis[:, 0] * z - origin[:, 0] * axis[:, 2]) / z ** 2
-    dv = K[1, 1] * (axis[:, 1] * z - origin[:, 1] * axis[:, 2]) / z ** 2
-    angle = wrap_half_pi(np.arctan2(dv, du))
-    f = 0.5 * (K[0, 0] + K[1, 1])
-    return {
-        "center_px": centre,
-        "angle_rad": angle,
-        "width_px": np.asarray(width_m, dtype=float) * f / z,
-        "jaw_px": np.full(len(T), float(jaw_m)) * f / z,
-    }
 
 
 def instance_stats(instance_mask: np.ndarray, ids, unoccluded: dict) -> dict:
@@ -124,7 +93,7 @@ def build_annotation(*, scene_index, scene_id, run_seed, scene_seed, versions, l
 def grasp_records(T_cam_world, inst, object_grasps, T_world_grasp, verdict, K, jaw_m) -> list:
     """Annotation records of one instance's grasps (``object_grasps``: GraspArrays; ``verdict``: a slice of Verdict)."""
     T_cam_grasp = np.einsum("ij,njk->nik", T_cam_world, T_world_grasp)
-    rect = grasp_rectangles(K, T_cam_grasp, object_grasps.width_m, jaw_m)
+    rect = project_grasps(K, T_cam_grasp, object_grasps.width_m, jaw_m)
     out = []
     for k, gid in enumerate(object_grasps.grasp_ids):
         low, high = object_grasps.wilson_low[k], object_grasps.wilson_high[k]

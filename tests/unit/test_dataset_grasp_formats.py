@@ -8,7 +8,7 @@ import pytest
 from bingrasp.dataset.config import ExportConfig
 from bingrasp.dataset.export import export
 from bingrasp.dataset.reader import Dataset
-from bingrasp.dataset.rects import Rect, parse_cornell_text, parse_jacquard_line, to_cornell_lines, to_jacquard_line, wrap_half_turn
+from bingrasp.common.rects import Rect, parse_cornell_text, parse_jacquard_line, to_cornell_lines, to_jacquard_line, wrap_half_pi
 from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
 
 
@@ -33,13 +33,13 @@ def ggcnn_angle_from_cornell(corners_xy):
 
 def random_rects(rng, n=200):
     angles = np.concatenate([rng.uniform(-np.pi / 2, np.pi / 2, n - 3), [np.pi / 2, 1e-9, -np.pi / 2 + 1e-6]])
-    return [Rect(float(rng.uniform(0, 640)), float(rng.uniform(0, 480)), wrap_half_turn(a), float(rng.uniform(5, 120)), float(rng.uniform(2, 40))) for a in angles]
+    return [Rect(float(rng.uniform(0, 640)), float(rng.uniform(0, 480)), wrap_half_pi(a), float(rng.uniform(5, 120)), float(rng.uniform(2, 40))) for a in angles]
 
 
-def test_wrap_half_turn():
-    assert wrap_half_turn(-math.pi / 2) == pytest.approx(math.pi / 2)
-    assert wrap_half_turn(math.pi) == pytest.approx(0.0, abs=1e-12)
-    assert wrap_half_turn(0.75 * math.pi) == pytest.approx(-0.25 * math.pi)
+def test_wrap_half_pi():
+    assert wrap_half_pi(-math.pi / 2) == pytest.approx(math.pi / 2)
+    assert wrap_half_pi(math.pi) == pytest.approx(0.0, abs=1e-12)
+    assert wrap_half_pi(0.75 * math.pi) == pytest.approx(-0.25 * math.pi)
 
 
 def test_known_answer_clockwise_on_screen():

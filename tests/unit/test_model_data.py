@@ -10,7 +10,7 @@ from bingrasp.common.schemas import validate
 from bingrasp.model.augment import AugmentConfig, _cv_matrix, make_sample, view_matrix, warp_rects
 from bingrasp.model.data import GraspFilter, SceneCache, list_scenes, load_scene
 from bingrasp.model.depth_io import DepthError, Normaliser, fill_holes, read_depth, write_depth_png
-from bingrasp.model.rect import angle_difference
+from bingrasp.common.rects import angle_difference
 from bingrasp.model.splits import make_split, read_split, write_split
 from bingrasp.model.synthetic import SynthConfig, make_dataset
 

@@ -5,7 +5,7 @@ import pytest
 
 from bingrasp.model.maps import rasterise
 from bingrasp.model.postprocess import PostprocessConfig, decode, find_peaks, gaussian_filter, grasps_from_maps, maximum_filter, predict_grasps
-from bingrasp.model.rect import angle_difference
+from bingrasp.common.rects import angle_difference
 
 WIDTH_SCALE = 150.0
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bingrasp.model.metric import MetricConfig, accuracy, evaluate_image, grasp_success, match_matrix
-from bingrasp.model.rect import angle_difference, corners, intersection_area, iou, wrap_angle
+from bingrasp.common.rects import angle_difference, corners, intersection_area, iou, wrap_half_pi
 
 GT = np.array([100.0, 80.0, 0.3, 60.0, 20.0])  # centre (100, 80), closing axis 0.3 rad, 60 px opening, 20 px jaw
 
@@ -13,7 +13,7 @@ def moved(rect, du=0.0, dv=0.0, dangle=0.0, width=None, jaw=None):
     r = np.array(rect, dtype=float)
     r[0] += du
     r[1] += dv
-    r[2] = wrap_angle(r[2] + dangle)
+    r[2] = wrap_half_pi(r[2] + dangle)
     if width is not None:
         r[3] = width
     if jaw is not None:

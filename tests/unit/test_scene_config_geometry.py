@@ -15,7 +15,7 @@ from bingrasp.scene.library import load_scene_objects
 from bingrasp.scene.plan import InstanceSpec
 from bingrasp.scene.rules import check_rules
 from bingrasp.scene.sampling import camera_pose, sample_plan
-from bingrasp.common import frames, schemas
+from bingrasp.common import frames, rects, schemas
 from bingrasp.common.library import GraspLibrary
 from bingrasp.headless.cli import shard_indices
 
@@ -108,12 +108,12 @@ def test_grasp_rectangle_centre_angle_and_widths():
         return frames.make_transform(np.column_stack([np.cross(y, z), y, z]), origin)
 
     T = np.array([grasp([1, 0, 0], [0, 0, 0.5]), grasp([0, 1, 0], [0.1, 0, 0.5]), grasp([1, 1, 0], [0, 0, 1.0]), grasp([1, -1, 0], [0, 0, 1.0]), grasp([-1, 0, 0], [0, 0, 0.5])])
-    r = annotation.grasp_rectangles(K, T, np.full(5, 0.04), 0.02)
+    r = rects.project_grasps(K, T, np.full(5, 0.04), 0.02)
     np.testing.assert_allclose(r["center_px"][:2], [[320, 240], [420, 240]])
     np.testing.assert_allclose(r["angle_rad"], [0.0, np.pi / 2, np.pi / 4, -np.pi / 4, 0.0], atol=1e-12)  # -x wraps to 0
     np.testing.assert_allclose(r["width_px"][[0, 2]], [40.0, 20.0])
     np.testing.assert_allclose(r["jaw_px"][0], 20.0)
-    assert annotation.wrap_half_pi(-np.pi / 2) == pytest.approx(np.pi / 2)
+    assert rects.wrap_half_pi(-np.pi / 2) == pytest.approx(np.pi / 2)
 
 
 def test_approach_angle_of_top_and_side_grasps():
