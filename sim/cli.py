@@ -41,8 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--preset", default="full", choices=["quick", "full"], help="quick: 6 built-ins, fewer directions")
     run.add_argument("--cache", default=None, help="convex decomposition cache (default LIBRARY/cache/convex)")
     run.add_argument("--force", action="store_true", help="redo objects that are already complete")
+    run.add_argument("--strict", action="store_true", help="exit 1 when the library holds an object file that cannot be read "
+                     "(by default it is kept, left out of the index and named in a warning)")
     run.add_argument("--progress-json", action="store_true", help="JSON lines on stdout instead of progress bars")
     run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override one config value")
+    run.set_defaults(usage_error=run.error)
     rep = sub.add_parser("report", help="plots and a table of a library's success rates")
     rep.add_argument("library")
     rep.add_argument("--out", default=None, help="folder for the PNGs and tables (default LIBRARY/report)")
@@ -50,8 +53,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _source_sha256(job) -> str | None:
+    """sha256 of a job's mesh file (None for a built-in or a missing file)."""
+    from .meshes import file_sha256
+
+    path = Path(job.source)
+    return None if job.source.startswith("builtin:") or not path.is_file() else file_sha256(path)
+
+
+def _after_run(root: Path, done: list[str], strict: bool) -> tuple[list[dict], dict]:
+    """Warn (stderr) about unreadable object files and show the repairs of the objects written; (unreadable, repairs)."""
+    from ..common.library import INDEX_NAME
+
+    try:
+        unreadable = json.loads((root / INDEX_NAME).read_text(encoding="utf-8")).get("unreadable", [])
+    except (OSError, ValueError):
+        unreadable = []
+    for item in unreadable:
+        print(f"warning: {root / item['file']} cannot be read, kept but left out of the index: {item['reason']}", file=sys.stderr)
+    if unreadable:
+        print(f"warning: {len(unreadable)} object file(s) of {root} left out of the index; simulate those objects again "
+              f"(a rerun moves the bad file aside to .json.unreadable) or restore them from a backup"
+              + ("" if strict else "; --strict makes this an error"), file=sys.stderr)
+    repairs = {}
+    for object_id in done:
+        try:
+            doc = json.loads((root / "objects" / f"{object_id}.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if doc.get("mesh", {}).get("repairs"):
+            repairs[object_id] = list(doc["mesh"]["repairs"])
+            print(f"mesh repairs of {object_id} ({doc['mesh'].get('source', '')}): {'; '.join(repairs[object_id])}", file=sys.stderr)
+    return unreadable, repairs
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     if args.command == "builtins":
         for name, b in BUILTINS.items():
             print(f"{name:12s} {b.description}")
@@ -68,11 +106,15 @@ def main(argv: list[str] | None = None) -> int:
         print(out["text"])
         print(f"report written to {out['folder']}")
         return 0
+    error = args.usage_error
+    root = Path(args.out).expanduser().resolve()
+    if root.exists() and not root.is_dir():
+        error(f"--out {args.out}: is a file, not a library folder; pass a folder (it is created when missing)")
+    if args.workers < 1:
+        error(f"--workers {args.workers}: must be at least 1")
+    if args.seed < 0:
+        error(f"--seed {args.seed}: must be >= 0 (the run seed is written into the library)")
     try:
-        if args.workers < 1:
-            raise ConfigError(f"--workers {args.workers}: must be at least 1")
-        if args.seed < 0:
-            raise ConfigError(f"--seed {args.seed}: must be >= 0")
         overrides = _parse_set(args.set)
         if args.unit:
             overrides.setdefault("objects", {})["unit"] = args.unit
@@ -83,13 +125,20 @@ def main(argv: list[str] | None = None) -> int:
     from .pipeline import make_jobs, run
     from .progress import Progress
 
+    from .library_writer import id_clashes
+
     jobs = make_jobs(args.meshes, args.unit, preset_objects(args.preset))
-    root = Path(args.out).expanduser().resolve()
+    clashes = id_clashes(root, jobs, _source_sha256)
+    if clashes:
+        for text in clashes:
+            print(f"error: {text}", file=sys.stderr)
+        return 2
     root.mkdir(parents=True, exist_ok=True)
     write_json_atomic(root / "sim_config.json", {**cfg.to_dict(), "seed": args.seed, "workers": args.workers})
     progress = Progress(len(jobs), json_lines=args.progress_json)
     summary = run(jobs, cfg, root, workers=args.workers, seed=args.seed, cache_dir=args.cache, progress=progress, force=args.force)
+    unreadable, repairs = _after_run(root, summary["done"], args.strict)
     if not args.progress_json:
         print(json.dumps({"library": str(root), "written": summary["done"], "skipped": summary["skipped"],
-                          "failed": summary["failed"]}, indent=1))
-    return 1 if summary["failed"] else 0
+                          "failed": summary["failed"], "unreadable": [u["file"] for u in unreadable], "repairs": repairs}, indent=1))
+    return 1 if summary["failed"] or (args.strict and unreadable) else 0

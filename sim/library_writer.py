@@ -1,7 +1,11 @@
 """Writing a grasp library (the reader is common/library.py): object files, mesh copies, the index.
 
-Every document is validated against its JSON Schema (schemas/grasp_library_*.json)
-when jsonschema is installed, then written atomically. Layout::
+Every document is validated against its JSON Schema (schemas/grasp_library_*.json),
+then written atomically. Nothing already in the library is lost without a word: an
+object file that cannot be read is kept (never deleted), left out of the index and
+listed in it under ``unreadable``; a rewrite over such a file first moves it aside to
+``<object_id>.json.unreadable``; an object id already held by another source is refused
+(:func:`id_clashes`). Layout::
 
     LIBRARY/index.json
     LIBRARY/objects/<object_id>.json
@@ -11,6 +15,8 @@ when jsonschema is installed, then written atomically. Layout::
 from __future__ import annotations
 
 import json
+import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,10 +37,6 @@ def generator_info() -> dict:
 
 
 def _validate(doc: dict, name: str, source: str) -> None:
-    try:
-        import jsonschema  # noqa: F401
-    except ImportError:  # validation is optional at run time; the tests always validate
-        return
     schemas.validate(doc, name, source)
 
 
@@ -79,8 +81,39 @@ def write_object(root: Path, doc: dict) -> Path:
     """Validate and atomically write one object document; returns its path."""
     path = Path(root) / OBJECTS_DIR / f"{doc['object_id']}.json"
     _validate(doc, schemas.GRASP_LIBRARY_OBJECT, str(path))
+    if path.is_file():
+        try:
+            read_json(path, OBJECT_FORMAT)
+        except LibraryError:  # keep what cannot be read: the user may want to recover it
+            os.replace(path, path.with_name(path.name + ".unreadable"))
     write_json_atomic(path, doc, indent=None)
     return path
+
+
+def id_clashes(root: Path, jobs, source_sha256) -> list[str]:
+    """Messages for jobs whose object id the library already holds from another source.
+
+    ``jobs`` have ``object_id`` and ``source`` (a path or builtin:<name>);
+    ``source_sha256(job)`` gives the sha256 of a job's source file, or None for a built-in.
+    The same source string, or a file with the recorded source hash, is the same object.
+    """
+    out = []
+    for job in jobs:
+        doc = read_existing_object(root, job.object_id)
+        if doc is None:
+            continue
+        mesh = doc.get("mesh", {})
+        recorded = mesh.get("source", "")
+        if recorded == job.source:
+            continue
+        sha = source_sha256(job)
+        if sha is not None and sha == mesh.get("source_sha256"):
+            continue
+        path = Path(root) / OBJECTS_DIR / f"{job.object_id}.json"
+        out.append(f"{job.source}: object id {job.object_id!r} is already taken in {path} by another mesh ({recorded or 'unknown source'}); "
+                   f"refusing to overwrite its grasps. Rename the file (its name is the id), simulate into another --out folder, "
+                   f"or delete {path} to replace it")
+    return out
 
 
 def read_existing_object(root: Path, object_id: str) -> dict | None:
@@ -107,14 +140,28 @@ def index_entry(doc: dict) -> dict:
     }
 
 
-def write_index(root: Path, failed: list[dict] | None = None) -> Path:
-    """Rebuild index.json from the object files present (failures of this run listed); atomic."""
+@dataclass(frozen=True)
+class IndexWritten:
+    """What :func:`write_index` wrote: the index path, the object ids in it, the unreadable object files left out."""
+
+    path: Path
+    object_ids: list = field(default_factory=list)
+    unreadable: list = field(default_factory=list)  # [{"file": "objects/x.json", "reason": ...}]
+
+
+def write_index(root: Path, failed: list[dict] | None = None) -> IndexWritten:
+    """Rebuild index.json from the object files present (failures of this run listed); atomic.
+
+    An object file that cannot be read is kept on disk, left out of the index and listed
+    under ``unreadable`` with the reason (the caller warns about it).
+    """
     root = Path(root)
-    entries = []
+    entries, unreadable = [], []
     for path in sorted((root / OBJECTS_DIR).glob("*.json")):
         try:
             doc = read_json(path, OBJECT_FORMAT)
-        except LibraryError:
+        except LibraryError as err:
+            unreadable.append({"file": f"{OBJECTS_DIR}/{path.name}", "reason": str(err)})
             continue
         entries.append(index_entry(doc))
     failed_ids = {e["source"] for e in entries}
@@ -124,11 +171,12 @@ def write_index(root: Path, failed: list[dict] | None = None) -> Path:
         "generator": generator_info(),
         "objects": entries,
         "failed": [f for f in (failed or []) if f["source"] not in failed_ids],
+        "unreadable": unreadable,
     }
     path = root / INDEX_NAME
     _validate(index, schemas.GRASP_LIBRARY_INDEX, str(path))
     write_json_atomic(path, index)
-    return path
+    return IndexWritten(path, [e["object_id"] for e in entries], unreadable)
 
 
 def dumps_compact(doc: dict) -> str:

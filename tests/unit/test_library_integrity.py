@@ -1,0 +1,90 @@
+"""A library write never drops or overwrites an object it did not mean to (issue 18, case 1)."""
+
+import json
+
+import pytest
+
+from bingrasp.common.library import GraspLibrary
+from bingrasp.sim import cli
+from bingrasp.sim.library_writer import write_index, write_object
+from tests.library_fixture import write_cube_library
+
+
+def _snapshot(root):
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+def _library_with_truncated(tmp_path):
+    root = write_cube_library(tmp_path / "lib")
+    good = (root / "objects" / "cube_40mm.json").read_text()
+    (root / "objects" / "ring.json").write_text(good.replace("cube_40mm", "ring")[: len(good) // 2])
+    return root
+
+
+def test_write_index_lists_an_unreadable_object_and_keeps_its_file(tmp_path):
+    root = _library_with_truncated(tmp_path)
+    before = (root / "objects" / "ring.json").read_bytes()
+    written = write_index(root)
+    assert written.object_ids == ["cube_40mm"]
+    assert [u["file"] for u in written.unreadable] == ["objects/ring.json"]
+    assert "corrupt JSON" in written.unreadable[0]["reason"] and "ring.json" in written.unreadable[0]["reason"]
+    index = json.loads((root / "index.json").read_text())
+    assert index["unreadable"] == written.unreadable
+    assert (root / "objects" / "ring.json").read_bytes() == before
+    assert [e.object_id for e in GraspLibrary(root).entries()] == ["cube_40mm"]
+
+
+def test_rewriting_an_unreadable_object_moves_it_aside(tmp_path):
+    root = _library_with_truncated(tmp_path)
+    before = (root / "objects" / "ring.json").read_bytes()
+    doc = json.loads((root / "objects" / "cube_40mm.json").read_text().replace("cube_40mm", "ring"))
+    write_object(root, doc)
+    assert (root / "objects" / "ring.json.unreadable").read_bytes() == before
+    assert json.loads((root / "objects" / "ring.json").read_text())["object_id"] == "ring"
+
+
+def _fake_run(jobs, cfg, root, **kwargs):
+    """Stands in for the PyBullet run: every job complete, the index rebuilt as the real run does."""
+    write_index(root)
+    return {"done": [], "skipped": [j.object_id for j in jobs], "failed": []}
+
+
+@pytest.mark.parametrize("strict, code", [(False, 0), (True, 1)])
+def test_sim_run_warns_about_unreadable_objects(tmp_path, monkeypatch, capsys, strict, code):
+    root = _library_with_truncated(tmp_path)
+    monkeypatch.setattr("bingrasp.sim.pipeline.run", _fake_run)
+    before = _snapshot(root / "objects")
+    argv = ["run", "builtin:cube", "--out", str(root), "--preset", "quick"] + (["--strict"] if strict else [])
+    assert cli.main(argv) == code
+    err = capsys.readouterr().err
+    assert "ring.json cannot be read" in err and "left out of the index" in err and "simulate those objects again" in err
+    assert ("--strict makes this an error" in err) is (not strict)
+    assert _snapshot(root / "objects") == before
+
+
+def test_sim_run_refuses_an_id_held_by_another_source(tmp_path, monkeypatch, capsys):
+    root = write_cube_library(tmp_path / "lib")
+    doc = json.loads((root / "objects" / "cube_40mm.json").read_text().replace("cube_40mm", "cube"))
+    doc["mesh"]["source"] = "builtin:cube"
+    write_object(root, doc)
+    write_index(root)
+    other = tmp_path / "mine" / "cube.obj"
+    other.parent.mkdir()
+    other.write_text((root / "meshes" / "cube_40mm.obj").read_text())
+    monkeypatch.setattr("bingrasp.sim.pipeline.run", lambda *a, **k: pytest.fail("must not simulate"))
+    before = _snapshot(root)
+    assert cli.main(["run", str(other), "--out", str(root)]) == 2
+    err = capsys.readouterr().err
+    assert str(other) in err and "'cube' is already taken" in err and "builtin:cube" in err and "Rename the file" in err
+    assert _snapshot(root) == before
+
+
+def test_sim_run_accepts_the_same_source_again(tmp_path, monkeypatch):
+    root = write_cube_library(tmp_path / "lib")
+    doc = json.loads((root / "objects" / "cube_40mm.json").read_text().replace("cube_40mm", "cube"))
+    doc["mesh"]["source"] = "builtin:cube"
+    write_object(root, doc)
+    seen = []
+    monkeypatch.setattr("bingrasp.sim.pipeline.run", lambda jobs, *a, **k: seen.extend(jobs) or {"done": [], "skipped": [], "failed": []})
+    assert cli.main(["run", "builtin:cube", "--out", str(root)]) == 0
+    assert [j.object_id for j in seen] == ["cube"]
