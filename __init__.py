@@ -6,7 +6,7 @@ extension. This file stays thin: importing ``bingrasp`` never imports bpy, so
 :func:`register` / :func:`unregister`, which load the add-on from ``addon/``.
 """
 
-__version__ = "0.1.0"
+from .common.version import __version__  # noqa: F401  (the one home of the version)
 
 
 def register():

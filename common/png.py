@@ -1,4 +1,4 @@
-"""Minimal PNG writer and reader for 8-bit RGB and 16-bit grey images (zlib + struct, no bpy, no PIL).
+"""The one PNG writer (and a reader) for 8-bit RGB and 8/16-bit grey images (zlib + struct, no bpy, no PIL).
 
 Blender's Python has neither OpenCV nor PIL; masks and depth PNGs must be exact
 16-bit values, so they are encoded here. Reading handles what this module writes
@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import struct
 import zlib
+from pathlib import Path
 
 import numpy as np
+
+from .atomic import write_bytes_atomic
 
 _SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -111,3 +114,16 @@ def decode_png(blob: bytes) -> np.ndarray:
 def read_png(path) -> np.ndarray:
     with open(path, "rb") as handle:
         return decode_png(handle.read())
+
+
+def write_png(path, image: np.ndarray, *, channel_order: str = "rgb", level: int = 6) -> Path:
+    """Write ``image`` (see :func:`encode_png`) as a PNG file atomically; returns the path.
+
+    ``channel_order="bgr"`` takes a 3-channel image in OpenCV's order (pictures drawn with cv2).
+    """
+    a = np.asarray(image)
+    if channel_order == "bgr" and a.ndim == 3:
+        a = a[..., ::-1]
+    elif channel_order not in ("rgb", "bgr"):
+        raise ValueError(f"write_png: channel_order must be 'rgb' or 'bgr', not {channel_order!r}")
+    return write_bytes_atomic(path, encode_png(a, level=level))

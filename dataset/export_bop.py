@@ -40,6 +40,7 @@ import numpy as np
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.dataset_layout import ANNOTATION_NAME, DatasetError
 from ..common.library import LibraryError
+from ..common.png import write_png
 from . import meshio
 from .config import ExportConfig, to_toml
 from .export_coco import _place_image
@@ -47,13 +48,6 @@ from .raster import bop_bbox, silhouette
 from .reader import Dataset, Scene
 
 SOURCES_NAME = "bingrasp_sources.json"
-
-
-def _png(path: Path, image: np.ndarray) -> None:
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    write_bytes_atomic(path, buf.tobytes())
 
 
 def load_models(dataset: Dataset) -> dict:
@@ -113,7 +107,7 @@ def _export_image(scene: Scene, im_id: int, folder: Path, models: dict, cfg: Exp
     counts = np.round(depth_m * 1000.0 / cfg.depth_scale)
     if counts.max() > 65535:
         raise DatasetError(f"scene {scene.scene_id}: depth {depth_m.max():.2f} m does not fit 16 bits at depth_scale {cfg.depth_scale}; use --depth-scale {cfg.depth_scale * 2:g} or more")
-    _png(folder / "depth" / f"{im_id:06d}.png", counts.astype(np.uint16))
+    write_png(folder / "depth" / f"{im_id:06d}.png", counts.astype(np.uint16))
     rgb = scene.path("rgb")
     _place_image(rgb, folder / "rgb" / f"{im_id:06d}{rgb.suffix}", cfg.link_images)
     K = scene.K
@@ -130,8 +124,8 @@ def _export_image(scene: Scene, im_id: int, folder: Path, models: dict, cfg: Exp
         sil = silhouette(mesh.vertices, mesh.faces, T, K, scene.width, scene.height)
         visib = masks == inst["instance_id"]
         gt_id = len(gts)
-        _png(folder / "mask" / f"{im_id:06d}_{gt_id:06d}.png", ((sil.in_image() | visib) * 255).astype(np.uint8))
-        _png(folder / "mask_visib" / f"{im_id:06d}_{gt_id:06d}.png", (visib * 255).astype(np.uint8))
+        write_png(folder / "mask" / f"{im_id:06d}_{gt_id:06d}.png", ((sil.in_image() | visib) * 255).astype(np.uint8))
+        write_png(folder / "mask_visib" / f"{im_id:06d}_{gt_id:06d}.png", (visib * 255).astype(np.uint8))
         gts.append({"cam_R_m2c": T[:3, :3].reshape(-1).tolist(), "cam_t_m2c": (T[:3, 3] * 1000.0).tolist(), "obj_id": obj_id,
                     "bingrasp_instance_id": int(inst["instance_id"])})
         infos.append(gt_info(sil, visib, depth_m))

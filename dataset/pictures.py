@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..common.atomic import write_bytes_atomic
+from ..common.png import write_png
 from ..common.dataset_layout import DatasetError
 from .config import PicturesConfig
 from ..common.rects import Rect
@@ -151,13 +151,6 @@ def scene_pictures(scene: Scene, cfg: PicturesConfig) -> dict:
     return pics
 
 
-def _write_png(path: Path, image: np.ndarray) -> None:
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    write_bytes_atomic(path, buf.tobytes())
-
-
 def contact_sheet(thumbs: list[tuple[str, np.ndarray]], cfg: PicturesConfig) -> np.ndarray:
     """Tile (label, BGR image) pairs, ``sheet_columns`` a row, each ``thumb_width`` wide."""
     tiles = []
@@ -185,11 +178,11 @@ def write_pictures(dataset: Dataset, out: Path, cfg: PicturesConfig, progress=No
             errors.append((scene.scene_id, str(err)))
             continue
         for name, img in pics.items():
-            _write_png(out / scene.scene_id / f"{name}.png", img)
+            write_png(out / scene.scene_id / f"{name}.png", img, channel_order="bgr")
         if len(thumbs) < cfg.sheet_scenes:
             grasps = scene.annotation.get("grasps", [])
             thumbs.append((f"{scene.scene_id}  {sum(1 for g in grasps if g.get('reachable'))}/{len(grasps)}", pics["rgb_grasps"]))
     sheet_path = out / "contact_sheet.png"
     if thumbs:
-        _write_png(sheet_path, contact_sheet(thumbs, cfg))
+        write_png(sheet_path, contact_sheet(thumbs, cfg), channel_order="bgr")
     return {"folder": str(out), "scenes": len(scenes) - len(errors), "contact_sheet": str(sheet_path) if thumbs else None, "errors": errors}

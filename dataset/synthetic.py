@@ -25,6 +25,7 @@ import numpy as np
 from ..common import dataset_index, dataset_layout, frames
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.library import GraspLibrary
+from ..common.png import write_png
 from ..common.rects import project_grasp
 from ..common.seeding import derive_int_seed, derive_rng
 from .raycast import Box, cast
@@ -213,13 +214,6 @@ def _shade(depth, ids, normals, colors, lights, rng):
     return (np.clip(img, 0, 1) * 255).round().astype(np.uint8)
 
 
-def _png(path, image):
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    write_bytes_atomic(path, buf.tobytes())
-
-
 def render_scene(scene_dir: Path, index: int, cfg: SyntheticConfig, library: GraspLibrary, objects: dict) -> dict:
     """Compose, render and write one scene; returns its annotation (written last)."""
     rng = derive_rng(cfg.seed, "scene", index)
@@ -268,13 +262,13 @@ def render_scene(scene_dir: Path, index: int, cfg: SyntheticConfig, library: Gra
                 "reachable": ok, "reason": reason, "blocker_instance_id": blocker, "rect": project_grasp(K, T_cam_grasp, g["width_m"], FINGER_WIDTH_M),
             })
     rgb = _shade(depth, ids, normals, colors, sc["lights"], rng)
-    _png(scene_dir / "rgb.png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    write_png(scene_dir / "rgb.png", rgb)
     buf = io.BytesIO()
     np.save(buf, depth, allow_pickle=False)
     write_bytes_atomic(scene_dir / "depth.npy", buf.getvalue())
-    _png(scene_dir / "depth_mm.png", np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16))
-    _png(scene_dir / "instances.png", ids.astype(np.uint16))
-    _png(scene_dir / "classes.png", class_mask)
+    write_png(scene_dir / "depth_mm.png", np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16))
+    write_png(scene_dir / "instances.png", ids.astype(np.uint16))
+    write_png(scene_dir / "classes.png", class_mask)
     sid = dataset_layout.scene_id(index)
     return {
         "format": dataset_layout.ANNOTATION_FORMAT, "version": "1.0", "scene_id": sid, "scene_index": index,

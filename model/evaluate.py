@@ -75,9 +75,9 @@ def evaluate_scenes(predict, cache: SceneCache, scene_ids, *, normaliser: Normal
             result.image_wise.append(res)
             result.rows.append(_row("image", sid, "", res, qual))
             if overlay_dir is not None and n < max_overlays:
-                from .overlay import grasp_overlay, write_png
+                from .overlay import grasp_overlay, write_overlay
 
-                write_png(Path(overlay_dir) / f"{sid}.png", grasp_overlay(scene.depth, pred, res.matched, scene.rects, maps.quality))
+                write_overlay(Path(overlay_dir) / f"{sid}.png", grasp_overlay(scene.depth, pred, res.matched, scene.rects, maps.quality))
         for inst in scene.instances_of(heldout_objects):
             keep = scene.instance_ids == inst
             if not keep.any() or scene.instance_mask is None:

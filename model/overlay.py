@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.atomic import write_bytes_atomic
+from ..common.png import write_png
 from ..common.rects import as_rects, corners
 
 GT_COLOUR = (255, 160, 0)
@@ -69,11 +69,6 @@ def grasp_overlay(depth: np.ndarray, predicted=None, matched=None, ground_truth=
     return img
 
 
-def write_png(path: str | Path, image: np.ndarray) -> Path:
-    """Write an image as PNG atomically."""
-    import cv2
-
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    return write_bytes_atomic(path, buf.tobytes())
+def write_overlay(path: str | Path, image: np.ndarray) -> Path:
+    """Write a BGR picture from :func:`grasp_overlay` as PNG, atomically."""
+    return write_png(path, image, channel_order="bgr")

@@ -19,6 +19,7 @@ import numpy as np
 from ..common import frames
 from ..common.atomic import write_bytes_atomic, write_json_atomic
 from ..common.dataset_layout import ANNOTATION_FORMAT, ANNOTATION_NAME, DATASET_META, SCENES_DIR, scene_id
+from ..common.png import write_png
 from ..common.rects import project_grasp
 from ..common.schemas import FORMAT_VERSION, SCENE_ANNOTATION, validate
 from ..common.seeding import derive_int_seed, derive_rng
@@ -239,15 +240,6 @@ def scene_annotation(rng: np.random.Generator, cfg: SynthConfig, index: int, sce
     }
 
 
-def _png(path: Path, image: np.ndarray) -> None:
-    import cv2
-
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    write_bytes_atomic(path, buf.tobytes())
-
-
 def write_scene(out: Path, cfg: SynthConfig, index: int) -> Path:
     """Render and write scene ``index`` (annotation last, so a half-written scene stays incomplete)."""
     import io
@@ -260,13 +252,13 @@ def write_scene(out: Path, cfg: SynthConfig, index: int) -> Path:
     buf = io.BytesIO()
     np.save(buf, scene["depth"], allow_pickle=False)
     write_bytes_atomic(folder / "depth.npy", buf.getvalue())
-    _png(folder / "depth_mm.png", np.clip(np.round(scene["depth"] * 1000), 0, 65535).astype(np.uint16))
-    _png(folder / "instances.png", scene["instances"])
+    write_png(folder / "depth_mm.png", np.clip(np.round(scene["depth"] * 1000), 0, 65535).astype(np.uint16))
+    write_png(folder / "instances.png", scene["instances"])
     class_of = np.array([0] + [inst["class_id"] for inst in doc["instances"]], np.uint16)
-    _png(folder / "classes.png", class_of[scene["instances"]])
+    write_png(folder / "classes.png", class_of[scene["instances"]])
     d = scene["depth"]
     grey = np.clip(255 * (d.max() - d) / max(float(d.max() - d.min()), 1e-6), 0, 255).astype(np.uint8)
-    _png(folder / "rgb.png", np.repeat(grey[..., None], 3, axis=2))
+    write_png(folder / "rgb.png", np.repeat(grey[..., None], 3, axis=2))
     write_json_atomic(folder / ANNOTATION_NAME, doc)
     return folder
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from ..common.version import __version__
 from ..common.atomic import write_json_atomic, write_text_atomic
 from . import shapes
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .. import __version__
+from ..common.version import __version__
 from ..common import schemas
 from ..common.atomic import write_bytes_atomic, write_json_atomic
 from ..common.library import INDEX_FORMAT, INDEX_NAME, OBJECT_FORMAT, LibraryError, read_json
