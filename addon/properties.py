@@ -3,17 +3,13 @@
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+from ..common import rejection
+
 REASON_ITEMS = [
     ("ALL", "All", "Show every grasp"),
     ("REACHABLE", "Reachable", "Only grasps that passed the reachability check"),
     ("REJECTED", "Rejected", "Only grasps that failed the reachability check"),
-    ("approach_outside_cone", "Outside Cone", "Approach too far from vertical"),
-    ("blocked_by_object", "Blocked by Object", "Another object is in the fingers' way"),
-    ("blocked_by_wall", "Blocked by Wall", "The carrier wall is in the way"),
-    ("blocked_by_floor", "Blocked by Floor", "The carrier floor is in the way"),
-    ("target_covered", "Target Covered", "The object is covered by another"),
-    ("out_of_view", "Out of View", "The grasp is outside the camera image"),
-    ("width_out_of_stroke", "Out of Stroke", "Opening wider than the gripper's stroke"),
+    *((r.name, r.label, r.description) for r in (rejection.BY_NAME[n] for n in rejection.REASONS)),
 ]
 
 

@@ -15,16 +15,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..common import rejection
 from ..common.png import write_png
 from ..common.dataset_layout import DatasetError
 from .config import PicturesConfig
 from ..common.rects import Rect
 from .reader import Dataset, Scene
 
-REASON_CODES = {
-    "approach_outside_cone": "A", "blocked_by_object": "O", "blocked_by_wall": "W", "blocked_by_floor": "F",
-    "target_covered": "C", "out_of_view": "V", "width_out_of_stroke": "S",
-}
+REASON_CODES = {name: r.code for name, r in rejection.BY_NAME.items()}
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 SHIFT = 4
 

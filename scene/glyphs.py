@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..common import rejection
+
 
 def glyph_segments(width_m: float, finger_length_m: float = 0.02, stem_length_m: float = 0.03) -> np.ndarray:
     """(S, 2, 3) segment end points of one glyph in the grasp frame, metres."""
@@ -31,16 +33,7 @@ def quality_colour(quality: float) -> tuple:
     return (min(1.0, 2.0 * (1.0 - q)), min(1.0, 2.0 * q), 0.1, 1.0)
 
 
-REASON_COLOURS = {
-    None: (0.1, 0.9, 0.2, 1.0),
-    "approach_outside_cone": (0.6, 0.6, 0.6, 1.0),
-    "blocked_by_object": (1.0, 0.5, 0.0, 1.0),
-    "blocked_by_wall": (0.9, 0.1, 0.1, 1.0),
-    "blocked_by_floor": (0.6, 0.1, 0.6, 1.0),
-    "target_covered": (0.2, 0.4, 1.0, 1.0),
-    "out_of_view": (0.3, 0.3, 0.3, 1.0),
-    "width_out_of_stroke": (1.0, 1.0, 0.0, 1.0),
-}
+REASON_COLOURS = {None: rejection.REACHABLE_COLOUR, **{name: r.colour for name, r in rejection.BY_NAME.items()}}
 
 
 def reason_colour(reason) -> tuple:

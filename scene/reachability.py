@@ -24,12 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..common import rejection
 from .config import ReachabilityConfig
 
 NO_HIT = -1
 GROUND_ID = 0
 
-REASONS = ("approach_outside_cone", "blocked_by_object", "blocked_by_wall", "blocked_by_floor", "target_covered", "out_of_view", "width_out_of_stroke")
+REASONS = rejection.REASONS  # from the annotation schema
 
 
 @dataclass(frozen=True)
