@@ -11,12 +11,9 @@ import dataclasses
 from ..common.toml_files import read_toml
 from dataclasses import dataclass, fields
 from pathlib import Path
+from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
 
 FORMATS = ("coco", "bop", "jacquard", "cornell")
-
-
-class ConfigError(ValueError):
-    """A bad option; the message names it and what to do."""
 
 
 @dataclass(frozen=True)

@@ -16,13 +16,10 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from .gripper import GripperSpec, gripper_from_config
+from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
 
 DISTRIBUTIONS = ("log-uniform", "uniform")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
-
-
-class ConfigError(ValueError):
-    """A bad configuration key or value; the message names the section and key."""
 
 
 @dataclass(frozen=True)
