@@ -191,6 +191,27 @@ def is_complete(root: Path, job: ObjectJob, obj: ObjectMesh, cfg: SimConfig, see
             and (root / mesh.get("path", "missing")).is_file())
 
 
+def prepare_job(job: ObjectJob, cfg: SimConfig, root: Path, cache_dir: Path, seed: int, urdf: Path, force: bool = False,
+                on_prepare=None) -> tuple[str, Prepared | str | None]:
+    """One object up to its trials: ("skipped", None), ("ready", Prepared) or ("failed", reason).
+
+    Shared by ``run`` and the Ray tasks of farm/, so both skip, prepare and fail alike.
+    """
+    try:
+        obj = load_job_mesh(job, cfg)
+        if not force and is_complete(root, job, obj, cfg, seed):
+            return "skipped", None
+        if on_prepare is not None:
+            on_prepare()
+        prep = prepare(job, obj, cfg, root, cache_dir, seed, urdf)
+        if not prep.candidates:
+            raise MeshError(f"{job.source}: no feasible grasp candidate (tried {prep.doc['candidate_search']['poses_tried']} poses: "
+                            f"{prep.doc['candidate_search']['rejected']}); is the object larger than the gripper's stroke?")
+    except Exception as err:
+        return "failed", str(err) if isinstance(err, MeshError) else f"{type(err).__name__}: {err}"
+    return "ready", prep
+
+
 def run(jobs: list[ObjectJob], cfg: SimConfig, root: str | Path, workers: int = 1, seed: int = 0,
         cache_dir: str | Path | None = None, progress: Progress | None = None, force: bool = False) -> dict:
     """Simulate ``jobs`` into the library folder ``root``; returns {"done": [...], "skipped": [...], "failed": [...]}."""
@@ -224,21 +245,15 @@ def run(jobs: list[ObjectJob], cfg: SimConfig, root: str | Path, workers: int = 
     try:
         for index, job in enumerate(jobs):
             t0 = time.perf_counter()
-            try:
-                obj = load_job_mesh(job, cfg)
-                if not force and is_complete(root, job, obj, cfg, seed):
-                    summary["skipped"].append(job.object_id)
-                    progress.object(job.object_id, index, 0, 0, "skipped")
-                    continue
-                progress.object(job.object_id, index, 0, 0, "prepare")
-                prep = prepare(job, obj, cfg, root, cache_dir, seed, urdf)
-                if not prep.candidates:
-                    raise MeshError(f"{job.source}: no feasible grasp candidate (tried {prep.doc['candidate_search']['poses_tried']} poses: "
-                                    f"{prep.doc['candidate_search']['rejected']}); is the object larger than the gripper's stroke?")
-            except Exception as err:
-                reason = str(err) if isinstance(err, MeshError) else f"{type(err).__name__}: {err}"
-                summary["failed"].append({"source": job.source, "reason": reason})
-                progress.error(job.object_id, job.source, reason)
+            state, prep = prepare_job(job, cfg, root, cache_dir, seed, urdf, force,
+                                      on_prepare=lambda: progress.object(job.object_id, index, 0, 0, "prepare"))
+            if state == "skipped":
+                summary["skipped"].append(job.object_id)
+                progress.object(job.object_id, index, 0, 0, "skipped")
+                continue
+            if state == "failed":
+                summary["failed"].append({"source": job.source, "reason": prep})
+                progress.error(job.object_id, job.source, prep)
                 continue
             tasks = tasks_of(prep)
             if pool is None:

@@ -19,6 +19,7 @@ HEAVY = {
     "trimesh": {"trimesh", "embreex", "rtree", "manifold3d", "coacd", "skeletor"},
     "scipy": {"scipy", "sklearn"},
     "cv2": {"cv2", "pycocotools", "matplotlib"},
+    "ray": {"ray", "openjd"},
 }
 
 # side -> (heavy groups it may import, bingrasp sides it may import)
@@ -33,6 +34,9 @@ RULES = {
     "model": ({"torch", "cv2", "scipy"}, {"model", "scene", "common"}),
     "dataset": ({"cv2", "scipy"}, {"dataset", "scene", "common"}),
     "picking": ({"scipy", "cv2"}, {"picking", "sim", "model", "scene", "common", "dataset"}),
+    # Ray tasks of the grasp simulation (sim/ in the workers) and of scene ranges (headless/generate.py as
+    # subprocesses only: bpy never in a Ray worker, headless/ and addon/ never imported)
+    "farm": ({"ray"}, {"farm", "sim", "scene", "common"}),
     # the root package modules (demo.py) drive sides through subprocesses or plain imports
     "": ({"cv2"}, {"addon", "scene", "common", "sim", "model", "dataset"}),
 }
