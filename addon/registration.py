@@ -6,16 +6,16 @@ Registration is symmetric: every class in :data:`CLASSES` is registered by
 
 import bpy
 
-from . import compose_operators, config_properties, operators, panels, panels_compose, preferences, properties, session
+from . import composition_operators, composition_panel, config_properties, library_ui, preferences, properties, session, simulation_ui
 
 CLASSES = (
     preferences.BINGRASP_AP_preferences,
     *properties.CLASSES,
     *config_properties.CLASSES,
-    *operators.CLASSES,
-    *compose_operators.CLASSES,
-    *panels.CLASSES,
-    *panels_compose.CLASSES,
+    *library_ui.CLASSES,
+    *simulation_ui.CLASSES,
+    *composition_operators.CLASSES,
+    *composition_panel.CLASSES,
 )
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(CLASSES)

@@ -151,7 +151,8 @@ def test_bad_library_folder_reports_instead_of_raising(tmp_path, capfd):
 def test_compose_bin_builds_into_its_collection_and_replaces_the_last_bin(cube_library):
     bpy.ops.mesh.primitive_monkey_add(location=(3.0, 0.0, 0.0))
     user = bpy.context.active_object
-    panel = _panel(cube_library, FAST + NO_PACKAGING)
+    # no distractors either: both bins then hold the same number of meshes
+    panel = _panel(cube_library, FAST + NO_PACKAGING + ["distractors.inside_count=[0, 0]", "distractors.outside_count=[0, 0]"])
     assert bpy.ops.bingrasp.compose_bin() == {"FINISHED"}
     objects = _by_category("object")
     assert len(objects) == 3 and len(_by_category("carrier")) == 1 and len(_by_category("ground")) == 1
@@ -265,7 +266,7 @@ def test_render_dataset_writes_n_complete_scenes_and_leaves_the_file_alone(cube_
 @pytest.mark.compat
 def test_a_cancelled_run_keeps_its_complete_scenes(cube_library, tmp_path):
     """What Esc does between scenes: the job is closed after the scenes made so far."""
-    from bingrasp.addon.compose_operators import library_root, scene_config
+    from bingrasp.addon.composition_operators import library_root, scene_config
 
     _panel(cube_library, FAST)  # fills the panel settings the job reads
     job = compose.DatasetJob(scene_config(bpy.context), library_root(bpy.context), tmp_path / "ds", 0, 0, 3)
@@ -348,7 +349,7 @@ class _Layout:
 def test_panels_draw_every_setting(running):
     from types import SimpleNamespace
 
-    from bingrasp.addon import panels_compose
+    from bingrasp.addon import composition_panel as panels_compose
 
     panel = bpy.context.scene.bingrasp_compose
     bpy.ops.bingrasp.reset_config()

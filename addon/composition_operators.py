@@ -16,11 +16,12 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from ..common.atomic import write_text_atomic
 from ..common.library import LibraryError
-from . import compose
+from . import compose, library_actions
 from ..common.config_fields import ConfigError
 from .config_properties import add_item, config_from_properties, config_to_properties, ensure_defaults, remove_item
 from ..scene.dataset_writer import DatasetStoreError
 from .generator import SceneRejected
+from .modal_job import ModalJob
 from .preferences import get_preferences
 from ..scene.config import SceneConfig, config_to_toml, load_config
 
@@ -47,11 +48,6 @@ def library_root(context, builtin_dir: Path | None = None) -> Path:
     panel, prefs = _panel(context), get_preferences(context)
     candidates = [panel.library_dir, context.scene.bingrasp.library_dir, prefs.library_dir if prefs else ""]
     return compose.resolve_library(candidates, panel.use_builtin_library, builtin_dir)
-
-
-def _tag_redraw(context):
-    for area in getattr(context.screen, "areas", None) or []:
-        area.tag_redraw()
 
 
 class BINGRASP_OT_compose_bin(bpy.types.Operator):
@@ -96,9 +92,12 @@ class BINGRASP_OT_check_reachability(bpy.types.Operator):
             self.report({"WARNING"}, text)
         settings = context.scene.bingrasp
         settings.colour_by_reason = True
-        bpy.ops.bingrasp.show_grasps("EXEC_DEFAULT", show=True)
+        library_actions.show_grasps(context, True)
         if len(settings.objects):  # the grasp list shows the reasons of the active object
-            bpy.ops.bingrasp.load_grasps("EXEC_DEFAULT")
+            try:
+                library_actions.load_grasps(context)
+            except LibraryError as err:
+                self.report({"WARNING"}, str(err))
         rejected = ", ".join(f"{n} {reason.replace('_', ' ')}" for reason, n in result.reasons.most_common() if reason != "reachable")
         self.report({"INFO"}, f"{result.reachable} of {result.grasps} grasps reachable on {result.objects} objects" + (f"; {rejected}" if rejected else ""))
         return {"FINISHED"}
@@ -127,14 +126,15 @@ class BINGRASP_OT_render_preview(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class BINGRASP_OT_render_dataset(bpy.types.Operator):
+class BINGRASP_OT_render_dataset(ModalJob, bpy.types.Operator):
     """Render N scenes into the output folder exactly as headless/generate.py does (Esc cancels between scenes)"""
 
     bl_idname = "bingrasp.render_dataset"
     bl_label = "Render Dataset"
     bl_options = {"REGISTER"}
+    timer_interval_s = 0.1
 
-    def _start(self, context) -> bool:
+    def job_start(self, context) -> bool:
         panel = _panel(context)
         if panel.running:
             self.report({"WARNING"}, "A dataset is already being rendered; wait for it or press Esc")
@@ -154,7 +154,7 @@ class BINGRASP_OT_render_dataset(bpy.types.Operator):
         panel.running, panel.progress, panel.message = True, 0.0, f"0/{panel.scene_count}"
         return True
 
-    def _step(self, context) -> bool:
+    def job_step(self, context) -> bool:
         """Make one scene; True when the run is done."""
         panel, job = _panel(context), self._job
         outcome = job.step()
@@ -164,7 +164,19 @@ class BINGRASP_OT_render_dataset(bpy.types.Operator):
         panel.message = f"{job.position}/{len(job.indices)}: scene {outcome.index} {outcome.status}"
         return job.done
 
-    def _finish(self, context, cancelled: bool = False):
+    def job_cancel(self, context):
+        """Scenes are whole between steps, so nothing half-written is left; the work scene is removed."""
+        self._job.close()
+        _panel(context).running = False
+
+    def job_fraction(self, context) -> float:
+        return self._job.fraction
+
+    def job_status(self, context) -> str:
+        panel = _panel(context)
+        return f"BinGrasp dataset {100 * panel.progress:.0f} %: {panel.message}"
+
+    def job_finish(self, context, cancelled: bool):
         panel, job = _panel(context), self._job
         summary = job.summary()
         job.close()
@@ -175,50 +187,6 @@ class BINGRASP_OT_render_dataset(bpy.types.Operator):
             return {"CANCELLED"}
         self.report({"INFO"} if not job.counts["failed"] else {"WARNING"}, summary)
         return {"FINISHED"}
-
-    def execute(self, context):
-        if not self._start(context):
-            return {"CANCELLED"}
-        try:
-            while not self._job.done:
-                self._step(context)
-        except BaseException:
-            self._job.close()
-            _panel(context).running = False
-            raise
-        return self._finish(context)
-
-    def invoke(self, context, event):
-        if not self._start(context):
-            return {"CANCELLED"}
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.progress_begin(0, len(self._job.indices))
-        wm.modal_handler_add(self)
-        context.workspace.status_text_set(f"BinGrasp: rendering {len(self._job.indices)} scenes (Esc to cancel)")
-        return {"RUNNING_MODAL"}
-
-    def _stop_modal(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._stop_modal(context)
-            return self._finish(context, cancelled=True)
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        done = self._step(context)
-        context.window_manager.progress_update(self._job.position)
-        _tag_redraw(context)
-        if done:
-            self._stop_modal(context)
-            return self._finish(context)
-        panel = _panel(context)
-        context.workspace.status_text_set(f"BinGrasp dataset {100 * panel.progress:.0f} %: {panel.message}  (Esc to cancel)")
-        return {"RUNNING_MODAL"}
 
 
 class BINGRASP_OT_save_config(bpy.types.Operator, ExportHelper):
