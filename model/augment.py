@@ -2,9 +2,14 @@
 
 The view is a similarity transform (rotation, zoom, crop) applied to the depth with
 OpenCV and to the rectangles exactly; the maps are rasterised after the transform,
-so they stay exact. Sensor effects follow: depth noise growing with depth squared,
-elliptical dropouts and missing pixels on depth edges (as structured-light and
-stereo sensors lose them), then hole filling and normalisation as at inference.
+so they stay exact. Sensor effects follow: with ``sensor`` a sensor model of
+scene/sensor_models.py (``mix``: a random one per crop among those whose valid range
+holds the crop) turns the crop's exact depth into that sensor's reading (shadows on its
+baseline side, steep-surface dropout, axial and lateral noise, flying pixels,
+quantisation, range), at the crop's own focal length (the camera's times the zoom);
+with ``sensor = "none"`` the generic noise growing with depth squared and missing
+pixels on depth edges stand in. Elliptical dropouts follow either way, then hole
+filling and normalisation as at inference.
 Validation samples use the same code with ``augment=False``: no rotation, zoom or noise.
 """
 
@@ -14,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..scene.sensor_models import SENSOR_NAMES, apply_sensor, sensor_model, sensors_for_depth
 from .data import Scene
 from .depth_io import Normaliser, fill_holes
 from .maps import rasterise
@@ -38,8 +44,11 @@ class AugmentConfig:
     heldout_margin_px: int = 5  # held-out objects' masks grown by this before they leave the loss
     positive_weight: float = 1.0  # loss weight of grasp pixels relative to the rest (1: GG-CNN's plain MSE)
     input_scale: float = 1.0  # network pixels per source pixel: every crop is also magnified by this
+    sensor: str = "none"  # "none" (the generic noise above), "mix" (a random sensor model per crop) or a sensor model name
 
     def __post_init__(self):
+        if self.sensor not in ("none", "mix") and self.sensor not in SENSOR_NAMES:
+            raise ValueError(f"sensor must be none, mix or one of {', '.join(SENSOR_NAMES)}, got {self.sensor!r}")
         if not 0 < self.input_scale <= 1:
             raise ValueError(f"input_scale must be in (0, 1], got {self.input_scale}")
         if self.crop_size < 12 or self.crop_size % 12:
@@ -104,17 +113,28 @@ def _cv_matrix(A: np.ndarray) -> np.ndarray:
     return B
 
 
-def sensor_effects(rng: np.random.Generator, depth: np.ndarray, cfg: AugmentConfig) -> np.ndarray:
-    """Depth with noise, elliptical holes and lost edge pixels (holes are 0)."""
+def sensor_effects(rng: np.random.Generator, depth: np.ndarray, cfg: AugmentConfig, focal_px: float | None = None,
+                   principal=None) -> np.ndarray:
+    """Depth as a sensor reads it (holes are 0): the sensor model of ``cfg.sensor`` at the crop's ``focal_px`` and
+    principal point (or, for "none", generic noise and lost edge pixels), then elliptical holes."""
     import cv2
 
-    d = depth + rng.standard_normal(depth.shape).astype(np.float32) * (cfg.noise_std_m + cfg.noise_quadratic * depth**2)
+    name = cfg.sensor
+    if name == "mix":
+        valid = depth[depth > 0]
+        candidates = sensors_for_depth(float(np.median(valid)) if valid.size else 1.0)
+        name = candidates[int(rng.integers(len(candidates)))]
+    if name != "none":
+        cx, cy = (None, None) if principal is None else principal
+        d = apply_sensor(depth, sensor_model(name), rng, focal_px=focal_px, cx=cx, cy=cy)
+    else:
+        d = depth + rng.standard_normal(depth.shape).astype(np.float32) * (cfg.noise_std_m + cfg.noise_quadratic * depth**2)
     holes = np.zeros(depth.shape, np.uint8)
     for _ in range(int(rng.integers(0, cfg.holes_max + 1))):
         centre = (int(rng.integers(depth.shape[1])), int(rng.integers(depth.shape[0])))
         axes = tuple(int(a) for a in rng.uniform(1, cfg.hole_radius_px + 1, size=2))
         cv2.ellipse(holes, centre, axes, float(rng.uniform(0, 180)), 0, 360, 1, -1)
-    if cfg.edge_dropout > 0:
+    if cfg.edge_dropout > 0 and name == "none":
         gx = cv2.Sobel(depth, cv2.CV_32F, 1, 0, ksize=3) / 8
         gy = cv2.Sobel(depth, cv2.CV_32F, 0, 1, ksize=3) / 8
         edge = np.hypot(gx, gy) > cfg.edge_threshold_m
@@ -143,7 +163,10 @@ def make_sample(scene: Scene, rng: np.random.Generator, cfg: AugmentConfig, norm
     B = _cv_matrix(A)
     depth = cv2.warpAffine(filled, B, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     if augment:
-        depth = fill_holes(sensor_effects(rng, depth, cfg))
+        zoom = float(np.sqrt(abs(np.linalg.det(A[:, :2]))))
+        focal = float(np.sqrt(scene.K[0, 0] * scene.K[1, 1])) * zoom
+        principal = A[:, :2] @ np.array([scene.K[0, 2], scene.K[1, 2]]) + A[:, 2]
+        depth = fill_holes(sensor_effects(rng, depth, cfg, focal, principal))
     x = normaliser.apply(depth, params)
     rects = warp_rects(scene.rects, A)
     inside = (rects[:, 0] >= 0) & (rects[:, 0] < s) & (rects[:, 1] >= 0) & (rects[:, 1] < s)

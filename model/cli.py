@@ -47,14 +47,18 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--no-progress", action="store_true")
 
     r = sub.add_parser("predict", help="top-k grasps on depth images", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    r.add_argument("depth", type=Path, nargs="+", help="depth images: 16-bit .png (mm), .npy (m), .exr, .tif/.tiff")
+    r.add_argument("depth", type=Path, nargs="+", help="depth images, (H, W) or (H, W, 1): 16-bit .png (mm), .npy (float m or integer mm), "
+                                                       ".exr, .tif/.tiff")
     r.add_argument("--model", type=Path, required=True)
     r.add_argument("--out", type=Path, default=Path("predictions"))
     r.add_argument("--top-k", type=int, default=5)
     r.add_argument("--png-scale", type=float, default=0.001, help="metres per count of integer images (0.001 = mm)")
-    r.add_argument("--intrinsics", help="'fx,fy,cx,cy' or a JSON with K (a scene annotation works): adds camera-frame grasps")
+    r.add_argument("--intrinsics", help="'fx,fy,cx,cy[,width,height]' or a JSON with K (a scene annotation works): the image is brought to "
+                                        "the training pixel density and grasps get camera-frame poses")
+    r.add_argument("--workspace", help="pixel box 'x0,y0,x1,y1' or a mask file (.png/.npy, non-zero inside): grasps only there")
+    r.add_argument("--flips", action="store_true", help="average the heads over the image and its three mirror images")
     r.add_argument("--depth-offset", type=float, default=0.0, help="metres added to the surface depth for the grasp origin")
-    r.add_argument("--backend", default="channels_last", choices=BACKEND_CHOICES)
+    r.add_argument("--backend", default=None, choices=BACKEND_CHOICES, help="default: bf16 where the hardware does bf16 natively, else channels_last (fp32)")
     r.add_argument("--device", default="auto", help="auto: a CUDA GPU when there is one, else the CPU")
     r.add_argument("--threads", type=int, default=0)
     r.add_argument("--no-overlay", action="store_true")
@@ -153,7 +157,7 @@ def _evaluate(args) -> int:
 
 def _predict(args) -> int:
     from .engine import set_threads
-    from .predict import Intrinsics, predict_files
+    from .predict import FLIPS, Intrinsics, predict_files
 
     set_threads(args.threads)
     try:
@@ -161,18 +165,22 @@ def _predict(args) -> int:
     except ValueError as exc:
         raise SystemExit(f"--intrinsics: {exc}") from None
     results = predict_files(args.model, args.depth, args.out, backend=args.backend, device=args.device, top_k=args.top_k, png_scale_m=args.png_scale,
-                            intrinsics=K, depth_offset_m=args.depth_offset, overlay=not args.no_overlay, progress=not args.no_progress)
+                            intrinsics=K, depth_offset_m=args.depth_offset, workspace=args.workspace, overlay=not args.no_overlay,
+                            progress=not args.no_progress, flips=FLIPS if args.flips else ((),))
     failed = 0
     for r in results:
         if "error" in r:
             failed += 1
+            print(f"error: {r['error']}", file=sys.stderr)
             continue
+        for note in r.get("notes", []):
+            print(f"{r['image']}: {note}")
         best = r["grasps"][0] if r["grasps"] else None
         line = "no grasp above threshold" if best is None else (f"best q={best['quality']:.2f} at ({best['center_px'][0]:.1f}, {best['center_px'][1]:.1f}) px, "
                                                                f"angle {best['angle_rad']:+.2f} rad, width {best['width_px']:.1f} px")
         print(f"{r['image']}: {len(r['grasps'])} grasps; {line}")
-    print(f"wrote {len(results) - failed} prediction file(s) to {args.out}")
-    return 1 if failed == len(results) else 0
+    print(f"wrote {len(results) - failed} prediction file(s) to {args.out}" + (f"; {failed} refused (see above)" if failed else ""))
+    return 1 if failed else 0
 
 
 def _export(args) -> int:

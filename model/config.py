@@ -14,14 +14,13 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from .data import POSITIVES, QUALITY_TARGETS
+from ..scene.sensor_models import SENSOR_NAMES
 from .depth_io import NORMALISATIONS
+from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
 
 NETWORK_NAMES = ("ggcnn", "ggcnn2", "ggcnn_context")
-PRECISIONS = ("bf16", "fp32")
-
-
-class ConfigError(ValueError):
-    """A bad config key or value; the message names it and the fix."""
+PRECISIONS = ("auto", "bf16", "fp32")
+SENSOR_CHOICES = ("mix", "none", *SENSOR_NAMES)
 
 
 @dataclass
@@ -65,8 +64,12 @@ class TrainConfig:
     holes_max: int = field(default=6, metadata={"help": "most elliptical dropouts per crop"})
     edge_dropout: float = field(default=0.3, metadata={"help": "probability of losing a depth-edge pixel"})
     positive_weight: float = field(default=1.0, metadata={"help": "loss weight of grasp pixels vs. the rest (1: GG-CNN's plain MSE)"})
+    sensor: str = field(default="mix", metadata={"help": "sensor model on each crop's exact depth (scene/sensor_models.py): mix (a random sensor per "
+                                                         "crop among those whose range holds it), none (only the generic noise, holes and "
+                                                         f"edge dropout), or one of {', '.join(SENSOR_NAMES)}"})
     # compute
-    precision: str = field(default="bf16", metadata={"help": "training arithmetic: bf16 (autocast, channels-last) or fp32"})
+    precision: str = field(default="auto", metadata={"help": "training arithmetic: auto (bf16 where the CPU or GPU does bf16 natively: AMX, "
+                                                              "AVX-512 BF16, CUDA; else fp32 channels-last), bf16 (autocast, channels-last) or fp32"})
     device: str = field(default="auto", metadata={"help": "auto (a CUDA GPU if present), cpu, cuda, cuda:N"})
     threads: int = field(default=0, metadata={"help": "CPU threads (0: all usable cores)"})
     eval_backend: str = field(default="channels_last", metadata={"help": "inference backend for validation accuracy"})
@@ -80,7 +83,7 @@ class TrainConfig:
     def validate(self) -> None:
         """Raise :class:`ConfigError` for the first bad value."""
         choices = {"network": NETWORK_NAMES, "quality_target": QUALITY_TARGETS, "normalisation": NORMALISATIONS, "positives": POSITIVES,
-                   "precision": PRECISIONS, "lr_schedule": ("cosine", "constant"),
+                   "precision": PRECISIONS, "sensor": SENSOR_CHOICES, "lr_schedule": ("cosine", "constant"),
                    "eval_backend": ("eager", "channels_last", "bf16", "torchscript", "onnx")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:

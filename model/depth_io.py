@@ -1,8 +1,9 @@
 """Depth images in and out: file formats, hole filling, normalisation (numpy + OpenCV).
 
 Depth is float32 z-depth in metres (OpenCV camera z) with 0 (or NaN/inf) where the
-sensor saw nothing. Files: .npy (metres), 16-bit .png (counts times ``png_scale_m``,
-millimetres by default), .exr and .tif/.tiff (float metres, or 16-bit counts).
+sensor saw nothing. Files: .npy (float metres, or integer millimetres), 16-bit .png
+(counts times ``png_scale_m``, millimetres by default), .exr and .tif/.tiff (float
+metres, or 16-bit counts); each as (H, W), (H, W, 1) or (1, H, W).
 """
 
 from __future__ import annotations
@@ -29,25 +30,51 @@ def _cv2():
     return cv2
 
 
+PLAUSIBLE_M = (0.05, 20.0)  # no depth sensor a bin-picking cell uses reads outside this (metres)
+
+
+def _as_2d(depth: np.ndarray, path: Path) -> np.ndarray:
+    """(H, W) from (H, W), (H, W, 1) or (1, H, W); anything else is refused."""
+    d = np.asarray(depth)
+    if d.ndim == 3 and d.shape[-1] == 1:
+        d = d[..., 0]
+    elif d.ndim == 3 and d.shape[0] == 1:
+        d = d[0]
+    if d.ndim != 2:
+        raise DepthError(f"{path}: depth must be (H, W) or (H, W, 1), got shape {d.shape}; give one depth channel")
+    return d
+
+
 def read_depth(path: str | Path, png_scale_m: float = 0.001) -> np.ndarray:
-    """float32 (H, W) depth in metres from a depth file; invalid values become 0."""
+    """float32 (H, W) depth in metres from a depth file; invalid values become 0.
+
+    Layouts (H, W), (H, W, 1) and (1, H, W). Float data is metres; integer data (16-bit PNG/TIFF, and
+    an integer .npy too) is counts of ``png_scale_m`` metres (millimetres by default), never metres.
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in DEPTH_SUFFIXES:
         raise DepthError(f"{path}: unknown depth format {suffix!r}; use one of {', '.join(DEPTH_SUFFIXES)}")
     if not path.is_file():
         raise DepthError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise DepthError(f"{path}: the file is empty (0 bytes); write the depth image again (np.save, or a 16-bit PNG in mm)")
     if suffix == ".npy":
         try:
             depth = np.load(path, allow_pickle=False)
-        except ValueError as err:
-            raise DepthError(f"{path}: not a plain numpy array ({err})") from None
+        except (ValueError, EOFError, OSError) as err:
+            raise DepthError(f"{path}: not a plain numpy array ({type(err).__name__}: {err}); save the depth with np.save "
+                             "as float metres or integer millimetres") from None
+        if depth.dtype == bool or not (np.issubdtype(depth.dtype, np.integer) or np.issubdtype(depth.dtype, np.floating)):
+            raise DepthError(f"{path}: array of {depth.dtype}, not depth; save float metres or integer millimetres")
+        if np.issubdtype(depth.dtype, np.integer):
+            depth = depth.astype(np.float32) * float(png_scale_m)  # an integer .npy holds millimetres (counts), never metres
     else:
         cv2 = _cv2()
         depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
         if depth is None:
             raise DepthError(f"{path}: OpenCV could not read it (corrupt, or an EXR without OpenEXR support)")
-        if depth.ndim == 3:
+        if depth.ndim == 3 and depth.shape[-1] > 1:
             depth = depth[..., 0] if suffix == ".exr" else None
             if depth is None:
                 raise DepthError(f"{path}: a colour image, not a depth map; give a single-channel 16-bit or float image")
@@ -55,10 +82,28 @@ def read_depth(path: str | Path, png_scale_m: float = 0.001) -> np.ndarray:
             if depth.dtype == np.uint8:
                 raise DepthError(f"{path}: 8-bit image; depth must be 16-bit counts (mm) or float metres")
             depth = depth.astype(np.float32) * float(png_scale_m)
-    depth = np.asarray(depth)
-    if depth.ndim != 2:
-        raise DepthError(f"{path}: depth must be 2D (H, W), got shape {depth.shape}")
+    depth = _as_2d(depth, path)
+    if depth.size and np.issubdtype(depth.dtype, np.floating) and not np.isfinite(depth).any():
+        raise DepthError(f"{path}: no depth reading (every pixel is NaN or inf); check that this is the depth stream, not an empty frame")
     return clean_depth(depth)
+
+
+def check_plausible(depth: np.ndarray, path: str | Path = "depth", plausible_m: tuple[float, float] = PLAUSIBLE_M) -> np.ndarray:
+    """The depth with readings outside ``plausible_m`` set to 0; :class:`DepthError` naming ``path`` and the fix
+    when no plausible reading is left (all zero, all NaN, or the wrong unit)."""
+    d = np.asarray(depth, dtype=np.float32)
+    finite = np.isfinite(d) & (d > 0)
+    if not finite.any():
+        what = "NaN" if np.isnan(d).all() else "zero, NaN or negative"
+        raise DepthError(f"{path}: no depth reading (every pixel is {what}); check that this is the depth stream, not an empty frame")
+    lo, hi = plausible_m
+    ok = finite & (d >= lo) & (d <= hi)
+    if not ok.any():
+        med = float(np.median(d[finite]))
+        hint = (" (millimetres stored as float? give metres, a 16-bit PNG or an integer .npy of mm)" if med > hi
+                else " (a scale of 0.001 applied twice? give metres)")
+        raise DepthError(f"{path}: depth median {med:.4g} m is outside any sensor's range ({lo}-{hi} m){hint}")
+    return np.where(ok, d, 0).astype(np.float32)
 
 
 def clean_depth(depth: np.ndarray) -> np.ndarray:
@@ -66,6 +111,15 @@ def clean_depth(depth: np.ndarray) -> np.ndarray:
     d = np.asarray(depth, dtype=np.float32).copy()
     d[~np.isfinite(d) | (d < 0)] = 0.0
     return d
+
+
+def working_distance(depth: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Median valid depth (m) of an image (within ``mask`` when given); 0 when nothing is valid."""
+    d = np.asarray(depth)
+    valid = d > 0
+    if mask is not None:
+        valid &= np.asarray(mask, bool)
+    return float(np.median(d[valid])) if valid.any() else 0.0
 
 
 def fill_holes(depth: np.ndarray) -> np.ndarray:

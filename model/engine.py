@@ -40,6 +40,59 @@ def resolve_device(device: str = "auto") -> torch.device:
     return torch.device(device)
 
 
+# oneDNN ISA caps (ONEDNN_MAX_CPU_ISA) that keep native bf16 instructions
+_BF16_ISAS = {"AVX512_CORE_BF16", "AVX512_CORE_FP16", "AVX10_1_512", "AVX512_CORE_AMX", "AVX10_1_512_AMX", "AVX512_CORE_AMX_FP16",
+              "AVX10_1_512_AMX_FP16", "DEFAULT", "ALL"}
+
+
+def native_bf16(device: str | torch.device = "cpu") -> bool:
+    """Does ``device`` do bfloat16 natively (a CUDA GPU with bf16, or a CPU with AMX / AVX-512 BF16 as oneDNN sees it)?
+
+    On an AVX2-only CPU bf16 is emulated: a training step ran ~6x and inference ~20x slower than fp32.
+    ``ONEDNN_MAX_CPU_ISA=AVX2`` in the environment makes a newer CPU answer False here too.
+    """
+    device = torch.device(device) if isinstance(device, str) else device
+    if device.type == "cuda":
+        return bool(torch.cuda.is_available() and torch.cuda.is_bf16_supported())
+    isa = os.environ.get("ONEDNN_MAX_CPU_ISA", "").upper()
+    if isa and isa not in _BF16_ISAS:
+        return False
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
+def resolve_precision(precision: str, device: str | torch.device = "cpu") -> str:
+    """``auto``: ``bf16`` where :func:`native_bf16`, else ``fp32``; other values pass through."""
+    if precision == "auto":
+        return "bf16" if native_bf16(device) else "fp32"
+    return precision
+
+
+def default_backend(device: str | torch.device = "cpu") -> str:
+    """The fastest exact-enough inference backend for the hardware: ``bf16`` on native-bf16 devices, else ``channels_last``."""
+    return "bf16" if native_bf16(device) else "channels_last"
+
+
+def cpu_description() -> str:
+    """'<CPU model>, <N> usable cores, ISA <torch capability>' for benchmark figures."""
+    import platform
+
+    model = platform.processor() or "unknown CPU"
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    isa = torch.backends.cpu.get_cpu_capability()
+    env = os.environ.get("ONEDNN_MAX_CPU_ISA")
+    return f"{model}, {cpu_threads()} usable cores, ISA {isa}{f' (ONEDNN_MAX_CPU_ISA={env})' if env else ''}, native bf16: {native_bf16('cpu')}"
+
+
 def set_threads(threads: int = 0) -> int:
     """Set torch's intra-op threads (0: all usable cores); returns the count."""
     n = threads if threads > 0 else cpu_threads()

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .. import __version__
+from ..common.version import __version__
 from ..common.atomic import write_json_atomic
 from ..common.dataset_layout import DatasetError
 from ..common.seeding import derive_int_seed, derive_rng
@@ -29,8 +29,8 @@ from .checkpoint import LAST, SIDECAR, WEIGHTS, load_state, save_model, save_sta
 from .config import ConfigError, TrainConfig
 from .curves import plot_history
 from .data import GraspFilter, SceneCache, list_scenes
-from .depth_io import Normaliser
-from .engine import Predictor, resolve_device, set_threads
+from .depth_io import Normaliser, working_distance
+from .engine import Predictor, resolve_device, resolve_precision, set_threads
 from .evaluate import evaluate_scenes
 from .metric import accuracy
 from .networks import build, compute_loss, count_parameters
@@ -46,7 +46,7 @@ RUN_KEYS_FREE = {"epochs", "time_limit_s", "device", "threads", "eval_backend", 
 def augment_config(cfg: TrainConfig) -> AugmentConfig:
     return AugmentConfig(crop_size=cfg.crop_size, rotation_rad=math.radians(cfg.rotation_deg), zoom_min=cfg.zoom_min, zoom_max=cfg.zoom_max,
                          noise_std_m=cfg.noise_std_m, noise_quadratic=cfg.noise_quadratic, holes_max=cfg.holes_max, edge_dropout=cfg.edge_dropout,
-                         positive_weight=cfg.positive_weight, input_scale=cfg.input_scale)
+                         positive_weight=cfg.positive_weight, input_scale=cfg.input_scale, sensor=cfg.sensor)
 
 
 def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
@@ -88,6 +88,7 @@ class Trainer:
             _check_same_run(self.out, cfg)
         self.threads = set_threads(cfg.threads)
         self.device = resolve_device(cfg.device)
+        self.precision = resolve_precision(cfg.precision, self.device)
         infos = list_scenes(self.dataset, cfg.scenes)
         self.split = read_split(self.out) if (self.out / SPLIT_NAME).is_file() else make_split(infos, cfg.val_fraction, cfg.heldout_fraction, cfg.seed)
         by_id = {s.scene_id: s for s in infos}
@@ -102,7 +103,7 @@ class Trainer:
         self.normaliser = Normaliser(cfg.normalisation, cfg.metric_offset_m)
         torch.manual_seed(derive_int_seed(cfg.seed, "init"))
         self.model = build(cfg.network).to(self.device)
-        if cfg.precision == "bf16" or self.device.type == "cpu":
+        if self.precision == "bf16" or self.device.type == "cpu":
             self.model = self.model.to(memory_format=torch.channels_last)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         if cfg.lr_schedule == "cosine":
@@ -110,6 +111,7 @@ class Trainer:
         else:
             self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda _: 1.0)
         self.post = PostprocessConfig(top_k=cfg.top_k, jaw_ratio=self._jaw_ratio())
+        self.pixel_density = self._pixel_density()
 
     def _jaw_ratio(self) -> float:
         """Median jaw/width of the training rectangles: the jaw size predictions are drawn with."""
@@ -123,6 +125,28 @@ class Trainer:
                 continue
             ratios.extend((r[:, 4] / np.maximum(r[:, 3], 1e-6)).tolist())
         return float(np.clip(np.median(ratios), 0.05, 2.0)) if ratios else 0.5
+
+    def _pixel_density(self) -> dict | None:
+        """The training images' mean focal length, working distance (median valid depth) and pixels per metre there,
+        stored in model.json so predict can bring another camera's image to the same pixel density."""
+        f, z, ppm = [], [], []
+        for sid in self.split["train_scenes"][:50]:
+            if sid in self.bad_scenes:
+                continue
+            try:
+                scene = self.train_cache.get(sid)
+            except DatasetError:
+                continue
+            fs = float(np.sqrt(scene.K[0, 0] * scene.K[1, 1]))
+            zs = working_distance(scene.depth)
+            if zs > 0:
+                f.append(fs)
+                z.append(zs)
+                ppm.append(fs / zs)
+        if not ppm:
+            return None
+        return {"focal_px": float(np.mean(f)), "working_distance_m": float(np.mean(z)), "px_per_m": float(np.mean(ppm)),
+                "scenes": len(ppm), "definition": "focal length / median valid depth of each training image, averaged"}
 
     def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
         out = []
@@ -141,12 +165,12 @@ class Trainer:
         return out
 
     def _autocast(self):
-        if self.cfg.precision == "bf16":
+        if self.precision == "bf16":
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return torch.autocast(self.device.type, enabled=False)
 
     def _forward(self, x, y, w):
-        mf = torch.channels_last if self.device.type == "cpu" or self.cfg.precision == "bf16" else torch.contiguous_format
+        mf = torch.channels_last if self.device.type == "cpu" or self.precision == "bf16" else torch.contiguous_format
         x, y, w = x.to(self.device).contiguous(memory_format=mf), y.to(self.device), w.to(self.device)
         with self._autocast():
             outputs = self.model(x)
@@ -181,7 +205,7 @@ class Trainer:
     def _meta(self, epoch: int, metrics: dict) -> dict:
         return {"network": self.cfg.network, "input_channels": 1, "parameters": count_parameters(self.model),
                 "normalisation": {"mode": self.cfg.normalisation, "offset_m": self.cfg.metric_offset_m},
-                "width_scale_px": self.cfg.width_scale_px, "crop_size": self.cfg.crop_size, "input_scale": self.cfg.input_scale,
+                "width_scale_px": self.cfg.width_scale_px, "pixel_density": self.pixel_density, "crop_size": self.cfg.crop_size, "input_scale": self.cfg.input_scale,
                 "postprocess": dataclasses.asdict(self.post), "epoch": epoch, "metrics": metrics, "dataset": str(self.dataset),
                 "split": SPLIT_NAME, "train": self.cfg.to_dict(), "versions": {"bingrasp": __version__, "torch": torch.__version__}}
 
@@ -211,7 +235,8 @@ class Trainer:
         val_samples = self._samples(rng_val, cfg.val_samples, val_ids, self.eval_cache, augment=False) if val_ids and cfg.val_samples else []
         val_batches = [_batch(val_samples[i : i + cfg.batch_size]) for i in range(0, len(val_samples), cfg.batch_size)]
         print(f"GG-CNN training: network {cfg.network} ({count_parameters(self.model):,} parameters), {len(self.split['train_scenes'])} train / "
-              f"{len(val_ids)} val scenes, held-out objects {list(self.heldout) or 'none'}, device {self.device}, {self.threads} threads, {cfg.precision}")
+              f"{len(val_ids)} val scenes, held-out objects {list(self.heldout) or 'none'}, device {self.device}, {self.threads} threads, {self.precision}"
+              f"{' (auto)' if cfg.precision == 'auto' else ''}, sensor model {cfg.sensor}")
         t0 = time.perf_counter()
         steps = max(cfg.samples_per_epoch // cfg.batch_size, 1)
         for epoch in range(start, cfg.epochs):

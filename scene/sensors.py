@@ -4,6 +4,8 @@ Values are nominal, computed from the data sheets' horizontal depth field of vie
 the native depth resolution (square pixels, principal point at the image centre; the
 vertical FOV listed is the data sheet's, for reference); a real unit differs
 by a few pixels, so give your calibration with ``[camera] intrinsics = "custom"``.
+How each sensor degrades depth (noise, shadows, dropout, quantisation, range) is in
+scene/sensor_models.py.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ _FOV_PRESETS = {
     "realsense_l515": (640, 480, 70.0, 55.0, "Intel RealSense L515 depth, 640x480 (VGA)"),
     "realsense_l515_xga": (1024, 768, 70.0, 55.0, "Intel RealSense L515 depth, 1024x768 (XGA)"),
     "kinect_azure_nfov": (640, 576, 75.0, 65.0, "Azure Kinect NFOV unbinned depth, 640x576"),
+    "kinect_v1": (640, 480, 57.8, 45.0, "Primesense / Kinect v1 structured light, 640x480 (IR camera, f ~580 px)"),
+    "photoneo_phoxi_m": (1032, 772, 48.8, 34.6, "Photoneo PhoXi 3D Scanner M, 1032x772 (half resolution)"),
     "vga_60deg": (640, 480, 60.0, 46.8, "generic 640x480 camera with a 60 deg horizontal FOV"),
 }
 

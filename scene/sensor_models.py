@@ -1,0 +1,295 @@
+"""Depth as real sensors deliver it: noise, holes and shadows from exact depth (plain numpy, no bpy, no torch).
+
+``apply_sensor(depth, model, rng, focal_px=...)`` turns exact z-depth (metres, 0 = no
+reading) into what a sensor of :data:`SENSOR_MODELS` would report, in this order:
+
+1. lateral noise: each pixel reads the exact depth of a neighbour displaced by a rounded
+   Gaussian of ``lateral_px`` (native pixels, scaled to the image's focal length);
+2. flying pixels: on depth discontinuities a pixel reads a mix of the foreground and the
+   background depth (probability ``flying_p``);
+3. axial noise growing with distance (and with the angle of incidence where the model
+   says so), :func:`axial_sigma`:
+   ``nguyen2012`` (Kinect v1 / Primesense, Nguyen, Izadi, Lovell 2012):
+   ``0.0012 + 0.0019 (z - 0.4)^2 + 0.0001 / sqrt(z) * theta^2 / (pi/2 - theta)^2`` m;
+   ``stereo`` (RealSense D4xx, Intel's RMS-error formula): ``z^2 * s / (f * b)``, subpixel
+   ``s`` ~0.08 px, ``f`` the sensor's native focal length, ``b`` the stereo baseline;
+   ``linear`` (ToF: L515, Azure Kinect): ``a + c z``; ``triangulation`` (PhoXi):
+   ``sigma0 * (z / z0)^2``;
+4. quantisation: disparity sensors quantise ``d = f b / z`` to ``1 / subpixel_steps`` px,
+   then every sensor rounds to its depth unit (``depth_unit_m``, 1 mm for most);
+5. missing pixels: the projector's or second camera's occlusion shadow
+   (:func:`shadow_mask`, geometric: the ray from the projector / second camera to the
+   pixel's 3-D point is blocked), dropout on steep surfaces (angle of incidence from the
+   normals of the depth, :func:`incidence_angle`), and, when given, on dark (``albedo``)
+   or specular (``specular``) pixels;
+6. the valid range: readings outside ``[z_min_m, z_max_m]`` become 0.
+
+Every random draw comes from the Generator passed in. The figures of each preset are
+from data sheets and the papers named in its ``source``; where none is published
+(ToF illuminator offsets, some dropout angles) the value is an estimate and says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SensorModel", "SENSOR_MODELS", "SENSOR_NAMES", "sensor_model", "apply_sensor", "shadow_mask", "incidence_angle",
+           "axial_sigma", "quantise", "lateral_jitter", "flying_pixels", "sensors_for_depth"]
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """How one depth sensor degrades exact depth; lengths in metres, pixels of the sensor's native image."""
+
+    name: str
+    kind: str  # "stereo", "structured_light", "tof"
+    description: str
+    native_focal_px: float  # focal length of the native depth image (noise and quantisation are in its pixels)
+    baseline_m: float  # stereo baseline / projector (illuminator) offset from the depth camera
+    baseline_dir: int  # +1: the second camera / projector sits towards +u of the depth image, -1 towards -u
+    z_min_m: float
+    z_max_m: float
+    noise_model: str  # see axial_sigma
+    noise_params: tuple[float, ...]
+    lateral_px: float  # lateral noise std, native pixels
+    subpixel_steps: int  # disparity quantisation 1/steps px (0: the sensor does not measure disparity)
+    depth_unit_m: float  # output depth unit (0: float output)
+    flying_p: float  # probability that a pixel on a depth discontinuity reads a foreground/background mix
+    steep_start_deg: float  # dropout on steep surfaces starts at this angle of incidence ...
+    steep_full_deg: float  # ... and every pixel is lost beyond this one
+    dark_albedo: float = 0.1  # below this albedo pixels are lost (linearly more towards 0)
+    specular_p: float = 0.7  # probability that a pixel of the specular mask is lost
+    source: str = ""
+
+    def __post_init__(self):
+        if self.kind not in ("stereo", "structured_light", "tof"):
+            raise ValueError(f"sensor {self.name}: kind must be stereo, structured_light or tof, got {self.kind!r}")
+        if self.noise_model not in _NOISE_ARGS:
+            raise ValueError(f"sensor {self.name}: noise_model must be one of {tuple(_NOISE_ARGS)}, got {self.noise_model!r}")
+        if len(self.noise_params) != _NOISE_ARGS[self.noise_model]:
+            raise ValueError(f"sensor {self.name}: noise_model {self.noise_model} takes {_NOISE_ARGS[self.noise_model]} parameters")
+        if not 0 < self.z_min_m < self.z_max_m:
+            raise ValueError(f"sensor {self.name}: need 0 < z_min_m < z_max_m")
+        if self.baseline_dir not in (-1, 1):
+            raise ValueError(f"sensor {self.name}: baseline_dir must be +1 or -1")
+
+    @property
+    def disparity_based(self) -> bool:
+        return self.subpixel_steps > 0
+
+
+_NOISE_ARGS = {"nguyen2012": 0, "stereo": 1, "linear": 2, "triangulation": 2}
+
+
+def _fx(width: int, hfov_deg: float) -> float:
+    return (width / 2.0) / np.tan(np.radians(hfov_deg) / 2.0)
+
+
+SENSOR_MODELS: dict[str, SensorModel] = {m.name: m for m in (
+    SensorModel("realsense_d415", "stereo", "Intel RealSense D415: active stereo, 55 mm baseline, 1280x720", _fx(1280, 65.0), 0.055, +1,
+                0.45, 4.0, "stereo", (0.08,), 0.5, 32, 0.001, 0.2, 75.0, 88.0,
+                source="D400 data sheet (baseline, min-Z at full resolution), Intel RMS error z^2 s/(f b) with s = 0.08 px, 1/32 px subpixel"),
+    SensorModel("realsense_d435", "stereo", "Intel RealSense D435: active stereo, 50 mm baseline, 848x480", _fx(848, 87.0), 0.050, +1,
+                0.2, 4.0, "stereo", (0.08,), 0.5, 32, 0.001, 0.2, 75.0, 88.0,
+                source="D400 data sheet (baseline, min-Z at 848x480), Intel RMS error z^2 s/(f b) with s = 0.08 px, 1/32 px subpixel"),
+    SensorModel("realsense_l515", "tof", "Intel RealSense L515: LiDAR (ToF), 640x480, 0.25 mm depth unit", _fx(640, 70.0), 0.02, +1,
+                0.25, 9.0, "linear", (0.002, 0.0005), 0.3, 0, 0.00025, 0.5, 75.0, 88.0,
+                source="L515 data sheet: precision 2.5 mm (1 sigma) at 1 m to 6.5 mm at 9 m; emitter offset ~2 cm estimated"),
+    SensorModel("kinect_azure_nfov", "tof", "Azure Kinect NFOV unbinned: ToF, 640x576", _fx(640, 75.0), 0.02, -1,
+                0.5, 3.86, "linear", (0.001, 0.001), 0.3, 0, 0.001, 0.5, 75.0, 88.0,
+                source="Azure Kinect DK hardware spec (NFOV unbinned 0.5-3.86 m); noise ~1-3 mm up to 2 m as measured by "
+                       "Tolgyessy et al. 2021; illuminator offset ~2 cm estimated"),
+    SensorModel("kinect_v1", "structured_light", "Primesense / Kinect v1: structured light, 75 mm baseline, 640x480", _fx(640, 57.8), 0.075, +1,
+                0.5, 4.0, "nguyen2012", (), 0.8, 8, 0.001, 0.1, 70.0, 85.0,
+                source="Nguyen, Izadi, Lovell 2012 (axial and lateral noise); Khoshelham & Elberink 2012 (1/8 px disparity, 75 mm baseline)"),
+    SensorModel("photoneo_phoxi_m", "structured_light", "Photoneo PhoXi 3D Scanner M: structured light, 1032x772", _fx(1032, 48.8), 0.35, +1,
+                0.458, 1.118, "triangulation", (0.0001, 0.65), 0.2, 0, 0.0, 0.05, 65.0, 80.0,
+                source="PhoXi M data sheet: range 458-1118 mm, z noise 0.1 mm at the 650 mm sweet spot; baseline ~350 mm estimated"),
+)}
+
+_ALIASES = {"primesense": "kinect_v1", "realsense_d435_720p": "realsense_d435", "realsense_l515_xga": "realsense_l515"}
+SENSOR_NAMES = tuple(SENSOR_MODELS)
+
+
+def sensor_model(name: str) -> SensorModel:
+    """The model of sensor ``name`` (a key of :data:`SENSOR_MODELS` or an intrinsics preset of the same sensor)."""
+    key = _ALIASES.get(name, name)
+    if key not in SENSOR_MODELS:
+        raise KeyError(f"unknown sensor model {name!r}; known: {', '.join(SENSOR_NAMES + tuple(_ALIASES))}")
+    return SENSOR_MODELS[key]
+
+
+def sensors_for_depth(z_m: float) -> tuple[str, ...]:
+    """Sensors whose valid range holds a working distance of ``z_m`` (all of them when none does)."""
+    fit = tuple(n for n, m in SENSOR_MODELS.items() if m.z_min_m <= z_m <= m.z_max_m)
+    return fit or SENSOR_NAMES
+
+
+def shadow_mask(depth: np.ndarray, focal_px: float, baseline_m: float, baseline_dir: int = 1) -> np.ndarray:
+    """Pixels the projector / second camera cannot see (bool (H, W)).
+
+    Rectified geometry: the second camera (or projector) sits ``baseline_m`` from the depth camera
+    towards ``baseline_dir`` * u. A point at pixel u with disparity d = f b / z appears there at
+    u - d (for +u); it is hidden when a pixel j > u projects at or before it (j - d_j <= u - d_u).
+    One reversed running minimum per row finds all of them: a step edge from z_far to z_near
+    casts a shadow of f b (1/z_near - 1/z_far) px on the background, on the side away from the
+    second camera. Pixels without depth cast no shadow and are not marked.
+    """
+    z = np.asarray(depth, dtype=np.float32)
+    if baseline_dir < 0:
+        return shadow_mask(z[:, ::-1], focal_px, baseline_m, 1)[:, ::-1]
+    valid = z > 0
+    d = np.where(valid, np.float32(focal_px * baseline_m) / np.where(valid, z, 1), 0).astype(np.float32)
+    u = np.arange(z.shape[1], dtype=np.float32)[None, :]
+    x2 = np.where(valid, u - d, np.inf).astype(np.float32)  # where each point lands in the second view
+    # min over j > u: reversed cumulative minimum, shifted by one column
+    rev_min = np.minimum.accumulate(x2[:, ::-1], axis=1)[:, ::-1]
+    after = np.concatenate([rev_min[:, 1:], np.full((z.shape[0], 1), np.inf, np.float32)], axis=1)
+    return valid & (after <= x2 - 1e-4)
+
+
+def _gradient(z: np.ndarray, axis: int) -> np.ndarray:
+    """Central differences along ``axis``; one-sided beside a pixel without depth (0) or the image border, 0 between two."""
+    n = z.shape[axis]
+    pad = [(0, 0), (0, 0)]
+    pad[axis] = (1, 1)
+    p = np.pad(z, pad)
+    sl = lambda a, b: tuple(slice(a, b) if i == axis else slice(None) for i in range(2))  # noqa: E731
+    prev, nxt = p[sl(0, n)], p[sl(2, n + 2)]
+    has_prev, has_next = prev > 0, nxt > 0
+    central = (nxt - prev) * np.float32(0.5)
+    fwd, bwd = nxt - z, z - prev
+    g = np.where(has_prev & has_next, central, np.where(has_next, fwd, np.where(has_prev, bwd, 0)))
+    return np.where(z > 0, g, 0).astype(np.float32)
+
+
+def incidence_angle(depth: np.ndarray, focal_px: float, cx: float | None = None, cy: float | None = None) -> np.ndarray:
+    """Angle (rad) between each pixel's viewing ray and the surface normal estimated from the depth (central differences).
+
+    With X = x z, Y = y z (x = (u - cx) / f, y = (v - cy) / f) the normal of the surface is
+    proportional to (-z_u, -z_v, z / f + x z_u + y z_v) and its dot product with the ray (x, y, 1) is z / f.
+    """
+    z = np.asarray(depth, dtype=np.float32)
+    h, w = z.shape
+    cx = w / 2.0 if cx is None else cx
+    cy = h / 2.0 if cy is None else cy
+    x = ((np.arange(w, dtype=np.float32) + 0.5 - cx) / focal_px)[None, :]
+    y = ((np.arange(h, dtype=np.float32) + 0.5 - cy) / focal_px)[:, None]
+    zv, zu = _gradient(z, 0), _gradient(z, 1)
+    zf = z / np.float32(focal_px)
+    nz = zf + x * zu + y * zv
+    norm_n = np.sqrt(zu * zu + zv * zv + nz * nz)
+    norm_ray = np.sqrt(x * x + y * y + 1)
+    cos = np.abs(zf) / np.maximum(norm_n * norm_ray, 1e-12)
+    return np.arccos(np.clip(cos, 0.0, 1.0)).astype(np.float32)
+
+
+def axial_sigma(model: SensorModel, z: np.ndarray, theta: np.ndarray | None = None) -> np.ndarray:
+    """Axial (depth) noise std in metres at depth ``z`` (and angle of incidence ``theta`` rad, Kinect v1 only)."""
+    z = np.asarray(z, dtype=np.float32)
+    p = model.noise_params
+    if model.noise_model == "nguyen2012":
+        s = 0.0012 + 0.0019 * (z - 0.4) ** 2
+        if theta is not None:
+            t = np.minimum(np.asarray(theta, np.float32), np.float32(np.radians(85.0)))
+            s = s + 0.0001 / np.sqrt(np.maximum(z, 1e-3)) * t**2 / (np.pi / 2 - t) ** 2
+    elif model.noise_model == "stereo":
+        s = z**2 * p[0] / (model.native_focal_px * model.baseline_m)
+    elif model.noise_model == "linear":
+        s = p[0] + p[1] * z
+    else:  # triangulation
+        s = p[0] * (z / p[1]) ** 2
+    return np.asarray(s, dtype=np.float32)
+
+
+def quantise(model: SensorModel, z: np.ndarray) -> np.ndarray:
+    """Depth as the sensor's disparity steps and depth unit allow (0 stays 0)."""
+    z = np.asarray(z, dtype=np.float32)
+    valid = z > 0
+    out = z.copy()
+    if model.disparity_based:
+        fb = np.float32(model.native_focal_px * model.baseline_m)
+        d = np.round(fb / np.where(valid, z, 1) * model.subpixel_steps) / model.subpixel_steps
+        out = np.where(valid & (d > 0), fb / np.maximum(d, 1e-6), 0).astype(np.float32)
+    if model.depth_unit_m > 0:
+        out = (np.round(out / model.depth_unit_m) * model.depth_unit_m).astype(np.float32)
+    return np.where(valid, out, 0).astype(np.float32)
+
+
+def lateral_jitter(depth: np.ndarray, sigma_px: float, rng: np.random.Generator) -> np.ndarray:
+    """Each pixel reads the depth of a neighbour displaced by rounded N(0, sigma_px) in u and v."""
+    z = np.asarray(depth, dtype=np.float32)
+    if sigma_px <= 0:
+        return z.copy()
+    h, w = z.shape
+    dv = np.rint(rng.standard_normal(z.shape, dtype=np.float32) * np.float32(sigma_px)).astype(np.int32)
+    du = np.rint(rng.standard_normal(z.shape, dtype=np.float32) * np.float32(sigma_px)).astype(np.int32)
+    rows = np.clip(np.arange(h, dtype=np.int32)[:, None] + dv, 0, h - 1)
+    cols = np.clip(np.arange(w, dtype=np.int32)[None, :] + du, 0, w - 1)
+    return z.ravel()[rows * w + cols]
+
+
+def _neighbour_range(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(min, max) of the valid depth over each pixel's 3x3 neighbourhood (separable: rows, then columns)."""
+    lo = np.where(z > 0, z, np.float32(np.inf))
+    hi = z
+    for axis in (0, 1):
+        n = z.shape[axis]
+        lo_p = np.concatenate([lo.take([0], axis), lo, lo.take([n - 1], axis)], axis)
+        hi_p = np.concatenate([hi.take([0], axis), hi, hi.take([n - 1], axis)], axis)
+        sl = [slice(None)] * 2
+        parts = []
+        for k in range(3):
+            sl[axis] = slice(k, k + n)
+            parts.append(tuple(sl))
+        lo = np.minimum(np.minimum(lo_p[parts[0]], lo_p[parts[1]]), lo_p[parts[2]])
+        hi = np.maximum(np.maximum(hi_p[parts[0]], hi_p[parts[1]]), hi_p[parts[2]])
+    return np.where(np.isfinite(lo), lo, 0).astype(np.float32), hi
+
+
+def flying_pixels(depth: np.ndarray, p: float, rng: np.random.Generator, threshold_m: float = 0.01) -> np.ndarray:
+    """Depth where pixels on a discontinuity (neighbourhood spread > ``threshold_m``) read, with probability ``p``,
+    a uniform mix of the nearest and farthest depth around them."""
+    z = np.asarray(depth, dtype=np.float32)
+    if p <= 0:
+        return z.copy()
+    lo, hi = _neighbour_range(z)
+    edge = (z > 0) & (hi - lo > threshold_m) & (rng.random(z.shape) < p)
+    t = rng.random(z.shape, dtype=np.float32)
+    return np.where(edge, lo + t * (hi - lo), z).astype(np.float32)
+
+
+def apply_sensor(depth: np.ndarray, model: SensorModel | str, rng: np.random.Generator, focal_px: float | None = None,
+                 cx: float | None = None, cy: float | None = None, albedo: np.ndarray | None = None,
+                 specular: np.ndarray | None = None) -> np.ndarray:
+    """What sensor ``model`` reports for exact z-depth ``depth`` (H, W) in metres (0 = no reading); float32, 0 where invalid.
+
+    ``focal_px``: the focal length of ``depth``'s own pixels (default the sensor's native one); shadows and
+    lateral noise are in those pixels, axial noise and quantisation follow the sensor. ``albedo`` (H, W) in
+    [0, 1] and ``specular`` (H, W) bool add dropout on dark and specular surfaces.
+    """
+    m = sensor_model(model) if isinstance(model, str) else model
+    z0 = np.asarray(depth, dtype=np.float32)
+    if z0.ndim != 2:
+        raise ValueError(f"depth must be (H, W), got shape {z0.shape}")
+    f = float(m.native_focal_px if focal_px is None else focal_px)
+    valid0 = z0 > 0
+    z = lateral_jitter(z0, m.lateral_px * f / m.native_focal_px, rng)
+    z = flying_pixels(z, m.flying_p, rng)
+    theta = incidence_angle(z0, f, cx, cy)
+    z = z + rng.standard_normal(z.shape, dtype=np.float32) * axial_sigma(m, z, theta if m.noise_model == "nguyen2012" else None)
+    z = quantise(m, np.where(valid0 & (z > 0), z, 0))
+    lost = shadow_mask(z0, f, m.baseline_m, m.baseline_dir)
+    a0, a1 = np.radians(m.steep_start_deg), np.radians(m.steep_full_deg)
+    p_steep = np.clip((theta - a0) / max(a1 - a0, 1e-6), 0, 1)
+    draw = rng.random(z.shape, dtype=np.float32)
+    lost |= draw < p_steep
+    if albedo is not None:
+        a = np.asarray(albedo, dtype=np.float32)
+        lost |= rng.random(z.shape, dtype=np.float32) < np.clip((m.dark_albedo - a) / m.dark_albedo, 0, 1)
+    if specular is not None:
+        lost |= np.asarray(specular, bool) & (rng.random(z.shape, dtype=np.float32) < m.specular_p)
+    lost |= (z < m.z_min_m) | (z > m.z_max_m)
+    return np.where(lost, 0, z).astype(np.float32)
