@@ -23,13 +23,13 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from .. import __version__
+from ..common.version import __version__
 from ..common import frames, seeding
 from ..common.dataset_layout import scene_id as make_scene_id
-from ..common.library import GraspLibrary
+from ..common.library import GraspLibrary, LibraryError
 from ..scene import annotation as ann
 from . import bl_build, bl_physics, bl_raycast, bl_render
-from ..scene import carrier_geometry, spawn as compose_spawn, reachability, rules as scene_rules, sampling as scene_sampling, silhouette
+from ..scene import carrier_geometry, spawn as compose_spawn, reachability, rules as scene_rules, sampling as scene_sampling, silhouette, surroundings
 from ..scene.dataset_writer import DatasetStore
 from ..scene.config import SceneConfig, config_to_toml
 from ..scene.library import PACKAGING_CLASS, load_scene_objects, read_mesh
@@ -61,6 +61,9 @@ class RunContext:
     reset_mode: str = "factory"
     collection: str | None = None
     warnings: list = field(default_factory=list)
+    skipped_objects: list = field(default_factory=list)  # [{"object_id", "reason"}] library objects left out
+    distractor_meshes: list = field(default_factory=list)  # (name, verts, faces) of [distractors] mesh_folder
+    distractor_class: int | None = None  # class id of 'distractor' (None: no distractors in this run)
 
 
 @dataclass
@@ -106,7 +109,8 @@ def prepare_context(config: SceneConfig, library_root, run_seed: int, reset_mode
     """Open the grasp library (and a mesh carrier) for a run; no output folder is touched."""
     library_root = Path(library_root).expanduser().resolve()
     library = GraspLibrary(library_root)
-    objects, class_names = load_scene_objects(library, config.objects.object_ids, mesh_reader=_mesh_reader, warn=warn)
+    skipped: list = []
+    objects, class_names = load_scene_objects(library, config.objects.object_ids, mesh_reader=_mesh_reader, warn=warn, skipped=skipped)
     simulated = library.index.get("generator", {}).get("simulated", True)
     library_info = {"path": str(library_root), "simulated": bool(simulated), "objects": {o.object_id: o.mesh_sha256 for o in objects}}
     versions = {"bingrasp": __version__, "blender": bpy.app.version_string, "annotation": ann.FORMAT_VERSION[ann.SCENE_ANNOTATION]}
@@ -114,22 +118,34 @@ def prepare_context(config: SceneConfig, library_root, run_seed: int, reset_mode
     if config.carrier.source == "mesh":
         v, f = _mesh_reader(Path(config.carrier.mesh_path).expanduser())
         carrier_mesh = carrier_geometry.prepare_mesh(v * config.carrier.mesh_scale_to_m, f)
+    distractor_meshes, distractor_class = [], None
+    if config.distractors.enabled:
+        distractor_class, class_names = len(class_names), [*class_names, "distractor"]
+        if config.distractors.source == "mesh_folder":
+            distractor_meshes = surroundings.load_mesh_folder(config.distractors.mesh_folder, config.distractors.mesh_scale_to_m, _mesh_reader)
     return RunContext(config, library_root, objects, class_names, int(run_seed), library_info, versions,
-                      carrier_mesh=carrier_mesh, reset_mode=reset_mode, collection=collection)
+                      carrier_mesh=carrier_mesh, reset_mode=reset_mode, collection=collection, skipped_objects=skipped,
+                      distractor_meshes=distractor_meshes, distractor_class=distractor_class)
 
 
 def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scene_count: int = 0, reset_mode: str = "factory_once",
-                warn=print, collection: str | None = None) -> RunContext:
+                warn=print, collection: str | None = None, strict: bool = False) -> RunContext:
     """Open the grasp library and the dataset folder (writes dataset.json and config.toml).
 
     ``reset_mode``: one of bl_build.RESET_MODES for every scene, or ``factory_once`` (the
     farm's default): empty factory settings now, then "purge" between scenes (~4 ms instead
     of ~45 ms a scene; resident memory stays flat over 200 scenes either way).
+    Library objects that cannot be read are skipped and listed in dataset.json
+    (``skipped_objects``); ``strict`` refuses them before the output folder is touched.
     """
     if reset_mode == "factory_once":
         bl_build.reset_scene("factory")
         reset_mode = "purge"
     ctx = prepare_context(config, library_root, run_seed, reset_mode, collection, warn)
+    if strict and ctx.skipped_objects:
+        raise LibraryError(f"{ctx.library_root}: {len(ctx.skipped_objects)} library object(s) cannot be read "
+                           f"({', '.join(o['object_id'] for o in ctx.skipped_objects)}; see above) and --strict is set; "
+                           "fix or resimulate them, or drop --strict to render without them")
     store = DatasetStore(out_root)
     try:
         ctx.library_info["path"] = str(ctx.library_root.relative_to(store.root))
@@ -137,7 +153,7 @@ def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scen
         pass
     meta = {"format": "bingrasp.dataset", "seed": int(run_seed), "library": ctx.library_info,
             "library_sha256": _library_digest(ctx.library_root, ctx.objects), "versions": ctx.versions, "scene_count": int(scene_count),
-            "classes": ctx.class_names}
+            "classes": ctx.class_names, "skipped_objects": ctx.skipped_objects}
     store.open_run(meta, config_to_toml(config))
     ctx.store = store
     return ctx
@@ -149,7 +165,7 @@ def _mesh_reader(path: Path):
 
 def _compose(ctx: RunContext, index: int, attempt: int):
     rng = seeding.derive_rng(ctx.run_seed, "scene", index, "attempt", attempt)
-    plan = scene_sampling.sample_plan(ctx.config, ctx.objects, rng, attempt, ctx.carrier_mesh)
+    plan = scene_sampling.sample_plan(ctx.config, ctx.objects, rng, attempt, ctx.carrier_mesh, ctx.distractor_meshes, ctx.distractor_class)
     if ctx.config.physics.spawn == "packed":
         spawn_rng = seeding.derive_rng(ctx.run_seed, "scene", index, "attempt", attempt, "spawn")
         physics = ctx.config.physics
@@ -162,10 +178,12 @@ def _compose(ctx: RunContext, index: int, attempt: int):
 
 
 def _scene_rays(plan, blocks: bool) -> bl_raycast.SceneRays:
-    gv, gf = bl_build.ground_mesh()
+    table = getattr(plan, "table", None)
+    gv, gf = bl_build.ground_mesh(table)
     bodies = [(0, gv, gf, np.eye(4))] + [(i.instance_id, i.vertices, i.faces, i.T_world_obj) for i in plan.all_instances()]
     transparent = [] if blocks else [i.instance_id for i in plan.instances if i.category == "packaging"]
-    return bl_raycast.SceneRays(bodies, transparent_ids=transparent, ground_id=0)
+    ground = None if table is None else (lambda origin, dirs: surroundings.ground_distances(table, origin, dirs))
+    return bl_raycast.SceneRays(bodies, transparent_ids=transparent, ground_id=0, ground_distances=ground)
 
 
 def _settle(plan, objects, cfg):
@@ -190,7 +208,7 @@ def build_settled_scene(ctx: RunContext, index: int, timings: dict):
         t1 = time.perf_counter()
         result = _settle(plan, objects, cfg)
         rays = _scene_rays(plan, cfg.packaging.blocks_grasps)
-        broken = scene_rules.check_rules(plan.carrier, plan.instances, cfg.objects, rays.penetration_depth)
+        broken = scene_rules.check_rules(plan.carrier, plan.instances + plan.surroundings, cfg.objects, rays.penetration_depth, plan.table)
         t2 = time.perf_counter()
         timings["compose"] = timings.get("compose", 0.0) + (t1 - t0)
         timings["physics"] = timings.get("physics", 0.0) + (t2 - t1)
@@ -331,7 +349,8 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
             camera=plan.camera, class_names=ctx.class_names, carrier=carrier, packaging=packaging,
             lights=[light.to_dict() for light in plan.lights], render=render_used, instances=plan.all_instances(), stats=stats, grasps=grasps,
             extra={"materials": materials, "physics": {"attempts": attempts, "frames": settle.frames, "settled": settle.settled,
-                                                       "max_speed_m_s": settle.max_speed_m_s}, "ambient": plan.ambient},
+                                                       "max_speed_m_s": settle.max_speed_m_s}, "ambient": plan.ambient,
+                   **scene_sampling.plan_metadata(plan)},
         )
         store.write_arrays(tmp, depth, inst_mask, class_mask, cfg.render.depth_png_scale_m, cfg.render.png_compression)
         store.commit_scene(tmp, index, doc)

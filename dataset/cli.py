@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from ..common.dataset_layout import DatasetError
+from ..common.library import LibraryError
 from .config import FORMATS, ConfigError, ExportConfig, PicturesConfig, StatsConfig, build, read_section
 
 
@@ -48,6 +49,8 @@ def _parser() -> argparse.ArgumentParser:
     _flag(e, "--positive-min-quality", float, "Jacquard/Cornell: minimum quality of a positive grasp")
     _flag(e, "--negative-max-quality", float, "Cornell: quality below which a grasp is negative")
     _flag(e, "--decimals", int, "decimals in grasp text files")
+    e.add_argument("--strict", action="store_true", help="refuse to export when a library object cannot be read "
+                   "(by default it is left out and named in the summary, exit status 2)")
 
     s = sub.add_parser("stats", help="bias report from the SQLite index (plots + report.md/html)")
     s.add_argument("dataset")
@@ -94,6 +97,15 @@ def _values(args, cls) -> dict:
     return {f.name: getattr(args, f.name) for f in fields(cls) if hasattr(args, f.name)}
 
 
+def _build(cls, toml_values: dict, cli_values: dict, source: str):
+    """``config.build`` whose every error names where the bad value came from (the TOML file or the command line)."""
+    try:
+        return build(cls, toml_values, cli_values, source)
+    except ValueError as err:
+        text = str(err)
+        raise ConfigError(text if text.startswith(source) else f"{source}: {text}; correct the value there") from None
+
+
 def _report_errors(errors) -> int:
     for scene_id, message in errors:
         print(f"warning: {scene_id}: {message}", file=sys.stderr)
@@ -104,7 +116,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         return _run(args)
-    except (ConfigError, DatasetError, FileNotFoundError) as err:
+    except (ConfigError, DatasetError, LibraryError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
 
@@ -116,7 +128,7 @@ def _run(args) -> int:
         from .synthetic import SyntheticConfig, make_dataset
 
         try:
-            cfg = build(SyntheticConfig, read_section(args.config, "synthetic"), _values(args, SyntheticConfig), args.config or "command line")
+            cfg = _build(SyntheticConfig, read_section(args.config, "synthetic"), _values(args, SyntheticConfig), args.config or "command line")
         except ValueError as err:
             raise ConfigError(str(err)) from None
         out = make_dataset(args.out, cfg, progress=_progress("synthetic"))
@@ -138,20 +150,23 @@ def _run(args) -> int:
     if args.command == "export":
         from .export import export
 
-        cfg = build(ExportConfig, read_section(args.config, "export"), _values(args, ExportConfig), args.config or "command line")
-        summary = export(dataset, args.out, cfg, progress=_progress(f"export {cfg.format}"))
-        print(f"{cfg.format}: " + ", ".join(f"{k} {v}" for k, v in summary.items() if k != "errors"))
+        cfg = _build(ExportConfig, read_section(args.config, "export"), _values(args, ExportConfig), args.config or "command line")
+        summary = export(dataset, args.out, cfg, progress=_progress(f"export {cfg.format}"), strict=args.strict)
+        print(f"{cfg.format}: " + ", ".join(f"{k} {v}" for k, v in summary.items() if k not in ("errors", "skipped_objects")))
+        if summary["skipped_objects"]:
+            print(f"warning: {len(summary['skipped_objects'])} library object(s) left out of the export: {', '.join(summary['skipped_objects'])} "
+                  "(reasons below); fix or resimulate them and export again; --strict makes this an error", file=sys.stderr)
         return _report_errors(summary["errors"])
     if args.command == "stats":
         from .stats import write_report
 
-        cfg = build(StatsConfig, read_section(args.config, "stats"), _values(args, StatsConfig), args.config or "command line")
+        cfg = _build(StatsConfig, read_section(args.config, "stats"), _values(args, StatsConfig), args.config or "command line")
         result = write_report(dataset, Path(args.out) if args.out else dataset.root / "report", cfg)
         for warning in result["warnings"]:
             print(f"bias warning: {warning}")
         print(f"report: {result['markdown']}")
         return _report_errors(dataset.errors)
-    pcfg = build(PicturesConfig, read_section(args.config, "pictures"), _values(args, PicturesConfig), args.config or "command line")
+    pcfg = _build(PicturesConfig, read_section(args.config, "pictures"), _values(args, PicturesConfig), args.config or "command line")
     from .pictures import write_pictures
 
     if args.command == "pictures":
@@ -161,7 +176,7 @@ def _run(args) -> int:
         return _report_errors(dataset.errors + result["errors"])
     from .stats import write_report
 
-    scfg = build(StatsConfig, read_section(args.config, "stats"), {"rebuild_index": args.rebuild_index}, args.config or "command line")
+    scfg = _build(StatsConfig, read_section(args.config, "stats"), {"rebuild_index": args.rebuild_index}, args.config or "command line")
     folder = Path(args.out) if args.out else dataset.root / "report"
     pictures = write_pictures(dataset, folder / "pictures", pcfg, progress=_progress("pictures"))
     result = write_report(dataset, folder, scfg, contact_sheet=pictures["contact_sheet"])

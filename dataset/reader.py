@@ -94,6 +94,7 @@ class Dataset:
     root: Path
     library_override: str | None = None
     errors: list = field(default_factory=list)
+    skipped_objects: list = field(default_factory=list)  # [(object_id, message)] library objects that cannot be read
 
     def __post_init__(self):
         self.root = Path(self.root).expanduser().resolve()
@@ -154,9 +155,24 @@ class Dataset:
 
     @cached_property
     def library_objects(self) -> dict:
-        """object_id -> parsed library object document ({} without a library)."""
+        """object_id -> parsed library object document ({} without a library).
+
+        An object that cannot be read (or that the index lists as unreadable) is left
+        out, named in ``skipped_objects`` and in ``errors`` (so a batch reports it).
+        """
         lib = self.library
-        return {} if lib is None else {e.object_id: lib.load_object(e.object_id) for e in lib.entries()}
+        if lib is None:
+            return {}
+        out = {}
+        for item in lib.index.get("unreadable", []):
+            self.skipped_objects.append((Path(item["file"]).stem, f"{lib.root / item['file']}: {item['reason']}"))
+        for entry in lib.entries():
+            try:
+                out[entry.object_id] = lib.load_object(entry.object_id)
+            except LibraryError as err:
+                self.skipped_objects.append((entry.object_id, str(err)))
+        self.errors.extend((f"library object {oid}", f"skipped: {message}") for oid, message in self.skipped_objects)
+        return out
 
     def object_ids(self) -> list[str]:
         """Object ids in a stable order: the library's, then any other ids the scenes use (sorted)."""

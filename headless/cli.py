@@ -51,7 +51,22 @@ def build_parser() -> argparse.ArgumentParser:
                         "made is removed between scenes, ~4 ms), factory (before every scene, ~45 ms) or purge (never a factory reset: "
                         "keeps what the opened .blend holds)")
     p.add_argument("--no-progress", action="store_true", help="plain log lines instead of a progress bar")
+    p.add_argument("--strict", action="store_true", help="refuse to render when a library object cannot be read "
+                   "(by default it is skipped, named in the summary and in dataset.json's skipped_objects)")
     return p
+
+
+def check_args(parser: argparse.ArgumentParser, args) -> None:
+    """Refuse implausible numbers with a usage error naming the option (argparse exits with status 2)."""
+    if args.scenes < 1:
+        parser.error(f"--scenes {args.scenes}: must be at least 1 (the number of scenes of the whole dataset)")
+    if args.start < 0:
+        parser.error(f"--start {args.start}: must be >= 0 (the index of the first scene)")
+    if args.seed < 0:
+        parser.error(f"--seed {args.seed}: must be >= 0 (seeds are non-negative integers)")
+    out = args.out.expanduser()
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {args.out}: is a file, not a dataset folder; pass a folder (it is created when missing)")
 
 
 class _Progress:
@@ -93,7 +108,9 @@ def resident_mb() -> float:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_args(parser, args)
     try:
         config = load_config(args.config, args.set, args.preset, args.scene_preset)
     except ConfigError as err:
@@ -107,7 +124,8 @@ def main(argv=None) -> int:
     from ..addon.generator import SceneRejected, generate_scene, prepare_run  # imports bpy
 
     try:
-        ctx = prepare_run(config, library, out, args.seed, scene_count=args.start + args.scenes, reset_mode=args.reset)
+        ctx = prepare_run(config, library, out, args.seed, scene_count=args.start + args.scenes, reset_mode=args.reset, strict=args.strict,
+                          warn=lambda text: print(f"warning: {text}", file=sys.stderr))
     except (LibraryError, ConfigError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -144,6 +162,10 @@ def main(argv=None) -> int:
     progress.close()
     elapsed = time.perf_counter() - start
     print(f"{made} scene(s) written, {skipped} already complete, {len(failed)} failed in {elapsed:.1f} s -> {out}")
+    if ctx.skipped_objects:
+        print(f"warning: {len(ctx.skipped_objects)} library object(s) skipped, not in any scene: "
+              f"{', '.join(o['object_id'] for o in ctx.skipped_objects)} (reasons above and in {out / 'dataset.json'} skipped_objects); "
+              "fix or resimulate them and render again; --strict makes this an error", file=sys.stderr)
     if failed:
         print(f"failed scenes: {', '.join(map(str, failed))}; rerun the same command to retry them", file=sys.stderr)
         return 1

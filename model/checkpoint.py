@@ -33,12 +33,30 @@ def save_state(path: str | Path, state: dict) -> Path:
 def load_state(path: str | Path, map_location="cpu") -> dict:
     """A state saved by :func:`save_state` (weights only: no code is unpickled)."""
     path = Path(path)
+    if path.is_dir():
+        raise FileNotFoundError(f"{path}: is a folder, not a checkpoint file; pass the model folder (with model.json) or its model.pt")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no checkpoint here; train a model first")
     try:
-        return torch.load(path, map_location=map_location, weights_only=True)
-    except Exception as err:  # torch raises several types for a bad file
-        raise ValueError(f"{path}: not a readable bingrasp checkpoint ({type(err).__name__}: {err})") from None
+        state = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as err:  # torch raises several types for a bad file; its advice to unpickle must not reach the user
+        raise ValueError(f"{path}: not a bingrasp checkpoint ({_reason(err)}); bingrasp reads only weights it wrote itself "
+                         "(`python -m bingrasp.model train`), never arbitrary pickled objects; train a model or pass its folder") from None
+    if not isinstance(state, dict):
+        raise ValueError(f"{path}: not a bingrasp checkpoint (holds a {type(state).__name__}, not a dict of tensors); train a model or pass its folder")
+    return state
+
+
+def _reason(err: Exception) -> str:
+    """A one-line reason for a failed ``torch.load``, without torch's advice to load with ``weights_only=False``."""
+    text = str(err)
+    if isinstance(err, EOFError) or "Ran out of input" in text:
+        return "the file is empty or cut short"
+    if "Unsupported global" in text or "GLOBAL" in text:
+        return "it holds Python objects other than tensors"
+    if "Unsupported operand" in text or "zip archive" in text or "invalid load key" in text or "magic number" in text:
+        return "not a PyTorch weights file"
+    return f"unreadable: {type(err).__name__}"
 
 
 def save_model(folder: str | Path, model: torch.nn.Module, meta: dict) -> None:
@@ -58,8 +76,16 @@ def read_sidecar(path: str | Path) -> tuple[Path, dict]:
         meta = json.loads(sidecar.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise FileNotFoundError(f"{sidecar}: no model sidecar; pass a folder written by `python -m bingrasp.model train`") from None
-    if meta.get("format") != MODEL_FORMAT:
-        raise ValueError(f"{sidecar}: not a bingrasp GG-CNN model description")
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise ValueError(f"{sidecar}: corrupt JSON ({err}); it is written last by `python -m bingrasp.model train`: train again "
+                         "(or --resume) to rewrite it") from None
+    except IsADirectoryError:
+        raise ValueError(f"{sidecar}: is a folder, not the model description file; remove it and train again") from None
+    if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
+        raise ValueError(f"{sidecar}: not a bingrasp GG-CNN model description (format tag {meta.get('format') if isinstance(meta, dict) else None!r}, "
+                         f"expected {MODEL_FORMAT!r}); pass a folder written by `python -m bingrasp.model train`")
+    if not isinstance(meta.get("network"), str):
+        raise ValueError(f"{sidecar}: field network: {meta.get('network')!r} is not a network name; train again to rewrite the file")
     weights = path if path.suffix == ".pt" else sidecar.parent / meta.get("weights", WEIGHTS)
     return weights, meta
 

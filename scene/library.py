@@ -56,12 +56,20 @@ def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return shapes.read_obj(path)
 
 
-def load_scene_objects(library: GraspLibrary, object_ids=(), mesh_reader=read_mesh, warn=print) -> tuple[list[SceneObject], list[str]]:
+def load_scene_objects(library: GraspLibrary, object_ids=(), mesh_reader=read_mesh, warn=print,
+                       skipped: list | None = None) -> tuple[list[SceneObject], list[str]]:
     """The library's objects (``object_ids`` or all), and the class names by class id.
 
     Class ids follow the library index order, so they are the same in every scene of
-    a run. An object whose files are broken is reported through ``warn`` and skipped.
+    a run. An object whose files are broken (or that the index lists as unreadable) is
+    reported through ``warn`` and skipped; ``skipped`` (if given) gets
+    ``{"object_id", "reason"}`` for each, for the run's summary and dataset.json.
     """
+    skipped = [] if skipped is None else skipped
+    for item in library.index.get("unreadable", []):
+        reason = f"{library.root / item['file']}: {item['reason']}"
+        warn(f"skipping library object file {reason}")
+        skipped.append({"object_id": Path(item["file"]).stem, "reason": reason})
     entries = library.entries()
     class_names = ["background", "carrier", "packaging"] + [e.object_id for e in entries]
     wanted = set(object_ids) if object_ids else None
@@ -93,6 +101,7 @@ def load_scene_objects(library: GraspLibrary, object_ids=(), mesh_reader=read_me
             )
         except (LibraryError, ValueError, KeyError, OSError) as err:
             warn(f"skipping library object {entry.object_id}: {err}")
+            skipped.append({"object_id": entry.object_id, "reason": str(err)})
     if not out:
         raise LibraryError(f"{library.root}: no usable object; fix the files named above or rerun the grasp simulation")
     return out, class_names

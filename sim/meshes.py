@@ -79,11 +79,32 @@ def _read(path: Path) -> trimesh.Trimesh:
     return loaded
 
 
-def validate_and_repair(mesh: trimesh.Trimesh, where: str, cfg: ObjectsConfig, stroke_m: float) -> tuple[trimesh.Trimesh, list]:
-    """Check a mesh (metres) and apply the safe repairs; returns the mesh and the repairs made."""
+def unit_hint(max_extent_m: float, scale_to_m: float, cfg: ObjectsConfig, stroke_m: float) -> str:
+    """Advice on ``--unit`` for a mesh whose largest extent is implausible: the units that would make it graspable."""
+    raw = max_extent_m / scale_to_m  # in the file's own numbers
+    fits = [u for u, s in UNITS.items() if cfg.min_size_m <= raw * s <= cfg.max_size_factor * stroke_m * 3]
+    fits.sort(key=lambda u: abs(np.log(raw * UNITS[u] / 0.05)))  # the likeliest first: nearest a 5 cm object
+    declared = next((u for u, s in UNITS.items() if s == scale_to_m), "m")
+    if not fits:
+        return f"no unit makes it a graspable size (the file's numbers span {raw:g}); check the geometry"
+    return (f"read in {declared!r} it is {max_extent_m * 1000:.3g} mm across; if the file is in "
+            + " or ".join(repr(u) for u in fits) + f", pass --unit {fits[0]}")
+
+
+def _describe_empty(mesh: trimesh.Trimesh, where: str) -> str:
+    n_v, n_f = len(mesh.vertices), len(mesh.faces)
+    if n_v == 0 and n_f == 0:
+        return (f"{where}: no vertices or faces could be read (is it really {Path(where).suffix[1:].upper() or 'a mesh'}? "
+                "random or binary bytes read as text give nothing); export the object again as OBJ, STL, PLY or GLB")
+    return (f"{where}: only {n_v} vertices and no face, not a solid; export the object's surface as a closed mesh")
+
+
+def validate_and_repair(mesh: trimesh.Trimesh, where: str, cfg: ObjectsConfig, stroke_m: float,
+                        scale_to_m: float = 1.0) -> tuple[trimesh.Trimesh, list]:
+    """Check a mesh (metres; ``scale_to_m`` the file unit's, for advice) and apply the safe repairs; returns the mesh and the repairs made."""
     repairs = []
-    if len(mesh.faces) == 0 or len(mesh.vertices) < 4:
-        raise MeshError(f"{where}: the mesh is empty (no faces); check the file exports geometry")
+    if len(mesh.faces) == 0 or len(mesh.vertices) < 3:
+        raise MeshError(_describe_empty(mesh, where))
     if not np.isfinite(mesh.vertices).all():
         raise MeshError(f"{where}: the mesh has NaN or infinite vertex coordinates; repair it in a mesh editor")
     n_vertices, n_faces = len(mesh.vertices), len(mesh.faces)
@@ -99,14 +120,16 @@ def validate_and_repair(mesh: trimesh.Trimesh, where: str, cfg: ObjectsConfig, s
     if len(mesh.faces) == 0:
         raise MeshError(f"{where}: every face is degenerate (zero area); the mesh is empty")
     extents = mesh.extents
-    if float(np.min(extents)) < cfg.min_size_m * 0.25 or mesh.convex_hull.volume <= 1e-12:
-        raise MeshError(f"{where}: zero volume (extents {np.round(extents, 5).tolist()} m); a flat or line-like mesh cannot be grasped; check --unit")
     if float(np.max(extents)) < cfg.min_size_m:
-        raise MeshError(f"{where}: only {np.max(extents) * 1000:.2f} mm across; is the unit right (--unit mm for millimetres)?")
+        raise MeshError(f"{where}: only {np.max(extents) * 1000:.3g} mm across, smaller than the {cfg.min_size_m * 1000:g} mm minimum; "
+                        + unit_hint(float(np.max(extents)), scale_to_m, cfg, stroke_m))
+    if float(np.min(extents)) < cfg.min_size_m * 0.25 or mesh.convex_hull.volume <= 1e-12:
+        raise MeshError(f"{where}: zero volume (extents {np.round(extents, 5).tolist()} m, {len(mesh.faces)} face(s)); a flat or line-like "
+                        "mesh (a single triangle, a plane) cannot be grasped; export the object as a closed solid")
     if float(np.min(extents)) > cfg.max_size_factor * stroke_m:
         raise MeshError(
             f"{where}: far too large for the gripper (smallest extent {np.min(extents):.3f} m, stroke {stroke_m:.3f} m); "
-            "check --unit (a mesh in millimetres read as metres is 1000x too large)"
+            + unit_hint(float(np.max(extents)), scale_to_m, cfg, stroke_m)
         )
     if not mesh.is_winding_consistent or not mesh.is_watertight:
         trimesh.repair.fix_winding(mesh)
@@ -131,8 +154,12 @@ def load_object_mesh(path: str | Path, cfg: ObjectsConfig, stroke_m: float, unit
     unit = unit or cfg.unit
     if unit not in UNITS:
         raise MeshError(f"{path}: unit {unit!r} unknown; use one of {', '.join(UNITS)}")
+    if path.is_dir():
+        raise MeshError(f"{path}: is a folder, not a mesh file; pass the mesh file(s) inside it")
     if not path.is_file():
-        raise MeshError(f"{path}: file not found")
+        raise MeshError(f"{path}: file not found; check the path")
+    if path.stat().st_size == 0:
+        raise MeshError(f"{path}: the file is empty (0 bytes); export the object again")
     if path.suffix.lower() not in SUFFIXES:
         raise MeshError(f"{path}: unsupported file type {path.suffix!r}; use one of {', '.join(sorted(SUFFIXES))}")
     mesh = _read(path)
@@ -140,7 +167,7 @@ def load_object_mesh(path: str | Path, cfg: ObjectsConfig, stroke_m: float, unit
     if scale != 1.0:
         mesh = mesh.copy()
         mesh.apply_scale(scale)
-    mesh, repairs = validate_and_repair(mesh, str(path), cfg, stroke_m)
+    mesh, repairs = validate_and_repair(mesh, str(path), cfg, stroke_m, scale)
     return ObjectMesh(name or path.stem, str(path), mesh, unit, scale, file_sha256(path), repairs)
 
 
