@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bingrasp.common import frames
-from bingrasp.dataset import meshio
+from bingrasp.common import mesh_io as meshio
 from bingrasp.dataset.config import ExportConfig, PicturesConfig, StatsConfig
 from bingrasp.dataset.export import export
 from bingrasp.dataset.pictures import write_pictures

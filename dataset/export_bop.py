@@ -40,8 +40,8 @@ import numpy as np
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.dataset_layout import ANNOTATION_NAME, DatasetError
 from ..common.library import LibraryError
+from ..common import mesh_io as meshio
 from ..common.png import write_png
-from . import meshio
 from .config import ExportConfig, to_toml
 from .export_coco import _place_image
 from .raster import bop_bbox, silhouette

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bingrasp.common import frames
-from bingrasp.dataset import meshio
+from bingrasp.common import mesh_io as meshio
 from bingrasp.dataset.config import ExportConfig
 from bingrasp.dataset.export import export
 from bingrasp.dataset.raster import bop_bbox, silhouette

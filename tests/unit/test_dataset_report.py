@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bingrasp.common import dataset_index
-from bingrasp.dataset import meshio
+from bingrasp.common import mesh_io as meshio
 from bingrasp.dataset.cli import main
 from bingrasp.dataset.config import PicturesConfig, StatsConfig
 from bingrasp.dataset.pictures import draw_grasps, quality_color, write_pictures

@@ -1,7 +1,9 @@
-"""Small triangle-mesh reader and writer (numpy only): OBJ, STL, PLY in; binary PLY out.
+"""The one plain triangle-mesh reader (numpy only): OBJ, STL, PLY in; binary PLY out.
 
-dataset/ may not import trimesh, and BOP needs only vertices, faces and normals. Units
-are whatever the file holds; callers scale by the library's ``scale_to_m``.
+For every side that may not import trimesh: the Blender add-on (library meshes without
+Blender's importers), dataset/ (BOP models). Units are whatever the file holds; callers
+scale by the library's ``scale_to_m``. The grasp simulation reads through trimesh (sim/meshes.py),
+which also repairs meshes.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.obj_format import parse_obj
+from .obj_format import parse_obj
 
 
 class MeshError(ValueError):
