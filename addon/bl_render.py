@@ -8,9 +8,11 @@ import bpy
 
 from . import bl_compat
 from ..common import png
+from ..common.c_stdout import c_stdout_captured, pass_on
 from ..scene.config import RenderConfig
 
 GPU_BACKENDS = ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")
+BLENDER_RENDER_NOISE = ("Saved:", "Time:", "Fra:")  # what a still render prints on stdout when all is well
 
 
 def enable_gpu() -> str | None:
@@ -76,7 +78,9 @@ def configure(scene, cfg: RenderConfig, seed: int) -> dict:
 def render_rgb(scene, path: Path) -> Path:
     """Render the scene camera's view to an 8-bit RGB PNG at ``path``."""
     scene.render.filepath = str(path)
-    bpy.ops.render.render(write_still=True, scene=scene.name)
+    with c_stdout_captured() as printed:  # Blender's "Saved: ..." and "Time: ..." lines would break the progress bar
+        bpy.ops.render.render(write_still=True, scene=scene.name)
+    pass_on(printed.text, noise=BLENDER_RENDER_NOISE)  # anything else (errors, warnings) goes to stderr
     path = Path(path)
     if not path.is_file():
         raise RuntimeError(f"Blender did not write {path}; check the render settings")

@@ -23,6 +23,7 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 from scipy.spatial.transform import Rotation
 
+from ..common.c_stdout import c_stdout_captured, pass_on
 from ..common.frames import invert, make_transform, matrix_to_quat_wxyz, quat_wxyz_to_xyzw
 from .config import PhysicsConfig
 from .gripper import GripperSpec
@@ -103,13 +104,21 @@ def lift_schedule(ph: PhysicsConfig, close_hz: float) -> tuple:
     return tuple(steps)
 
 
+def direct_client() -> BulletClient:
+    """A PyBullet DIRECT client, connected without PyBullet's ``argv[0]=`` line on stdout (other lines go to stderr)."""
+    with c_stdout_captured() as printed:
+        client = BulletClient(connection_mode=pybullet.DIRECT)
+    pass_on(printed.text, noise=("argv[0]=",))
+    return client
+
+
 class GraspWorld:
     """Owns one PyBullet DIRECT client with the gripper loaded once."""
 
     def __init__(self, gripper: GripperSpec, physics: PhysicsConfig, urdf_path: str):
         self.gripper = gripper
         self.physics = physics
-        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        self.client = direct_client()
         c = self.client
         self._cid = c._client  # the raw client id: hot calls skip BulletClient's per-call wrapping
         c.setPhysicsEngineParameter(

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pybullet
-from pybullet_utils.bullet_client import BulletClient
 from scipy.spatial.transform import Rotation
 
 from ...common.frames import invert, make_transform
 from ..gripper import PANDA, GripperSpec
+from ..world import direct_client
 from .objects import ObjectSpec
 
 FINGERS = (0, 1)
@@ -108,7 +108,7 @@ class PickingWorld:
         from ..gripper import write_urdf
 
         self.config = config
-        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        self.client = direct_client()  # without PyBullet's argv[0]= line on stdout
         c = self.client
         c.setPhysicsEngineParameter(fixedTimeStep=1.0 / config.hz, numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1)
         c.setGravity(0, 0, -G)

@@ -1,0 +1,29 @@
+"""PyBullet's ``argv[0]=`` line never reaches stdout (it broke --progress-json lines; issue 18, case 6)."""
+
+import json
+import subprocess
+import sys
+
+SCRIPT = """
+import json
+from bingrasp.sim.config import PhysicsConfig
+from bingrasp.sim.gripper import PANDA, write_urdf
+from bingrasp.sim.world import GraspWorld
+import tempfile, pathlib
+urdf = write_urdf(PANDA, pathlib.Path(tempfile.mkdtemp()))
+print(json.dumps({"event": "before"}), flush=True)
+for _ in range(3):
+    GraspWorld(PANDA, PhysicsConfig(), str(urdf)).close()
+    print(json.dumps({"event": "world"}))
+from bingrasp.sim.picking.world import PickingConfig, PickingWorld
+PickingWorld(PickingConfig(), pathlib.Path(tempfile.mkdtemp())).close()
+print(json.dumps({"event": "picking"}))
+"""
+
+
+def test_worlds_print_nothing_on_stdout_but_what_the_caller_prints():
+    proc = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert [json.loads(line)["event"] for line in lines] == ["before", "world", "world", "world", "picking"], proc.stdout
+    assert "argv[0]=" not in proc.stdout
