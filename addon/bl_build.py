@@ -15,10 +15,11 @@ from mathutils import Matrix
 
 from ..common import frames
 from . import bl_compat
+from ..scene import surroundings
 from ..scene.plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
 
 TAG = "bingrasp"
-GROUND_SIZE_M = 8.0
+GROUND_SIZE_M = surroundings.GROUND_SIZE_M
 
 
 RESET_MODES = ("factory", "purge", "collection")
@@ -125,18 +126,22 @@ def mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, T_world: np.
     return obj
 
 
-def ground_mesh() -> tuple[np.ndarray, np.ndarray]:
-    """The floor the carrier stands on: a square at z = 0 facing up."""
-    h = GROUND_SIZE_M / 2
-    v = np.array([[-h, -h, 0.0], [h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0]])
-    return v, np.array([[0, 1, 2], [0, 2, 3]])
+def ground_mesh(table=None) -> tuple[np.ndarray, np.ndarray]:
+    """What the carrier stands on: the floor (a square facing up, at z = 0 without a table) and the table slab (top at z = 0)."""
+    return surroundings.ground_mesh(table)
 
 
 def build_bodies(plan: ScenePlan, collection=None) -> dict:
-    """Carrier, ground and every instance as Blender objects; returns {instance id: object} (0 = ground)."""
+    """Carrier, ground (floor and table: one object, two materials) and every instance as Blender objects; returns {instance id: object} (0 = ground)."""
     objects = {}
-    gv, gf = ground_mesh()
+    table = getattr(plan, "table", None)
+    gv, gf = ground_mesh(table)
     objects[0] = mesh_object("ground", gv, gf, np.eye(4), make_material({"name": "ground", "base_color": plan.ground_color, "roughness": 0.8}), collection)
+    if table is not None:
+        objects[0].data.materials.append(make_material({"name": "table", "base_color": table.color, "roughness": table.roughness}))
+        floor_faces = len(surroundings.ground_parts(table)[0][1])
+        objects[0].data.polygons.foreach_set("material_index", [0] * floor_faces + [1] * (len(gf) - floor_faces))
+        objects[0].data.update()
     materials = {}
     for inst in plan.all_instances():
         key = (inst.material.get("name"), tuple(inst.material.get("base_color", ())), inst.material.get("roughness"), inst.material.get("metallic"))

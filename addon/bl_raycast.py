@@ -42,9 +42,11 @@ def _inside_by_rays(tree: BVHTree, point: Vector) -> bool:
 class SceneRays:
     """Ray queries against the settled scene. ``bodies``: list of (instance id, vertices, faces, T_world)."""
 
-    def __init__(self, bodies, transparent_ids=(), ground_id=None):
+    def __init__(self, bodies, transparent_ids=(), ground_id=None, ground_distances=None):
         """``ground_id``: a body that is a horizontal square (the floor): pixels that can see nothing
-        else are intersected with its plane in numpy instead of being ray cast (same answer, faster)."""
+        else are intersected with its plane in numpy instead of being ray cast (same answer, faster);
+        ``ground_distances(origin, dirs) -> (N,) distances, inf: miss`` intersects a ground of another
+        shape (floor and table: scene/surroundings.py) instead of the plane."""
         verts, faces, owner = [], [], []
         self.bodies = {}
         offset = 0
@@ -63,6 +65,7 @@ class SceneRays:
         self.transparent = frozenset(int(i) for i in transparent_ids)
         self._trees = {}
         self.ground_id = ground_id
+        self.ground_distances = ground_distances
 
     def body_tree(self, inst_id: int) -> BVHTree:
         if inst_id not in self._trees:
@@ -121,16 +124,21 @@ class SceneRays:
         if self.ground_id is None:
             return None
         intr = camera.intrinsics
-        others = np.vstack([w for i, (w, _) in self.bodies.items() if i != self.ground_id] or [np.zeros((0, 3))])
         T_cam_world = np.linalg.inv(camera.T_world_cam)
-        p = others @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
-        if len(p) == 0 or np.any(p[:, 2] <= 1e-6):
-            return None
-        uv = (p @ intr.K.T)[:, :2] / p[:, 2:3]
-        u0, v0 = np.floor(uv.min(axis=0)) - 1
-        u1, v1 = np.ceil(uv.max(axis=0)) + 1
-        v, u = np.mgrid[0 : intr.height, 0 : intr.width]
-        return ((u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)).ravel()
+        mask = np.zeros((intr.height, intr.width), dtype=bool)
+        for i, (w, _) in self.bodies.items():  # the union of each body's projected box
+            if i == self.ground_id or len(w) == 0:
+                continue
+            p = w @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+            if np.any(p[:, 2] <= 1e-6):
+                return None
+            uv = (p @ intr.K.T)[:, :2] / p[:, 2:3]
+            u0, v0 = np.floor(uv.min(axis=0)) - 1
+            u1, v1 = np.ceil(uv.max(axis=0)) + 1
+            if u1 < 0 or v1 < 0 or u0 >= intr.width or v0 >= intr.height:
+                continue
+            mask[int(max(v0, 0)) : int(min(v1, intr.height - 1)) + 1, int(max(u0, 0)) : int(min(u1, intr.width - 1)) + 1] = True
+        return mask.ravel()
 
     def render_depth(self, camera):
         """(depth float32 (H, W) metres along the optical axis, 0 = nothing; instance ids uint16 (H, W))."""
@@ -148,10 +156,14 @@ class SceneRays:
             gw, _ = self.bodies[self.ground_id]
             gz, lo, hi = gw[0, 2], gw.min(axis=0), gw.max(axis=0)
             rest = ~cast
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = (gz - origin[2]) / dirs[rest, 2]
-            pts = origin + dirs[rest] * t[:, None]
-            ok = (t > 0) & (t <= far) & np.all((pts[:, :2] >= lo[:2]) & (pts[:, :2] <= hi[:2]), axis=1)
+            if self.ground_distances is not None:
+                t = self.ground_distances(origin, dirs[rest])
+                ok = np.isfinite(t) & (t > 0) & (t <= far)
+            else:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t = (gz - origin[2]) / dirs[rest, 2]
+                pts = origin + dirs[rest] * t[:, None]
+                ok = (t > 0) & (t <= far) & np.all((pts[:, :2] >= lo[:2]) & (pts[:, :2] <= hi[:2]), axis=1)
             dist[np.flatnonzero(rest)[ok]] = t[ok]
             owner_of[np.flatnonzero(rest)[ok]] = self.ground_id
             todo = np.flatnonzero(cast)

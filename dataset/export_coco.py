@@ -6,7 +6,8 @@ Layout::
     OUT/images/<scene_id>.png
 
 One category per library object (id 1..N in library order, name = object_id,
-supercategory "object"); with ``include_packaging`` one more category "packaging".
+supercategory "object"); with ``include_packaging`` one more category "packaging"; a dataset
+with distractors (class "distractor" in dataset.json) gets a category "distractor" for them.
 Each annotation: ``segmentation`` compressed RLE of the visible mask (from
 instances.png), ``area`` its pixel count, ``bbox`` [x, y, width, height] from the mask
 (pycocotools' toBbox: width = last column - first column + 1), ``iscrowd`` 0, unique ids
@@ -61,6 +62,8 @@ def categories(dataset: Dataset, cfg: ExportConfig) -> list[dict]:
     cats = [{"id": k + 1, "name": oid, "supercategory": "object"} for k, oid in enumerate(dataset.object_ids())]
     if cfg.include_packaging:
         cats.append({"id": len(cats) + 1, "name": "packaging", "supercategory": "packaging"})
+    if "distractor" in dataset.meta.get("classes", []):
+        cats.append({"id": len(cats) + 1, "name": "distractor", "supercategory": "distractor"})
     return cats
 
 
@@ -88,6 +91,8 @@ def export_coco(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=N
                 cat = cat_of.get(inst.get("object_id"))
             elif inst["category"] == "packaging" and cfg.include_packaging:
                 cat = cat_of["packaging"]
+            elif inst["category"] == "distractor" and "distractor" in cat_of:
+                cat = cat_of["distractor"]
             else:
                 continue
             if cat is None:

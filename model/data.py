@@ -28,6 +28,10 @@ QUALITY_TARGETS = ("one", "success_rate", "quality")
 # the picking benchmark does, pads ``exec_depth_m`` below the surface seen at the centre and the jaw open to the
 # width plus 2 cm, at least 8 cm, touches nothing in the depth image: model/hand_room.py), or "all"
 POSITIVES = ("reachable", "top_down", "executable", "all")
+# distractors (instances of category "distractor": unknown objects without grasp labels): "negative" drops every grasp
+# whose painted region (model/maps.py: the centre third of the rectangle) covers a distractor pixel, so no distractor
+# pixel is ever a positive and the network learns quality 0 there; "ignore" keeps such grasps
+DISTRACTOR_MODES = ("negative", "ignore")
 _NOT_TOP_DOWN = ("blocked_by_object", "blocked_by_floor", "target_covered", "out_of_view", "width_out_of_stroke")
 
 
@@ -43,8 +47,11 @@ class GraspFilter:
     positives: str = "reachable"  # see POSITIVES
     max_approach_deg: float = 45.0  # "top_down": largest angle between the approach (+z) and the camera's +z
     exec_depth_m: float = 0.025  # "executable": pad centre below the surface seen at the grasp centre (m)
+    distractors: str = "negative"  # see DISTRACTOR_MODES
 
     def __post_init__(self):
+        if self.distractors not in DISTRACTOR_MODES:
+            raise ValueError(f"distractors must be one of {DISTRACTOR_MODES}, got {self.distractors!r}")
         if self.positives not in POSITIVES:
             raise ValueError(f"positives must be one of {POSITIVES}, got {self.positives!r}")
         if not 0 <= self.exec_depth_m <= 0.2:
@@ -109,6 +116,13 @@ class Scene:
     instance_objects: dict[int, str] = field(default_factory=dict)
     instance_mask: np.ndarray | None = None
     cache: dict = field(default_factory=dict, repr=False)  # derived arrays (hole-filled depth, ...)
+    distractor_ids: tuple = ()  # instance ids of category "distractor" (no grasp labels)
+
+    def distractor_mask(self) -> np.ndarray | None:
+        """(H, W) bool: pixels of distractors (None without an instance mask)."""
+        if self.instance_mask is None:
+            return None
+        return np.isin(self.instance_mask, np.asarray(self.distractor_ids, dtype=np.int64))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -163,13 +177,31 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         if isinstance(err, DatasetError):
             raise
         raise DatasetError(f"{folder / 'annotation.json'}: malformed ({type(err).__name__}: {err}); validate it against schemas/scene_annotation.schema.json") from None
-    mask = read_instance_mask(folder, doc) if with_mask else None
+    distractor_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "distractor")
+    masking = bool(distractor_ids) and grasp_filter.distractors == "negative"
+    mask = read_instance_mask(folder, doc) if with_mask or masking else None
+    if masking and rows:
+        keep = ~touches_pixels(np.array(rows, dtype=float).reshape(-1, 5), np.isin(mask, np.asarray(distractor_ids)))
+        rows, targets, objs, insts = ([x for x, k in zip(seq, keep) if k] for seq in (rows, targets, objs, insts))
+    mask = mask if with_mask else None
     return Scene(
         scene_id=doc["scene_id"], folder=folder, depth=depth, K=K,
         rects=np.array(rows, dtype=float).reshape(-1, 5), targets=np.array(targets, dtype=float),
         object_ids=np.array(objs, dtype=object), instance_ids=np.array(insts, dtype=int),
-        instance_objects=inst_obj, instance_mask=mask,
+        instance_objects=inst_obj, instance_mask=mask, distractor_ids=distractor_ids,
     )
+
+
+def touches_pixels(rects: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    """(N,) bool: does rectangle k (N, 5) paint (model/maps.py) any pixel where ``pixels`` (H, W bool) is True?"""
+    from .maps import rasterise
+
+    out = np.zeros(len(rects), dtype=bool)
+    if not pixels.any():
+        return out
+    for k, r in enumerate(rects):
+        out[k] = bool((rasterise(r[None], pixels.shape).quality > 0)[pixels].any())
+    return out
 
 
 @dataclass(frozen=True)

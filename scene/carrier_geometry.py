@@ -31,6 +31,7 @@ class CarrierSpec:
     color: tuple
     roughness: float
     mesh_path: str = ""
+    color_index: int = -1  # which of [carrier] colors was drawn (-1: not drawn from the list)
 
     @property
     def floor_z(self) -> float:
@@ -66,18 +67,21 @@ class CarrierSpec:
             "color": list(self.color),
             "roughness": self.roughness,
             "mesh_path": self.mesh_path or None,
+            "color_index": self.color_index,
         }
 
 
 def sample_carrier(cfg: CarrierConfig, rng: np.random.Generator, mesh_bounds=None) -> CarrierSpec:
     """Draw a carrier from the config; ``mesh_bounds`` ((min xyz), (max xyz)) for a mesh carrier."""
-    color = np.asarray(cfg.colors[rng.integers(len(cfg.colors))]) * rng.uniform(*cfg.value_jitter)
+    color_index = int(rng.integers(len(cfg.colors)))
+    color = np.asarray(cfg.colors[color_index]) * rng.uniform(*cfg.value_jitter)
     color = tuple(float(c) for c in np.clip(color, 0.0, 1.0))
     roughness = float(rng.uniform(*cfg.roughness))
     if cfg.source == "mesh":
         lo, hi = (np.asarray(b, dtype=float) for b in mesh_bounds)
         size = hi - lo
-        return CarrierSpec("mesh", float(size[0]), float(size[1]), float(size[2]), cfg.mesh_wall_m, cfg.mesh_floor_m, 0.0, 0.0, 0.0, color, roughness, cfg.mesh_path)
+        return CarrierSpec("mesh", float(size[0]), float(size[1]), float(size[2]), cfg.mesh_wall_m, cfg.mesh_floor_m, 0.0, 0.0, 0.0, color, roughness, cfg.mesh_path,
+                           color_index)
     length, width = cfg.footprints_m[rng.integers(len(cfg.footprints_m))]
     return CarrierSpec(
         source="procedural",
@@ -91,6 +95,7 @@ def sample_carrier(cfg: CarrierConfig, rng: np.random.Generator, mesh_bounds=Non
         rim_height=float(rng.uniform(*cfg.rim_height_m)),
         color=color,
         roughness=roughness,
+        color_index=color_index,
     )
 
 

@@ -21,6 +21,13 @@ LIGHT_TYPES = ("AREA", "POINT", "SPOT", "SUN")
 ENGINES = ("CYCLES", "EEVEE", "WORKBENCH", "NONE")
 
 
+# real small load carriers: blue, grey, black, red, green, yellow (and the orange of some Euro containers), linear RGB
+CARRIER_COLORS = ((0.05, 0.18, 0.55), (0.45, 0.47, 0.5), (0.08, 0.08, 0.09), (0.55, 0.04, 0.03), (0.1, 0.4, 0.15), (0.85, 0.6, 0.02),
+                  (0.75, 0.3, 0.05))
+DISTRACTOR_INSIDE_SHAPES = ("wedge", "hex_prism", "frustum", "l_bracket")
+DISTRACTOR_OUTSIDE_SHAPES = ("carton", "bin", "can", "hex_prism", "wedge")
+
+
 @dataclass(frozen=True)
 class CarrierConfig:
     """The load carrier (small load carrier box) or a user's carrier mesh."""
@@ -30,17 +37,19 @@ class CarrierConfig:
     mesh_scale_to_m: float = number(1.0, lo=1e-6, help="scale of the carrier mesh to metres")
     mesh_wall_m: float = number(0.005, lo=0.0, help="wall thickness of the mesh carrier (for the inside rule)")
     mesh_floor_m: float = number(0.005, lo=0.0, help="floor thickness of the mesh carrier")
-    footprints_m: tuple = vectors(((0.3, 0.2), (0.4, 0.3), (0.6, 0.4)), 2, lo=0.05, hi=3.0, help="outer length x width choices")
-    height_m: tuple = interval((0.12, 0.28), lo=0.03, hi=2.0)
+    footprints_m: tuple = vectors(((0.3, 0.2), (0.4, 0.3), (0.6, 0.4)), 2, lo=0.05, hi=3.0,
+                                  help="outer length x width choices (Euro containers / KLT: 300 x 200, 400 x 300, 600 x 400 mm)")
+    height_m: tuple = interval((0.12, 0.32), lo=0.03, hi=2.0, help="outer height (KLT: 120 to 320 mm)")
     wall_thickness_m: tuple = interval((0.003, 0.005), lo=0.0005, hi=0.05)
     floor_thickness_m: tuple = interval((0.003, 0.006), lo=0.0005, hi=0.05)
     draft_deg: tuple = interval((1.0, 3.0), lo=0.0, hi=10.0, help="wall draft angle")
     rim_width_m: tuple = interval((0.006, 0.012), lo=0.0, hi=0.05, help="outward lip at the top")
     rim_height_m: tuple = interval((0.006, 0.012), lo=0.0, hi=0.05)
-    colors: tuple = vectors(((0.05, 0.18, 0.55), (0.45, 0.47, 0.5), (0.08, 0.08, 0.09), (0.75, 0.3, 0.05), (0.1, 0.4, 0.15)), 3, lo=0.0, hi=1.0, help="linear RGB choices")
+    colors: tuple = vectors(CARRIER_COLORS, 3, lo=0.0, hi=1.0, help="linear RGB choices (blue, grey, black, red, green, yellow, orange)")
     value_jitter: tuple = interval((0.85, 1.15), lo=0.0, hi=3.0, help="brightness factor on the chosen colour")
     roughness: tuple = interval((0.3, 0.6), lo=0.0, hi=1.0)
-    ground_colors: tuple = vectors(((0.35, 0.35, 0.33), (0.2, 0.2, 0.22), (0.5, 0.45, 0.4)), 3, lo=0.0, hi=1.0, help="floor under the carrier")
+    ground_colors: tuple = vectors(((0.35, 0.35, 0.33), (0.2, 0.2, 0.22), (0.5, 0.45, 0.4)), 3, lo=0.0, hi=1.0,
+                                   help="floor under the carrier (the room floor below the table when [table] enabled)")
 
     def validate(self):
         if self.source == "mesh" and not self.mesh_path:
@@ -140,7 +149,7 @@ class LightsConfig:
 
 @dataclass(frozen=True)
 class CameraConfig:
-    """A bird's-eye camera with height and tilt jitter; intrinsics by sensor preset or given."""
+    """The camera of a real cell: height, tilt off vertical and its azimuth, a look-at point inside the carrier; intrinsics by preset or given."""
 
     intrinsics: str = choice("realsense_l515", (*sensors.PRESET_NAMES, "custom"))
     fx: float = number(600.0, lo=1.0)
@@ -150,11 +159,14 @@ class CameraConfig:
     width: int = integer(640, lo=8, hi=16384)
     height: int = integer(480, lo=8, hi=16384)
     resolution_scale: float = number(1.0, lo=0.05, hi=4.0, help="render at this fraction of the sensor resolution")
-    height_m: tuple = interval((0.75, 1.1), lo=0.1, hi=20.0, help="camera above the carrier floor")
-    tilt_deg: tuple = interval((0.0, 6.0), lo=0.0, hi=60.0, help="away from looking straight down")
+    height_m: tuple = interval((0.5, 1.5), lo=0.1, hi=20.0, help="camera above the carrier floor, vertically (before fitting)")
+    tilt_deg: tuple = interval((0.0, 30.0), lo=0.0, hi=60.0, help="optical axis away from straight down")
+    tilt_azimuth_deg: tuple = interval((0.0, 360.0), lo=-360.0, hi=360.0, help="direction (from world +x) in which the camera sits off the look-at point")
     yaw_deg: tuple = interval((-4.0, 4.0), lo=-180.0, hi=180.0, help="turn about vertical, 0 = image x along the carrier length")
-    xy_jitter_m: tuple = interval((0.0, 0.02), lo=0.0, hi=5.0, help="offset of the look-at point from the carrier centre")
-    fit_carrier: flag = flag(True, "raise the camera until the carrier's top opening is in view")
+    look_at_fraction: tuple = interval((0.0, 0.8), lo=0.0, hi=1.0, help="look-at point drawn in this fraction of the carrier's inner half size")
+    xy_jitter_m: tuple = interval((0.0, 0.02), lo=0.0, hi=5.0, help="extra offset of the look-at point")
+    fit_carrier: flag = flag(True, "raise the camera until the carrier's top opening is in view (with fit_probability)")
+    fit_probability: float = number(0.5, lo=0.0, hi=1.0, help="chance a scene's camera is fitted; else the carrier may be partly out of view")
     fit_margin_px: int = integer(4, lo=0, hi=1000)
     clip_start_m: float = number(0.05, lo=1e-4)
     clip_end_m: float = number(10.0, lo=0.01)
@@ -175,6 +187,54 @@ class CameraConfig:
         return base if self.resolution_scale == 1.0 else base.scaled(self.resolution_scale)
 
 
+@dataclass(frozen=True)
+class TableConfig:
+    """A table top the carrier stands on (its top at z = 0), the room floor below it; off: the floor at z = 0 only."""
+
+    enabled: bool = flag(True, "a table under the carrier (else the carrier stands on the floor)")
+    size_m: tuple = vectors(((1.2, 0.8), (1.6, 0.8), (2.0, 1.0)), 2, lo=0.1, hi=20.0, help="table top length x width choices")
+    height_m: tuple = interval((0.7, 0.9), lo=0.05, hi=5.0, help="table top above the room floor")
+    thickness_m: float = number(0.04, lo=0.005, hi=0.5, help="table top slab")
+    offset_fraction: float = number(0.8, lo=0.0, hi=1.0, help="carrier position: this fraction of the room between carrier and table edge")
+    colors: tuple = vectors(((0.6, 0.6, 0.58), (0.42, 0.28, 0.14), (0.15, 0.15, 0.16), (0.8, 0.8, 0.78), (0.25, 0.3, 0.38)), 3, lo=0.0, hi=1.0,
+                            help="table top linear RGB choices")
+    roughness: tuple = interval((0.4, 0.9), lo=0.0, hi=1.0)
+
+    def validate(self):
+        for length, width in self.size_m:
+            if min(length, width) < 0.3:
+                raise ConfigError(f"[table] size_m: {length} x {width} m is smaller than the smallest carrier; use at least 0.3 m a side")
+
+
+@dataclass(frozen=True)
+class DistractorsConfig:
+    """Unknown objects without grasp labels (class 'distractor'): inside the carrier among the targets and around it."""
+
+    source: str = choice("generated", ("generated", "mesh_folder"), "generated shapes (kept apart from the built-in targets) or meshes of a folder")
+    mesh_folder: str = text("", "folder of distractor meshes (OBJ; STL/PLY in Blender), z up; [distractors] source = 'mesh_folder'")
+    mesh_scale_to_m: float = number(1.0, lo=1e-6, help="scale of the distractor meshes to metres")
+    inside_count: tuple = int_interval((0, 2), lo=0, hi=200, help="distractors dropped into the carrier with the targets")
+    outside_count: tuple = int_interval((0, 4), lo=0, hi=200, help="distractors standing around the carrier (on the table)")
+    inside_shapes: tuple = choices(("wedge", "hex_prism", "frustum", "l_bracket"), DISTRACTOR_INSIDE_SHAPES, "generated shapes inside the carrier")
+    outside_shapes: tuple = choices(DISTRACTOR_OUTSIDE_SHAPES, DISTRACTOR_OUTSIDE_SHAPES, "generated things around the carrier (carton boxes, bins, cans, ...)")
+    size_m: tuple = interval((0.03, 0.09), lo=0.005, hi=1.0, help="largest extent of an inside distractor")
+    outside_size_m: tuple = interval((0.08, 0.3), lo=0.01, hi=3.0, help="largest extent of an outside distractor")
+    outside_gap_m: tuple = interval((0.01, 0.25), lo=0.0, hi=5.0, help="free space between an outside distractor and the carrier's outer wall")
+    colors: tuple = vectors(((0.55, 0.42, 0.25), (0.7, 0.7, 0.72), (0.1, 0.1, 0.1), (0.85, 0.85, 0.8), (0.2, 0.35, 0.6), (0.6, 0.15, 0.1)), 3,
+                            lo=0.0, hi=1.0, help="linear RGB choices")
+    value_jitter: tuple = interval((0.8, 1.2), lo=0.0, hi=3.0)
+    roughness: tuple = interval((0.3, 0.9), lo=0.0, hi=1.0)
+    density_kg_m3: tuple = interval((200.0, 1200.0), lo=1.0, hi=30000.0)
+
+    def validate(self):
+        if self.source == "mesh_folder" and not self.mesh_folder:
+            raise ConfigError("[distractors] mesh_folder: source = 'mesh_folder' needs a folder of meshes; set mesh_folder or use source = 'generated'")
+
+    @property
+    def enabled(self) -> bool:
+        return self.inside_count[1] > 0 or self.outside_count[1] > 0
+
+
 RENDER_PRESETS = {
     "quick": {"engine": "CYCLES", "samples": 8, "denoise": True, "denoise_quality": "FAST", "denoise_prefilter": "FAST", "max_bounces": 4},
     "final": {"engine": "CYCLES", "samples": 32, "denoise": True, "denoise_quality": "HIGH", "denoise_prefilter": "ACCURATE", "max_bounces": 8},
@@ -189,7 +249,15 @@ SCENE_PRESETS = {
     # shallow, wide Euro containers (outside 600 x 400 and 400 x 300 mm, 100-160 mm high) as in the picking benchmark
     # (560 x 360 x 120 mm inside): the Panda's 204 mm palm meets the walls of the default 120-280 mm deep carriers,
     # which leaves few grasps a top-down hand can execute to learn from
-    "shallow": {"carrier": {"footprints_m": [[0.4, 0.3], [0.6, 0.4]], "height_m": [0.10, 0.16]}},
+    # (the camera of a real cell over them: 0.55-1.2 m, tilted up to 30 deg, the picking benchmark's 0.9 m inside)
+    "shallow": {"carrier": {"footprints_m": [[0.4, 0.3], [0.6, 0.4]], "height_m": [0.10, 0.16]}, "camera": {"height_m": [0.55, 1.2]}},
+    # the earlier bird's-eye scenes: camera nearly straight down over the whole carrier, no table, no distractors
+    "topdown": {"camera": {"height_m": [0.75, 1.1], "tilt_deg": [0.0, 6.0], "look_at_fraction": [0.0, 0.0], "fit_probability": 1.0},
+                "table": {"enabled": False}, "distractors": {"inside_count": [0, 0], "outside_count": [0, 0]}},
+    # a slanted view of a few objects in a low tray on a table with clutter around (what a real single-object image shows)
+    "tabletop": {"carrier": {"height_m": [0.04, 0.07], "footprints_m": [[0.6, 0.4], [0.8, 0.6]], "draft_deg": [0.0, 1.0]},
+                 "camera": {"height_m": [0.5, 0.9], "tilt_deg": [15.0, 35.0], "fit_probability": 0.0},
+                 "objects": {"total_count": [1, 4], "rim_margin_m": 0.2}, "distractors": {"outside_count": [2, 6]}},
 }
 
 
@@ -238,6 +306,8 @@ SECTIONS = {
     "packaging": PackagingConfig,
     "lights": LightsConfig,
     "camera": CameraConfig,
+    "table": TableConfig,
+    "distractors": DistractorsConfig,
     "render": RenderConfig,
     "reachability": ReachabilityConfig,
 }
@@ -251,6 +321,8 @@ class SceneConfig:
     packaging: PackagingConfig = dataclasses.field(default_factory=PackagingConfig)
     lights: LightsConfig = dataclasses.field(default_factory=LightsConfig)
     camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    table: TableConfig = dataclasses.field(default_factory=TableConfig)
+    distractors: DistractorsConfig = dataclasses.field(default_factory=DistractorsConfig)
     render: RenderConfig = dataclasses.field(default_factory=RenderConfig)
     reachability: ReachabilityConfig = dataclasses.field(default_factory=ReachabilityConfig)
 

@@ -19,7 +19,7 @@ class InstanceSpec:
     """One body in the scene: a library object, a packaging piece or the carrier."""
 
     instance_id: int
-    category: str  # "object" | "packaging" | "carrier"
+    category: str  # "object" | "packaging" | "carrier" | "distractor" (no grasp labels)
     kind: str  # object id, "flips", "crumpled" or "carrier"
     object_id: str | None
     class_id: int
@@ -72,6 +72,12 @@ class CameraSpec:
     clip_end_m: float
     tilt_rad: float = 0.0
     yaw_rad: float = 0.0
+    tilt_azimuth_rad: float = 0.0  # direction (from world +x) of the camera's horizontal offset from the look-at point
+    height_m: float = 0.0  # camera above the carrier floor, vertically (after fitting)
+    look_at: tuple = (0.0, 0.0, 0.0)  # world point on the optical axis (m)
+    look_at_fraction: float = 0.0  # drawn fraction of the carrier's inner half size the look-at point was drawn in
+    fitted: bool = False  # raised until the carrier's opening was in view
+    carrier_in_view: float = 1.0  # fraction of points along the carrier's rim that project into the image
 
     @property
     def K(self) -> np.ndarray:
@@ -88,6 +94,12 @@ class CameraSpec:
             "clip_m": [self.clip_start_m, self.clip_end_m],
             "tilt_rad": self.tilt_rad,
             "yaw_rad": self.yaw_rad,
+            "tilt_azimuth_rad": self.tilt_azimuth_rad,
+            "height_m": self.height_m,
+            "look_at_m": [float(x) for x in self.look_at],
+            "look_at_fraction": self.look_at_fraction,
+            "fitted": bool(self.fitted),
+            "carrier_in_view": self.carrier_in_view,
         }
 
 
@@ -104,6 +116,9 @@ class ScenePlan:
     ground_color: tuple
     attempt: int = 0
     settle: object = None  # bl_physics.SettleResult once simulated
+    table: object = None  # surroundings.TableSpec, or None: the carrier stands on the floor
+    surroundings: list = field(default_factory=list)  # static InstanceSpec around the carrier (outside distractors)
+    sampled: dict = field(default_factory=dict)  # sampled parameters not held elsewhere (requested counts, ...), for the annotation
 
     def all_instances(self) -> list:
-        return [self.carrier_instance, *self.instances]
+        return [self.carrier_instance, *self.instances, *self.surroundings]

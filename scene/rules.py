@@ -1,4 +1,5 @@
-"""The rules a settled bin must keep (no bpy): inside the carrier, not above the rim, no interpenetration.
+"""The rules a settled bin must keep (no bpy): inside the carrier, not above the rim, no interpenetration;
+static (outside) distractors rest on the table, clear of the carrier and of each other.
 
 :func:`check_rules` returns the list of broken rules (empty: the scene is valid).
 Interpenetration needs a ``penetration(a, b)`` callable (bl_raycast.SceneRays).
@@ -10,11 +11,12 @@ import numpy as np
 
 from .carrier_geometry import CarrierSpec, inside_violation
 from .config import ObjectsConfig
+from .surroundings import outside_violations
 
 
-def check_rules(carrier: CarrierSpec, instances: list, cfg: ObjectsConfig, penetration=None) -> list[str]:
-    """Human-readable descriptions of every broken rule."""
-    broken = []
+def check_rules(carrier: CarrierSpec, instances: list, cfg: ObjectsConfig, penetration=None, table=None) -> list[str]:
+    """Human-readable descriptions of every broken rule (``table``: surroundings.TableSpec or None, for static distractors)."""
+    broken = outside_violations(carrier, table, instances, cfg.inside_tolerance_m)
     world = {inst.instance_id: inst.world_vertices() for inst in instances if inst.dynamic}
     for inst in instances:
         if not inst.dynamic:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import carrier_geometry, shapes
+from . import carrier_geometry, shapes, surroundings
 from .config import SceneConfig
 from .library import CARRIER_CLASS, PACKAGING_CLASS
 from .plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
@@ -96,8 +96,8 @@ def _drop_poses(bodies, carrier, drop_height, upright, rng):
         body.T_world_obj = T
 
 
-def sample_instances(config: SceneConfig, objects, carrier, rng) -> list:
-    """Object and packaging instances with masses, materials and drop poses."""
+def sample_instances(config: SceneConfig, objects, carrier, rng, extra_bodies=()) -> list:
+    """Object and packaging instances (and ``extra_bodies``, e.g. inside distractors) with masses, materials and drop poses."""
     oc, pc = config.objects, config.packaging
     bodies = []
     for obj, n in zip(objects, sample_counts(oc, objects, rng)):
@@ -128,6 +128,7 @@ def sample_instances(config: SceneConfig, objects, carrier, rng) -> list:
                               "roughness": float(rng.uniform(*pc.roughness)), "metallic": 0.0},
                 )
             )
+    bodies += list(extra_bodies)
     order = rng.permutation(len(bodies))
     bodies = [bodies[k] for k in order]
     _drop_poses(bodies, carrier, oc.drop_height_m, oc.orientation == "upright", rng)
@@ -178,17 +179,42 @@ def camera_pose(target, height, tilt, tilt_dir, yaw) -> np.ndarray:
     return T
 
 
+def rim_points(carrier, per_side: int = 5) -> np.ndarray:
+    """World points along the carrier's outer rim (m): ``per_side`` per edge, corners included."""
+    hx, hy = carrier.length / 2, carrier.width / 2
+    t = np.linspace(-1.0, 1.0, per_side)
+    xy = np.vstack([np.column_stack([t * hx, np.full(per_side, s * hy)]) for s in (-1, 1)]
+                   + [np.column_stack([np.full(per_side, s * hx), t * hy]) for s in (-1, 1)])
+    return np.column_stack([xy, np.full(len(xy), carrier.rim_z)])
+
+
+def fraction_in_view(K, width, height, T_world_cam, points) -> float:
+    """Fraction of world ``points`` that project into the image in front of the camera."""
+    T_cam_world = np.linalg.inv(T_world_cam)
+    p = points @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+    z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
+    u, v = K[0, 0] * p[:, 0] / z + K[0, 2], K[1, 1] * p[:, 1] / z + K[1, 2]
+    return float(np.mean((u >= 0) & (u <= width) & (v >= 0) & (v <= height)))
+
+
 def sample_camera(config: SceneConfig, carrier, rng) -> CameraSpec:
+    """A camera as real cells mount it: ``height`` above the carrier floor, tilted ``tilt`` off vertical towards azimuth
+    ``tilt_azimuth``, looking at a point drawn inside the carrier; fitted (raised until the rim is in view) with
+    ``fit_probability``, else the carrier may be partly out of view."""
     cc = config.camera
     intr = cc.render_intrinsics()
+    fraction = float(rng.uniform(*cc.look_at_fraction))
+    inner = np.maximum(carrier.inner_half(carrier.floor_z), 0.0)
+    local = rng.uniform(-1.0, 1.0, size=2) * inner * fraction
     jr, jphi = rng.uniform(*cc.xy_jitter_m), rng.uniform(0, 2 * np.pi)
-    target = np.array([jr * np.cos(jphi), jr * np.sin(jphi), carrier.floor_z])
+    target = np.array([local[0] + jr * np.cos(jphi), local[1] + jr * np.sin(jphi), carrier.floor_z])
     height = float(rng.uniform(*cc.height_m))
     tilt = float(np.radians(rng.uniform(*cc.tilt_deg)))
-    tilt_dir = float(rng.uniform(0, 2 * np.pi))
+    tilt_dir = float(np.radians(rng.uniform(*cc.tilt_azimuth_deg)))
     yaw = float(np.radians(rng.uniform(*cc.yaw_deg)))
+    fit = bool(cc.fit_carrier and rng.random() < cc.fit_probability)
     T = camera_pose(target, height, tilt, tilt_dir, yaw)
-    if cc.fit_carrier:
+    if fit:
         hx, hy = carrier.length / 2, carrier.width / 2
         corners = np.array([[sx * hx, sy * hy, carrier.rim_z] for sx in (-1, 1) for sy in (-1, 1)])
         for _ in range(60):
@@ -197,11 +223,16 @@ def sample_camera(config: SceneConfig, carrier, rng) -> CameraSpec:
             height *= 1.05
             T = camera_pose(target, height, tilt, tilt_dir, yaw)
     preset = None if cc.intrinsics == "custom" else cc.intrinsics
-    return CameraSpec(intr, T, preset, cc.clip_start_m, cc.clip_end_m, tilt, yaw)
+    seen = fraction_in_view(intr.K, intr.width, intr.height, T, rim_points(carrier))
+    return CameraSpec(intr, T, preset, cc.clip_start_m, cc.clip_end_m, tilt, yaw, tilt_azimuth_rad=tilt_dir, height_m=height,
+                      look_at=tuple(float(x) for x in target), look_at_fraction=fraction, fitted=fit, carrier_in_view=seen)
 
 
-def sample_plan(config: SceneConfig, objects, rng: np.random.Generator, attempt: int = 0, carrier_mesh=None) -> ScenePlan:
-    """One scene attempt: ``objects`` are :class:`SceneObject`; ``carrier_mesh`` (verts, faces) for a mesh carrier."""
+def sample_plan(config: SceneConfig, objects, rng: np.random.Generator, attempt: int = 0, carrier_mesh=None, distractor_meshes=(),
+                distractor_class: int | None = None) -> ScenePlan:
+    """One scene attempt: ``objects`` are :class:`SceneObject`; ``carrier_mesh`` (verts, faces) for a mesh carrier;
+    ``distractor_meshes``: (name, verts, faces) of ``[distractors] mesh_folder``; ``distractor_class``: their class id
+    (default: one past the objects' highest)."""
     bounds = None
     if config.carrier.source == "mesh":
         bounds = (carrier_mesh[0].min(axis=0), carrier_mesh[0].max(axis=0))
@@ -215,9 +246,31 @@ def sample_plan(config: SceneConfig, objects, rng: np.random.Generator, attempt:
         vertices=verts, faces=faces, T_world_obj=np.eye(4), dynamic=False, friction=0.6,
         material={"name": "carrier_plastic", "base_color": carrier.color, "roughness": carrier.roughness, "metallic": 0.0},
     )
-    instances = sample_instances(config, objects, carrier, rng)
+    dc = config.distractors
+    if dc.source == "mesh_folder" and dc.enabled and not distractor_meshes:
+        raise ValueError("[distractors] source = 'mesh_folder' needs the folder's meshes (distractor_meshes)")
+    if distractor_class is None:
+        distractor_class = max((o.class_id for o in objects), default=2) + 1
+    inside = surroundings.make_distractors(dc, distractor_class, rng, "inside", distractor_meshes)
+    instances = sample_instances(config, objects, carrier, rng, extra_bodies=inside)
     lights = sample_lights(config, carrier, rng)
     camera = sample_camera(config, carrier, rng)
     ambient = float(rng.uniform(*config.lights.ambient))
     ground = _jitter_color(config.carrier.ground_colors, (0.9, 1.1), rng)
-    return ScenePlan(carrier, carrier_inst, instances, lights, camera, ambient, ground, attempt)
+    table = surroundings.sample_table(config.table, carrier, rng)
+    outside = surroundings.make_distractors(dc, distractor_class, rng, "outside", distractor_meshes)
+    placed = surroundings.place_outside(outside, carrier, table, dc.outside_gap_m, rng)
+    for k, inst in enumerate(placed):
+        inst.instance_id = len(instances) + 2 + k
+    sampled = {"distractors": {"source": dc.source, "class_id": int(distractor_class), "inside": len(inside), "outside_requested": len(outside),
+                               "outside_placed": len(placed)}}
+    return ScenePlan(carrier, carrier_inst, instances, lights, camera, ambient, ground, attempt, table=table, surroundings=placed, sampled=sampled)
+
+
+def plan_metadata(plan: ScenePlan) -> dict:
+    """Annotation blocks of what the plan sampled beyond the camera, carrier and lights: the table and the distractors."""
+    items = [{"instance_id": int(i.instance_id), "kind": i.kind, "placement": "inside" if i.dynamic else "outside",
+              "size_m": [float(x) for x in i.vertices.max(axis=0) - i.vertices.min(axis=0)]}
+             for i in plan.all_instances() if i.category == "distractor"]
+    table = plan.table.to_dict() if plan.table is not None else {"enabled": False}
+    return {"table": table, "distractors": dict(plan.sampled.get("distractors", {}), items=items)}

@@ -125,3 +125,42 @@ def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     """Volume enclosed by a closed mesh (positive for outward faces)."""
     tri = np.asarray(vertices, dtype=float)[np.asarray(faces)]
     return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
+
+
+def extrude(polygon_xy, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """A closed prism: the counter-clockwise polygon ``polygon_xy`` (K, 2), star-shaped from its first vertex, from z = 0 to ``height``."""
+    p = np.asarray(polygon_xy, dtype=float)
+    k = len(p)
+    v = np.vstack([np.column_stack([p, np.zeros(k)]), np.column_stack([p, np.full(k, float(height))])])
+    faces = []
+    for i in range(1, k - 1):
+        faces += [(0, i + 1, i), (k, k + i, k + i + 1)]  # bottom (facing down), top (facing up): fans from vertex 0
+    for i in range(k):
+        j = (i + 1) % k
+        faces += [(i, j, k + j), (i, k + j, k + i)]
+    return v, np.array(faces, dtype=np.int64)
+
+
+def frustum(r_bottom: float, r_top: float, height: float, segments: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """A closed cone frustum along z (radii in metres), centred at the origin."""
+    v, f = cylinder(1.0, height, segments)
+    top = v[:, 2] > 0
+    v[:segments * 2, :2] *= np.where(top[:segments * 2], r_top, r_bottom)[:, None]
+    return v, f
+
+
+def centred(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh moved so its bounding box is centred on the origin (BOX collision shapes and radii need it)."""
+    v = np.asarray(vertices, dtype=float)
+    return v - (v.min(axis=0) + v.max(axis=0)) / 2, np.asarray(faces, dtype=np.int64)
+
+
+def l_bracket(length: float, width: float, height: float, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+    """An L-shaped angle profile (legs ``length`` along x and ``width`` along y, ``thickness`` wide) extruded to ``height``."""
+    t = min(thickness, 0.9 * length, 0.9 * width)
+    return extrude([(0, 0), (length, 0), (length, t), (t, t), (t, width), (0, width)], height)
+
+
+def wedge(length: float, width: float, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """A right-triangle prism: the triangle (0,0), (length,0), (0,width) extruded to ``height``."""
+    return extrude([(0, 0), (length, 0), (0, width)], height)

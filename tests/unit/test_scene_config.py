@@ -10,7 +10,7 @@ from bingrasp.scene.config import config_from_dict, config_to_toml, load_config
 def test_defaults_are_valid_and_cover_the_common_carriers():
     cfg = load_config()
     assert (0.6, 0.4) in cfg.carrier.footprints_m and (0.3, 0.2) in cfg.carrier.footprints_m
-    assert cfg.carrier.height_m == (0.12, 0.28)
+    assert cfg.carrier.height_m == (0.12, 0.32)  # KLT heights 120-320 mm
     assert set(cfg.packaging.kinds) == {"flips", "crumpled"}
     assert cfg.render.engine == "CYCLES" and cfg.render.samples == 32
 

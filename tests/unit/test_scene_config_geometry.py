@@ -72,14 +72,14 @@ def test_inside_violation_and_rules():
 def test_sampling_is_reproducible_and_keeps_its_promises(tmp_path):
     lib = builtin_library.ensure_builtin_library(tmp_path / "lib")
     objects, names = load_scene_objects(GraspLibrary(lib))
-    cfg = load_config()
+    cfg = load_config(None, ["camera.fit_probability=1.0"])  # every camera fitted: the whole carrier in view
     a = sample_plan(cfg, objects, np.random.default_rng(7))
     b = sample_plan(cfg, objects, np.random.default_rng(7))
     assert [i.kind for i in a.instances] == [i.kind for i in b.instances]
     np.testing.assert_array_equal(a.camera.T_world_cam, b.camera.T_world_cam)
     n_obj = sum(1 for i in a.instances if i.category == "object")
     assert cfg.objects.total_count[0] <= n_obj <= cfg.objects.total_count[1]
-    assert [i.instance_id for i in a.all_instances()] == list(range(1, len(a.instances) + 2))
+    assert [i.instance_id for i in a.all_instances()] == list(range(1, len(a.all_instances()) + 1))
     centres = np.array([i.T_world_obj[:3, 3] for i in a.instances])
     radii = np.array([i.radius for i in a.instances])
     assert np.all(centres[:, 2] - radii > a.carrier.rim_z)  # released above the rim

@@ -13,7 +13,7 @@ def test_shallow_preset_gives_euro_containers_and_leaves_the_rest_default():
     assert config.carrier.height_m == (0.10, 0.16)
     default = load_config()
     assert config.objects == default.objects and config.carrier.draft_deg == default.carrier.draft_deg
-    assert default.carrier.height_m == (0.12, 0.28)
+    assert default.carrier.height_m == (0.12, 0.32)
 
 
 def test_file_and_overrides_win_key_by_key(tmp_path):
