@@ -88,7 +88,7 @@ def test_exports_round_trip_through_both_formats(dataset, tmp_path):
     cfg = ExportConfig(format="jacquard", decimals=5)
     jac = export(Dataset(dataset), tmp_path / "jac", cfg)
     cor = export(Dataset(dataset), tmp_path / "cor", ExportConfig(format="cornell", decimals=5))
-    assert not jac["errors"] and not cor["errors"] and jac["grasps"] == cor["positives"] > 0
+    assert not jac["errors"] and not cor["errors"] and jac["grasps"] + jac["grasps_outside_crop"] == cor["positives"] > 0
     mapping = {}
     import json
 
@@ -99,14 +99,21 @@ def test_exports_round_trip_through_both_formats(dataset, tmp_path):
         pos = [Rect.from_annotation(g["rect"]) for g in grasps if g["reachable"] and g["quality"] >= cfg.positive_min_quality]
         neg = [Rect.from_annotation(g["rect"]) for g in grasps if not g["reachable"] or g["quality"] < cfg.negative_max_quality]
         lines = (tmp_path / "jac" / scene.scene_id / f"{scene.scene_id}_grasps.txt").read_text().splitlines()
-        from_jac = [parse_jacquard_line(ln) for ln in lines]
+        crop = json.loads((tmp_path / "jac" / scene.scene_id / f"{scene.scene_id}_crop.json").read_text())
+        x, y, side, _ = crop["crop_px"]
+        scale = crop["scale"]  # Jacquard views are square crops resized to 1024: back to source pixels
+        from_jac = [Rect(r.u / scale + x, r.v / scale + y, r.angle_rad, r.width_px / scale, r.jaw_px / scale)
+                    for r in (parse_jacquard_line(ln) for ln in lines)]
+        in_crop = [x <= r.u < x + side and y <= r.v < y + side for r in pos]
         stem = f"pcd{100 + k:04d}"
         from_cpos = parse_cornell_text((tmp_path / "cor" / "01" / f"{stem}cpos.txt").read_text())
         from_cneg = parse_cornell_text((tmp_path / "cor" / "01" / f"{stem}cneg.txt").read_text())
-        assert len(from_jac) == len(from_cpos) == len(pos) and len(from_cneg) == len(neg)
+        assert len(from_jac) == sum(in_crop) and len(from_cpos) == len(pos) and len(from_cneg) == len(neg)
         # the corners carry 5 decimals: the angle of a rectangle w pixels long is known to ~1e-5 / w rad
-        for a, b, c in zip(pos, from_jac, from_cpos):
-            assert a.close_to(b, 1e-4, 1e-5) and a.close_to(c, 1e-4, max(1e-5, 1e-4 / a.width_px))
+        for a, b in zip([r for r, keep in zip(pos, in_crop) if keep], from_jac):
+            assert a.close_to(b, 1e-3 / scale + 1e-4, 1e-5)
+        for a, c in zip(pos, from_cpos):
+            assert a.close_to(c, 1e-4, max(1e-5, 1e-4 / a.width_px))
         for a, c in zip(neg, from_cneg):
             assert a.close_to(c, 1e-4, max(1e-5, 1e-4 / a.width_px))
         for suffix in ("_RGB.png", "_perfect_depth.tiff", "_mask.png"):
