@@ -88,3 +88,25 @@ def test_sim_run_accepts_the_same_source_again(tmp_path, monkeypatch):
     monkeypatch.setattr("bingrasp.sim.pipeline.run", lambda jobs, *a, **k: seen.extend(jobs) or {"done": [], "skipped": [], "failed": []})
     assert cli.main(["run", "builtin:cube", "--out", str(root)]) == 0
     assert [j.object_id for j in seen] == ["cube"]
+
+
+def test_sim_run_shows_the_mesh_repairs_it_made(tmp_path, monkeypatch, capsys):
+    """Repairs were recorded in the object file but never shown: the console summary lists them."""
+    root = write_cube_library(tmp_path / "lib")
+    doc = json.loads((root / "objects" / "cube_40mm.json").read_text())
+    doc["mesh"]["repairs"] = ["merged 12 duplicate vertices", "filled holes with 2 faces"]
+    doc["mesh"]["source"] = str(tmp_path / "cube_40mm.obj")
+
+    def run_writing_repairs(jobs, cfg, root, **kwargs):
+        write_object(root, doc)
+        write_index(root)
+        return {"done": ["cube_40mm"], "skipped": [], "failed": []}
+
+    write_object(root, {**doc, "mesh": {**doc["mesh"], "repairs": []}})  # the same source simulated before
+    monkeypatch.setattr("bingrasp.sim.pipeline.run", run_writing_repairs)
+    (tmp_path / "cube_40mm.obj").write_text((root / "meshes" / "cube_40mm.obj").read_text())
+    assert cli.main(["run", str(tmp_path / "cube_40mm.obj"), "--out", str(root)]) == 0
+    captured = capsys.readouterr()
+    assert "mesh repairs of cube_40mm" in captured.err and "merged 12 duplicate vertices; filled holes with 2 faces" in captured.err
+    summary = json.loads(captured.out[captured.out.index("{"):])
+    assert summary["repairs"] == {"cube_40mm": doc["mesh"]["repairs"]} and summary["unreadable"] == []
