@@ -3,6 +3,9 @@
 Every planner faces the same scenes (fixed by ``--seed``): for each mode ("pile",
 "packed") and round, the carrier is filled with held-out objects (pybullet_data's
 random_urdfs ending in 0 and primitives of new sizes) and emptied by the planner.
+``--bins scene`` (default) draws the carrier, the layout and the camera height with the
+scene sampler, as the training bins are drawn (sim/picking/plan_view.py); ``--bins
+classic`` keeps the benchmark's own carrier, heap and packed rows (sim/picking/world.py).
 Depth comes from PyBullet's renderer with the intrinsics of the training dataset
 (``--dataset``) or ``--intrinsics fx,fy,cx,cy,width,height``. Every planner's grasp is
 executed by the same hand (force-guarded descent, close, lift); a planner named with
@@ -82,6 +85,28 @@ def build_planners(names, checkpoint, offset_m, flips: bool = True):
     return planners
 
 
+def scene_bins(args):
+    """The --bins choice: None for the classic world, else the scene sampler's bins (plan_view.SceneBins).
+
+    The bins are drawn from ``--scene-config``, else the training dataset's resolved config
+    (``--dataset``/config.toml), else the "shallow" scene preset (what the demo renders for training).
+    """
+    if args.bins == "classic":
+        return None
+    from ..common.config_fields import ConfigError
+    from ..sim.picking.plan_bins import DEFAULT_SCENE_PRESET, load_scene_config
+    from ..sim.picking.plan_view import SceneBins
+
+    path = args.scene_config or (Path(args.dataset) / "config.toml" if args.dataset and (Path(args.dataset) / "config.toml").is_file() else None)
+    try:
+        config = load_scene_config(path)
+    except ConfigError as exc:
+        raise SystemExit(f"--bins scene: {exc}") from None
+    if config.carrier.source != "procedural":
+        raise SystemExit(f"--bins scene: {path}: only the procedural carrier is built in PyBullet; use --bins classic or [carrier] source = 'procedural'")
+    return SceneBins(config, source=str(path) if path else f"scene preset {DEFAULT_SCENE_PRESET}")
+
+
 def bench(args) -> int:
     from ..sim.picking.bench import run_fresh_round
     from ..sim.picking.world import PickingConfig
@@ -92,6 +117,7 @@ def bench(args) -> int:
     elif args.intrinsics:
         config = replace(config, **parse_intrinsics(args.intrinsics))
     planners = build_planners(args.planners, args.checkpoint, args.grasp_depth, args.ggcnn_flips)
+    bins = scene_bins(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results, examples = {}, {}
@@ -103,7 +129,7 @@ def bench(args) -> int:
                 for mode in args.modes:
                     rounds, reasons = [], Counter()
                     for i in range(args.rounds):
-                        log = run_fresh_round(config, urdf_dir, planner, mode, i, args.seed, args.objects)
+                        log = run_fresh_round(config, urdf_dir, planner, mode, i, args.seed, args.objects, bins=bins)
                         rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
                         reasons.update(a.reason for a in log.attempts)
                         reasons.update([f"round ended: {log.end_reason}"])
@@ -114,13 +140,16 @@ def bench(args) -> int:
                     results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
     meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
             "checkpoint": str(args.checkpoint) if args.checkpoint else None, "ggcnn_flips": args.ggcnn_flips, "depth_noise_m": args.depth_noise,
-            "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start}
+            "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start,
+            "bins": args.bins, "scene_bins": bins.describe() if bins is not None else None}
+    meta["seconds_per_round"] = meta["seconds"] / total
     paired = paired_table(results, derive_rng(args.seed, "bootstrap", "paired"))
     write_results(out, results, meta, paired)
     attempts_picture(out / "attempts.png", choose_panels(examples), config.K)
     print(markdown_table(results))
     print(paired)
     print(outcome_table(results))
+    print(f"bins: {args.bins}, {meta['seconds_per_round']:.2f} s per round ({total} rounds)")
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
     return 0
 
@@ -143,6 +172,11 @@ def main(argv=None) -> int:
     b.add_argument("--grasp-depth", type=float, default=0.025, help="grasp centre below the seen surface (m); +clearance planners go only as deep as the fingers fit (default: %(default)s)")
     b.add_argument("--ggcnn-flips", action=argparse.BooleanOptionalAction, default=True,
                    help="average the GG-CNN's heads over the depth image and its three mirror images (test-time augmentation; default: on)")
+    b.add_argument("--bins", choices=["scene", "classic"], default="scene",
+                   help="scene: carriers and layouts drawn by the scene sampler, as the training bins are; classic: the benchmark's own "
+                        "560 x 360 x 120 mm carrier, heap and packed rows (reproduces earlier figures) (default: %(default)s)")
+    b.add_argument("--scene-config", help="scene config TOML the scene bins are drawn from (default: the --dataset's config.toml, "
+                                          "else the shallow scene preset)")
     b.add_argument("--out", default="outputs/picking")
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.objects < 1:

@@ -31,7 +31,7 @@ def write_results(out: Path, results: dict, meta: dict, paired: str = "") -> Pat
         })
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})
     table = markdown_table(results)
-    text = "# Closed-loop picking benchmark\n\n" + table + "\nIntervals: 95 % bootstrap over rounds.\n"
+    text = "# Closed-loop picking benchmark\n\n" + bins_line(meta) + table + "\nIntervals: 95 % bootstrap over rounds.\n"
     if paired:
         text += ("\n## The network against the baselines, scene by scene\n\n" + paired
                  + "\nEvery planner faces the same scenes, so the differences are bootstrapped over rounds in pairs.\n")
@@ -40,6 +40,17 @@ def write_results(out: Path, results: dict, meta: dict, paired: str = "") -> Pat
         text += "\n## What happened to the attempts, and why rounds ended\n\n" + outcomes
     write_text_atomic(out / "results.md", text)
     return out / "results.md"
+
+
+def bins_line(meta: dict) -> str:
+    """The line of results.md that says which bins the rounds ran in (``meta["bins"]``: "scene" or "classic")."""
+    bins = meta.get("bins")
+    if bins == "scene":
+        source = (meta.get("scene_bins") or {}).get("source", "")
+        return f"Bins: scene (drawn by the scene sampler from {source}; sim/picking/plan_view.py)\n\n"
+    if bins == "classic":
+        return "Bins: classic (the benchmark's own 560 x 360 x 120 mm carrier, heap and packed rows; sim/picking/world.py)\n\n"
+    return ""
 
 
 def outcome_table(results: dict) -> str:

@@ -45,20 +45,36 @@ class RoundLog:
         return sum(a.success for a in self.attempts)
 
 
-def run_fresh_round(config, urdf_dir, planner, mode: str, round_index: int, seed: int, objects_per_round: int, **kwargs) -> RoundLog:
+def run_fresh_round(config, urdf_dir, planner, mode: str, round_index: int, seed: int, objects_per_round: int, bins=None, **kwargs) -> RoundLog:
     """:func:`run_round` in a world of its own: what ran before (other planners, other rounds) cannot
-    change the outcome through PyBullet's body ids, contact caches or solver state."""
-    world = PickingWorld(config, urdf_dir)
+    change the outcome through PyBullet's body ids, contact caches or solver state.
+
+    ``bins``: None for the classic world (world.py's own carrier, pile and packed rows), or
+    an object with ``build_world(config, urdf_dir, mode, round_index, seed, objects_per_round)``
+    that returns a filled world (plan_view.SceneBins: the scene sampler's bins).
+    """
+    if bins is None:
+        world = PickingWorld(config, urdf_dir)
+        try:
+            return run_round(world, planner, mode, round_index, seed, objects_per_round, **kwargs)
+        finally:
+            world.close()
+    world = bins.build_world(config, urdf_dir, mode, round_index, seed, objects_per_round)
     try:
-        return run_round(world, planner, mode, round_index, seed, objects_per_round, **kwargs)
+        return pick_round(world, planner, mode, round_index, seed, **kwargs)
     finally:
         world.close()
 
 
 def run_round(world: PickingWorld, planner, mode: str, round_index: int, seed: int, objects_per_round: int, max_attempts: int = 0, keep_depth: int = 3) -> RoundLog:
-    """One round of ``mode`` ("pile" or "packed"); the scene depends only on (seed, mode, round_index)."""
+    """One round of ``mode`` ("pile" or "packed") in the classic world; the scene depends only on (seed, mode, round_index)."""
     scene_rng = derive_rng(seed, "picking", mode, round_index)
     world.fill(sample_objects(objects_per_round, scene_rng), mode, scene_rng)
+    return pick_round(world, planner, mode, round_index, seed, max_attempts, keep_depth)
+
+
+def pick_round(world: PickingWorld, planner, mode: str, round_index: int, seed: int, max_attempts: int = 0, keep_depth: int = 3) -> RoundLog:
+    """Empty a filled ``world`` with ``planner``: render, plan, execute the best grasp, until the round ends."""
     log = RoundLog(mode=mode, round_index=round_index, placed=len(world.objects))
     sensor_rng = derive_rng(seed, "picking-sensor", mode, round_index)
     planner_rng = derive_rng(seed, "picking-planner", mode, round_index)

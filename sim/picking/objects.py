@@ -23,6 +23,7 @@ class ObjectSpec:
     primitive: str | None = None  # "box" or "cylinder"
     size_m: tuple = ()  # box: full extents x, y, z; cylinder: radius, height
     mass_kg: float = 0.1
+    scale: float = 0.0  # URDF: loaded at this global scale; 0: scaled at load to fit the stroke (the classic world)
 
 
 def random_urdf_test_split() -> list:

@@ -1,0 +1,154 @@
+"""The benchmark's bins drawn by the scene sampler (numpy only; the PyBullet view is plan_view.py).
+
+The benchmark keeps its held-out objects (objects.py) and its two modes; what the
+sampler draws is the rest of the bin: the carrier (footprint, height, walls, floor,
+draft, rim), the layout of the objects in it and the camera height. The held-out
+objects are fed to the sampler as its object set (one :class:`SceneObject` per
+held-out object, exactly one instance of each), so the sampler lays out the real
+sizes. The modes map onto the sampler's own spawn options:
+
+- "pile": ``[physics] spawn = "above_rim"`` with ``[objects] orientation = "random"``:
+  released at random orientations above the opening, where they fall onto each other;
+- "packed": ``[physics] spawn = "packed"`` with ``[objects] orientation = "upright"``:
+  standing in their own upright frame at a random yaw, each placed at the lowest free
+  spot a few millimetres above the floor or what is already there (scene/spawn.py).
+
+Packaging material and distractors are left out (a round ends when the held-out
+objects are gone); their counts are set to zero, so the sampler still draws the same way.
+
+Frames: the sampler's world ("scene": z up, the carrier's outer bottom at z = 0) and the
+benchmark's world ("pick": z up, the carrier floor's top face at z = 0) differ only by
+the floor thickness; :func:`T_pick_scene` is the one place that converts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from ...common.frames import invert, make_transform, project_points, transform_points
+from ...scene import shapes
+from ...scene.carrier_geometry import CarrierSpec
+from ...scene.config import SceneConfig, load_config
+from ...scene.library import FIRST_OBJECT_CLASS, SceneObject
+from .objects import ObjectSpec
+
+# benchmark mode -> (the sampler's [physics] spawn, its [objects] orientation)
+MODE_SPAWN = {"pile": ("above_rim", "random"), "packed": ("packed", "upright")}
+DEFAULT_SCENE_PRESET = "shallow"  # what the demo renders for training: Euro containers 100-160 mm high
+
+
+def T_pick_scene(carrier: CarrierSpec) -> np.ndarray:
+    """Pose of the sampler's world frame in the benchmark's world frame (m): the floor top moves to z = 0."""
+    return make_transform(translation=(0.0, 0.0, -carrier.floor_z))
+
+
+def load_scene_config(path: str | Path | None = None, scene_preset: str | None = DEFAULT_SCENE_PRESET) -> SceneConfig:
+    """The config the bins are drawn from: a resolved TOML (e.g. a dataset's config.toml) or a scene preset."""
+    return load_config(path) if path else load_config(scene_preset=scene_preset)
+
+
+def bench_scene_config(base: SceneConfig, mode: str, count: int) -> SceneConfig:
+    """``base`` with exactly ``count`` objects (one per held-out object), the spawn of ``mode``, no packaging, no distractors."""
+    if mode not in MODE_SPAWN:
+        raise ValueError(f"mode {mode!r}: use one of {', '.join(MODE_SPAWN)}")
+    if base.carrier.source != "procedural":
+        raise ValueError("scene bins: only the procedural carrier is built in PyBullet ([carrier] source = 'procedural')")
+    spawn, orientation = MODE_SPAWN[mode]
+    changes = {
+        "objects": dataclasses.replace(base.objects, object_ids=(), count_per_object=(1, 1), counts={}, total_count=(count, count),
+                                       orientation=orientation),
+        "physics": dataclasses.replace(base.physics, spawn=spawn),
+        "packaging": dataclasses.replace(base.packaging, flips_count=(0, 0), crumpled_count=(0, 0)),
+    }
+    if hasattr(base, "distractors"):  # a section newer configs have
+        changes["distractors"] = dataclasses.replace(base.distractors, inside_count=(0, 0), outside_count=(0, 0))
+    return dataclasses.replace(base, **changes)
+
+
+def _urdf_mesh(urdf: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (m, link frame) and faces of a URDF's first collision mesh (its scale and origin applied)."""
+    root = ET.parse(urdf).getroot()
+    collision = root.find("./link/collision")
+    mesh = collision.find("./geometry/mesh") if collision is not None else None
+    if mesh is None:
+        raise ValueError(f"{urdf}: no collision mesh")
+    vertices, faces = shapes.read_obj(Path(urdf).parent / mesh.get("filename"))
+    vertices = vertices * np.array([float(s) for s in mesh.get("scale", "1 1 1").split()])
+    origin = collision.find("./origin")
+    if origin is not None:
+        from scipy.spatial.transform import Rotation
+
+        rpy = [float(a) for a in origin.get("rpy", "0 0 0").split()]
+        T = make_transform(Rotation.from_euler("xyz", rpy).as_matrix(), [float(a) for a in origin.get("xyz", "0 0 0").split()])
+        vertices = transform_points(T, vertices)
+    return np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)
+
+
+def object_mesh(spec: ObjectSpec, fit_width_m: float) -> tuple[ObjectSpec, np.ndarray, np.ndarray]:
+    """A held-out object's mesh in metres (its body frame) and the spec it is loaded with.
+
+    A URDF object is scaled, as the classic world does at load time, so its smaller
+    horizontal extent (here: of its upright frame) is 90 % of ``fit_width_m`` when it is
+    wider; the returned spec carries that scale. Primitives are built at their size.
+    """
+    if spec.urdf:
+        vertices, faces = _urdf_mesh(spec.urdf)
+        extent = vertices.max(axis=0) - vertices.min(axis=0)
+        narrow = float(min(extent[0], extent[1]))
+        scale = 0.9 * fit_width_m / narrow if narrow > fit_width_m else 1.0
+        return dataclasses.replace(spec, scale=scale), vertices * scale, faces
+    if spec.primitive == "box":
+        return spec, *shapes.box(spec.size_m)
+    if spec.primitive == "cylinder":
+        radius, height = spec.size_m
+        return spec, *shapes.cylinder(radius, height)
+    raise ValueError(f"object {spec.name}: needs a urdf or a primitive ('box' or 'cylinder')")
+
+
+def scene_objects(specs: list, fit_width_m: float) -> tuple[list, list]:
+    """(specs as loaded, SceneObjects for the sampler): object ids ``heldout_<k>`` name the held-out object ``k``."""
+    loaded, objects = [], []
+    for k, spec in enumerate(specs):
+        spec, vertices, faces = object_mesh(spec, fit_width_m)
+        loaded.append(spec)
+        objects.append(SceneObject(object_id=f"heldout_{k}", name=spec.name, class_id=FIRST_OBJECT_CLASS + k, vertices=vertices, faces=faces,
+                                   grasps=None, mesh_sha256="", gripper={}))
+    return loaded, objects
+
+
+def heldout_index(object_id: str) -> int:
+    """Which held-out object a plan instance is (inverse of the ids of :func:`scene_objects`)."""
+    return int(object_id.rsplit("_", 1)[1])
+
+
+def carrier_inner_m(carrier: CarrierSpec) -> tuple:
+    """The benchmark's (length, width, height) of the inside: the floor's inner size (the draft widens it upwards) and rim above floor (m)."""
+    length, width = 2 * carrier.inner_half(carrier.floor_z)
+    return (float(length), float(width), float(carrier.rim_z - carrier.floor_z))
+
+
+def top_down_height(carrier: CarrierSpec, start_height_m: float, K: np.ndarray, width: int, height: int, margin_px: int = 4,
+                    max_steps: int = 60) -> float:
+    """Height above the carrier floor (m) of a straight-down camera over the carrier centre that sees the whole outer rim.
+
+    Starts at ``start_height_m`` (the plan's camera height) and rises by 5 % steps, as the
+    sampler fits its cameras, until the rim's corners project ``margin_px`` inside the image.
+    """
+    corners_pick = np.array([[sx * carrier.length / 2, sy * carrier.width / 2, carrier.rim_z - carrier.floor_z] for sx in (-1, 1) for sy in (-1, 1)])
+    h = max(float(start_height_m), carrier.rim_z - carrier.floor_z + 0.05)
+    for _ in range(max_steps):
+        T_pick_cam = make_transform(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, h])
+        uv = project_points(K, transform_points(invert(T_pick_cam), corners_pick))
+        if np.all((uv[:, 0] >= margin_px) & (uv[:, 0] <= width - margin_px) & (uv[:, 1] >= margin_px) & (uv[:, 1] <= height - margin_px)):
+            break
+        h *= 1.05
+    return h
+
+
+def plan_camera_height(plan) -> float:
+    """The plan's camera height above the carrier floor (m), vertically (from its pose, which every plan has)."""
+    return float(plan.camera.T_world_cam[2, 3] - plan.carrier.floor_z)
