@@ -1,8 +1,11 @@
 """``python -m bingrasp.dataset``: export, stats, pictures, report, index, check, synthetic.
 
 Every command takes ``--config FILE.toml`` (sections [export], [stats], [pictures],
-[synthetic]); flags override the file. A scene that cannot be read is reported and
-skipped; the exit status is 2 when any scene failed, 1 on a bad argument or dataset.
+[synthetic]); flags override the file. A scene or library object that cannot be read
+is reported (file and field) and skipped; the exit status is 2 when any was skipped, 1 on
+a bad argument or dataset. ``export --strict`` refuses, before writing anything, a
+dataset whose library has an object that cannot be read. OUT must not be a file, the
+dataset folder or inside its scenes/.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Commands::
 
     python -m bingrasp.sim run [MESHES...] --out LIBRARY [--unit mm] [--workers N] [--seed S]
                                [--config sim.toml] [--preset quick|full] [--cache DIR] [--force]
-                               [--progress-json] [--set SECTION.KEY=VALUE ...]
+                               [--strict] [--progress-json] [--set SECTION.KEY=VALUE ...]
     python -m bingrasp.sim report LIBRARY [--out FOLDER]
     python -m bingrasp.sim builtins
 
@@ -23,8 +23,14 @@ prints one JSON object per line on stdout instead of progress bars::
 
 ``stage`` is ``prepare``, ``trials``, ``skipped`` (already complete) or ``written``;
 ``done``/``total`` count the object's candidates, ``fraction`` is the whole run's progress.
-Exit status: 0 when every object was written or skipped, 1 when some failed, 2 on
-a usage or configuration error.
+Exit status: 0 when every object was written or skipped, 1 when some failed (or,
+with ``--strict``, when the library holds an object file that cannot be read), 2 on a
+usage or configuration error, or when an object id is already held in the library by
+another mesh (nothing is written then).
+
+Nothing in the library is lost without a word: an object file that cannot be read is
+kept, left out of index.json, listed there under ``unreadable`` and named in a warning
+on stderr; the mesh repairs of each object written are shown after the run.
 """
 
 from __future__ import annotations
