@@ -54,10 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         print("usage: python -m bingrasp.farm.netns -- COMMAND [ARGS...]", file=sys.stderr)
         return 2
-    loopback_up()
-    if interfaces() != ["lo"]:
-        print(f"error: the namespace has interfaces {interfaces()}, expected only lo", file=sys.stderr)
+    if interfaces() != ["lo"]:  # checked before touching lo: never change the host's own network
+        print(f"error: this process sees the interfaces {interfaces()}, expected only lo: run it through wrap() "
+              "(unshare --user --map-root-user --net)", file=sys.stderr)
         return 2
+    loopback_up()
     os.execvp(argv[0], argv)
     return 127  # not reached
 
