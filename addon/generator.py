@@ -32,7 +32,7 @@ from . import bl_build, bl_physics, bl_raycast, bl_render
 from ..scene import carrier_geometry, spawn as compose_spawn, reachability, rules as scene_rules, sampling as scene_sampling, silhouette, surroundings
 from ..scene.dataset_writer import DatasetStore
 from ..scene.config import SceneConfig, config_to_toml
-from ..scene.library import PACKAGING_CLASS, load_scene_objects, read_mesh
+from ..scene.library import PACKAGING_CLASS, PLAIN_MESH_SUFFIXES, load_scene_objects, read_mesh
 
 STAGES = ("compose", "physics", "depth_masks", "reachability", "render", "write")
 
@@ -160,7 +160,7 @@ def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scen
 
 
 def _mesh_reader(path: Path):
-    return read_mesh(path) if path.suffix.lower() == ".obj" else bl_build.import_mesh_file(path)
+    return read_mesh(path) if path.suffix.lower() in PLAIN_MESH_SUFFIXES else bl_build.import_mesh_file(path)
 
 
 def _compose(ctx: RunContext, index: int, attempt: int):

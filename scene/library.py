@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.library import GraspArrays, GraspLibrary, LibraryError, grasp_arrays
+from ..common import mesh_io
 from . import shapes
 
 BACKGROUND_CLASS = 0
@@ -49,11 +50,18 @@ class SceneObject:
         return vol if vol > 0 else float(np.prod(self.extents))
 
 
+PLAIN_MESH_SUFFIXES = (".obj", ".stl", ".ply")
+
+
 def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Triangles of a library mesh; OBJ is read here, other formats need Blender's importers (bl_build)."""
-    if path.suffix.lower() != ".obj":
-        raise LibraryError(f"{path}: only OBJ meshes are read without Blender; convert it to OBJ or load it with bl_build.import_mesh")
-    return shapes.read_obj(path)
+    """Vertices and triangles of a library mesh (OBJ, STL, PLY; other formats need Blender's importers, bl_build)."""
+    if path.suffix.lower() not in PLAIN_MESH_SUFFIXES:
+        raise LibraryError(f"{path}: only OBJ, STL and PLY meshes are read without Blender; convert it, or load it with bl_build.import_mesh_file")
+    try:
+        mesh = mesh_io.load_mesh(path)
+    except mesh_io.MeshError as err:
+        raise LibraryError(str(err)) from None
+    return mesh.vertices, mesh.faces
 
 
 def load_scene_objects(library: GraspLibrary, object_ids=(), mesh_reader=read_mesh, warn=print,
