@@ -122,10 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    from .library_writer import id_clashes
     from .pipeline import make_jobs, run
     from .progress import Progress
-
-    from .library_writer import id_clashes
 
     jobs = make_jobs(args.meshes, args.unit, preset_objects(args.preset))
     clashes = id_clashes(root, jobs, _source_sha256)
