@@ -32,6 +32,7 @@ class CarrierSpec:
     roughness: float
     mesh_path: str = ""
     color_index: int = -1  # which of [carrier] colors was drawn (-1: not drawn from the list)
+    carrier_type: str = "bin"  # "bin" or "tray" (a low carrier objects may rise above: no rim rule)
 
     @property
     def floor_z(self) -> float:
@@ -68,6 +69,7 @@ class CarrierSpec:
             "roughness": self.roughness,
             "mesh_path": self.mesh_path or None,
             "color_index": self.color_index,
+            "carrier_type": self.carrier_type,
         }
 
 
@@ -83,11 +85,12 @@ def sample_carrier(cfg: CarrierConfig, rng: np.random.Generator, mesh_bounds=Non
         return CarrierSpec("mesh", float(size[0]), float(size[1]), float(size[2]), cfg.mesh_wall_m, cfg.mesh_floor_m, 0.0, 0.0, 0.0, color, roughness, cfg.mesh_path,
                            color_index)
     length, width = cfg.footprints_m[rng.integers(len(cfg.footprints_m))]
+    tray = bool(rng.random() < cfg.tray_probability)
     return CarrierSpec(
         source="procedural",
         length=float(length),
         width=float(width),
-        height=float(rng.uniform(*cfg.height_m)),
+        height=float(rng.uniform(*(cfg.tray_height_m if tray else cfg.height_m))),
         wall=float(rng.uniform(*cfg.wall_thickness_m)),
         floor=float(rng.uniform(*cfg.floor_thickness_m)),
         draft_rad=float(np.radians(rng.uniform(*cfg.draft_deg))),
@@ -96,6 +99,7 @@ def sample_carrier(cfg: CarrierConfig, rng: np.random.Generator, mesh_bounds=Non
         color=color,
         roughness=roughness,
         color_index=color_index,
+        carrier_type="tray" if tray else "bin",
     )
 
 

@@ -40,6 +40,9 @@ class CarrierConfig:
     footprints_m: tuple = vectors(((0.3, 0.2), (0.4, 0.3), (0.6, 0.4)), 2, lo=0.05, hi=3.0,
                                   help="outer length x width choices (Euro containers / KLT: 300 x 200, 400 x 300, 600 x 400 mm)")
     height_m: tuple = interval((0.12, 0.32), lo=0.03, hi=2.0, help="outer height (KLT: 120 to 320 mm)")
+    tray_probability: float = number(0.15, lo=0.0, hi=1.0, help="chance the carrier is a low tray instead (objects lying on a board on "
+                                     "the table, as single-object images show them; procedural carriers only)")
+    tray_height_m: tuple = interval((0.015, 0.04), lo=0.008, hi=0.2, help="outer height of a tray (objects may rise above its rim)")
     wall_thickness_m: tuple = interval((0.003, 0.005), lo=0.0005, hi=0.05)
     floor_thickness_m: tuple = interval((0.003, 0.006), lo=0.0005, hi=0.05)
     draft_deg: tuple = interval((1.0, 3.0), lo=0.0, hi=10.0, help="wall draft angle")
@@ -54,6 +57,9 @@ class CarrierConfig:
     def validate(self):
         if self.source == "mesh" and not self.mesh_path:
             raise ConfigError("[carrier] mesh_path: source = 'mesh' needs a mesh file; set mesh_path or use source = 'procedural'")
+        if self.tray_probability > 0 and self.tray_height_m[0] < self.floor_thickness_m[1] + 0.005:
+            raise ConfigError(f"[carrier] tray_height_m: a tray of {self.tray_height_m[0]} m leaves no rim above a floor of up to "
+                              f"{self.floor_thickness_m[1]} m; raise tray_height_m or lower floor_thickness_m")
         for length, width in self.footprints_m:
             if min(length, width) <= 2 * (self.wall_thickness_m[1] + self.rim_width_m[1]) + 0.02:
                 raise ConfigError(f"[carrier] footprints_m: {length} x {width} m leaves no room inside the walls and rim")
@@ -252,12 +258,14 @@ SCENE_PRESETS = {
     # (the camera of a real cell over them: 0.55-1.2 m, tilted up to 30 deg, the picking benchmark's 0.9 m inside)
     "shallow": {"carrier": {"footprints_m": [[0.4, 0.3], [0.6, 0.4]], "height_m": [0.10, 0.16]}, "camera": {"height_m": [0.55, 1.2]}},
     # the earlier bird's-eye scenes: camera nearly straight down over the whole carrier, no table, no distractors
-    "topdown": {"camera": {"height_m": [0.75, 1.1], "tilt_deg": [0.0, 6.0], "look_at_fraction": [0.0, 0.0], "fit_probability": 1.0},
+    "topdown": {"carrier": {"tray_probability": 0.0},
+                "camera": {"height_m": [0.75, 1.1], "tilt_deg": [0.0, 6.0], "look_at_fraction": [0.0, 0.0], "fit_probability": 1.0},
                 "table": {"enabled": False}, "distractors": {"inside_count": [0, 0], "outside_count": [0, 0]}},
-    # a slanted view of a few objects in a low tray on a table with clutter around (what a real single-object image shows)
-    "tabletop": {"carrier": {"height_m": [0.04, 0.07], "footprints_m": [[0.6, 0.4], [0.8, 0.6]], "draft_deg": [0.0, 1.0]},
+    # a slanted view of a few objects on a tray on a table with clutter around (what a real single-object image shows)
+    "tabletop": {"carrier": {"tray_probability": 1.0, "footprints_m": [[0.6, 0.4], [0.8, 0.6]]},
                  "camera": {"height_m": [0.5, 0.9], "tilt_deg": [15.0, 35.0], "fit_probability": 0.0},
-                 "objects": {"total_count": [1, 4], "rim_margin_m": 0.2}, "distractors": {"outside_count": [2, 6]}},
+                 "objects": {"total_count": [1, 4]}, "packaging": {"flips_count": [0, 4], "crumpled_count": [0, 1]},
+                 "distractors": {"outside_count": [2, 6]}},
 }
 
 

@@ -26,7 +26,7 @@ def check_rules(carrier: CarrierSpec, instances: list, cfg: ObjectsConfig, penet
         if out > cfg.inside_tolerance_m:
             broken.append(f"instance {inst.instance_id} ({inst.kind}) is {out * 1000:.1f} mm outside the carrier")
         above = float(w[:, 2].max() - carrier.rim_z)
-        if above > cfg.rim_margin_m:
+        if above > cfg.rim_margin_m and carrier.carrier_type != "tray":  # on a tray objects may rise above its low rim
             broken.append(f"instance {inst.instance_id} ({inst.kind}) sticks {above * 1000:.1f} mm above the rim")
     if penetration is not None:
         ids = sorted(world)

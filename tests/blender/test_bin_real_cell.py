@@ -86,3 +86,15 @@ def test_coco_export_has_a_distractor_category(tmp_path, cube_library):
     visible = [i for i in scene_doc["instances"] if i["category"] == "distractor" and i["visible_pixels"] >= ExportConfig().min_visible_px]
     assert sum(1 for a in doc["annotations"] if a["category_id"] == cat) == len(visible) > 0
     assert result["errors"] == []
+
+
+def test_tabletop_preset_renders_objects_on_a_tray_with_clutter_around(tmp_path, cube_library):
+    cfg = load_config(None, FAST, scene_preset="tabletop")
+    ctx = prepare_run(cfg, cube_library, tmp_path / "ds", 1)
+    generate_scene(ctx, 0)
+    scene = tmp_path / "ds" / "scenes" / "scene_000000"
+    doc = load_annotation(scene)
+    schemas.validate(doc, schemas.SCENE_ANNOTATION, str(scene))
+    assert doc["carrier"]["carrier_type"] == "tray" and doc["carrier"]["height_m"] <= cfg.carrier.tray_height_m[1]
+    assert np.degrees(doc["camera"]["tilt_rad"]) >= 15.0 - 1e-6 and doc["camera"]["fitted"] is False
+    assert sum(1 for d in doc["distractors"]["items"] if d["placement"] == "outside") >= 1

@@ -55,6 +55,7 @@ def test_defaults_are_a_real_cell_and_topdown_turns_it_off():
     ({"table": {"size_m": [[0.2, 0.2]]}}, "[table] size_m"),
     ({"camera": {"fit_probability": 1.5}}, "fit_probability"),
     ({"distractors": {"inside_shapes": ["cube"]}}, "'cube' is not one of"),
+    ({"carrier": {"tray_height_m": [0.008, 0.01], "floor_thickness_m": [0.003, 0.006]}}, "[carrier] tray_height_m"),
 ])
 def test_bad_values_name_the_key(tables, needle):
     with pytest.raises(ConfigError) as err:
@@ -187,11 +188,12 @@ def test_distractors_are_placed_by_the_rules_inside_and_around():
     assert inside_total >= 60 and outside_total >= 120
     # a planted violation is caught: an outside distractor moved onto the carrier
     p = next(p for p in plans if p.surroundings)
-    moved = p.surroundings[0]
-    moved.T_world_obj = moved.T_world_obj.copy()
-    moved.T_world_obj[:2, 3] = 0.0
-    assert any("carrier's footprint" in b for b in surroundings.outside_violations(p.carrier, p.table, p.surroundings))
-    assert any("carrier's footprint" in b for b in check_rules(p.carrier, p.surroundings, cfg.objects, table=p.table))  # the generator's check
+    first = p.surroundings[0]
+    T = first.T_world_obj.copy()
+    T[:2, 3] = 0.0
+    moved = [sampling.InstanceSpec(first.instance_id, "distractor", first.kind, None, first.class_id, first.vertices, first.faces, T, dynamic=False)]
+    assert any("carrier's footprint" in b for b in surroundings.outside_violations(p.carrier, p.table, moved))
+    assert any("carrier's footprint" in b for b in check_rules(p.carrier, moved, cfg.objects, table=p.table))  # the generator's check
 
 
 def test_no_distractors_no_table_in_topdown_and_same_seed_same_plan():
@@ -251,3 +253,21 @@ def test_generated_distractor_shapes_are_closed_centred_and_sized(shape):
     edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     assert np.all(counts == 2)  # watertight: every edge shared by two faces
+
+
+def test_trays_are_low_carriers_whose_objects_may_rise_above_the_rim():
+    cfg, plans = _plans(None, n=100)
+    trays = [p for p in plans if p.carrier.carrier_type == "tray"]
+    assert 5 <= len(trays) <= 30  # tray_probability 0.15
+    assert all(cfg.carrier.tray_height_m[0] <= p.carrier.height <= cfg.carrier.tray_height_m[1] for p in trays)
+    assert all(p.carrier.height >= cfg.carrier.height_m[0] for p in plans if p.carrier.carrier_type == "bin")
+    tray, bin_ = trays[0].carrier, next(p for p in plans if p.carrier.carrier_type == "bin").carrier
+    for carrier, broken in ((tray, False), (bin_, True)):
+        v, f = shapes.box((0.04, 0.04, 0.3))  # a tall box standing on the floor rises far above either rim
+        T = np.eye(4)
+        T[2, 3] = carrier.floor_z + 0.15 + 1e-4
+        inst = sampling.InstanceSpec(2, "object", "box", "box", 3, v, f, T)
+        messages = check_rules(carrier, [inst], cfg.objects)
+        assert any("above the rim" in m for m in messages) == broken
+        assert not any("outside the carrier" in m for m in messages)
+    assert load_config(scene_preset="tabletop").carrier.tray_probability == 1.0 and load_config(scene_preset="topdown").carrier.tray_probability == 0.0
