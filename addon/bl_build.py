@@ -225,7 +225,7 @@ def build_lighting(plan: ScenePlan, collection=None) -> None:
 
 
 def apply_poses(objects: dict, instances: list) -> None:
-    """Set each instance's Blender object to its (settled) ``T_world_obj``."""
+    """Set each instance's Blender object to its current pose (``T_world_obj``: settled once physics ran)."""
     for inst in instances:
         objects[inst.instance_id].matrix_world = to_matrix(inst.T_world_obj)
     bpy.context.view_layer.update()

@@ -84,7 +84,7 @@ def _proxy(size, T):
 
 def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CONVEX_HULL", static_boxes=(), static_mesh_ids=(),
            kind_shapes=None) -> SettleResult:
-    """Simulate until the bodies rest; writes the settled ``T_world_obj`` into each InstanceSpec.
+    """Simulate until the bodies rest; writes ``T_world_settled`` into each dynamic InstanceSpec (the drop pose stays).
 
     ``static_boxes``: (size, T_world) passive collision boxes (hidden, removed afterwards);
     ``static_mesh_ids``: objects that collide as passive triangle meshes;
@@ -167,5 +167,5 @@ def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CON
         obj.matrix_world = to_matrix(_orthonormal(T))
     bpy.context.view_layer.update()
     for inst in dynamic:  # the pose Blender renders, to float32 precision, is the annotated one
-        inst.T_world_obj = _orthonormal(np.array(objects[inst.instance_id].matrix_world, dtype=float))
+        inst.T_world_settled = _orthonormal(np.array(objects[inst.instance_id].matrix_world, dtype=float))
     return SettleResult(frames=frame, settled=settled, max_speed_m_s=0.0 if not dynamic else speed_max)

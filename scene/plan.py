@@ -25,12 +25,18 @@ class InstanceSpec:
     class_id: int
     vertices: np.ndarray  # (N, 3) metres in the instance frame
     faces: np.ndarray
-    T_world_obj: np.ndarray  # 4x4; the drop pose before physics, the settled pose after
+    T_world_drop: np.ndarray  # 4x4: where sampling placed the body, the release pose of the drop
     mass_kg: float = 0.0
     friction: float = 0.5
     restitution: float = 0.0
     material: dict = field(default_factory=dict)
     dynamic: bool = True
+    T_world_settled: np.ndarray | None = None  # 4x4 once physics ran (None before; static bodies keep their drop pose)
+
+    @property
+    def T_world_obj(self) -> np.ndarray:
+        """The body's pose now: the settled pose once physics ran, else the drop pose (read-only; set one of the two)."""
+        return self.T_world_drop if self.T_world_settled is None else self.T_world_settled
 
     @property
     def radius(self) -> float:

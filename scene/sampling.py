@@ -93,7 +93,7 @@ def _drop_poses(bodies, carrier, drop_height, upright, rng):
         R = rot_z(rng.uniform(0, 2 * np.pi)) if upright else random_rotation(rng)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, (xy[0], xy[1], z)
-        body.T_world_obj = T
+        body.T_world_drop = T
 
 
 def sample_instances(config: SceneConfig, objects, carrier, rng, extra_bodies=()) -> list:
@@ -105,7 +105,7 @@ def sample_instances(config: SceneConfig, objects, carrier, rng, extra_bodies=()
             bodies.append(
                 InstanceSpec(
                     instance_id=0, category="object", kind=obj.object_id, object_id=obj.object_id, class_id=obj.class_id,
-                    vertices=obj.vertices, faces=obj.faces, T_world_obj=np.eye(4),
+                    vertices=obj.vertices, faces=obj.faces, T_world_drop=np.eye(4),
                     mass_kg=float(rng.uniform(*oc.density_kg_m3) * obj.volume),
                     friction=float(rng.uniform(*oc.friction)), restitution=float(rng.uniform(*oc.restitution)),
                     material={"name": f"obj_{obj.object_id}", "base_color": _jitter_color(oc.colors, oc.value_jitter, rng),
@@ -122,7 +122,7 @@ def sample_instances(config: SceneConfig, objects, carrier, rng, extra_bodies=()
             bodies.append(
                 InstanceSpec(
                     instance_id=0, category="packaging", kind=kind, object_id=None, class_id=PACKAGING_CLASS,
-                    vertices=verts, faces=faces, T_world_obj=np.eye(4),
+                    vertices=verts, faces=faces, T_world_drop=np.eye(4),
                     mass_kg=float(rng.uniform(*pc.density_kg_m3) * volume), friction=0.6, restitution=0.05,
                     material={"name": f"packaging_{kind}", "base_color": _jitter_color(colors, (0.9, 1.1), rng),
                               "roughness": float(rng.uniform(*pc.roughness)), "metallic": 0.0},
@@ -243,7 +243,7 @@ def sample_plan(config: SceneConfig, objects, rng: np.random.Generator, attempt:
         verts, faces = carrier_geometry.carrier_mesh(carrier)
     carrier_inst = InstanceSpec(
         instance_id=1, category="carrier", kind="carrier", object_id=None, class_id=CARRIER_CLASS,
-        vertices=verts, faces=faces, T_world_obj=np.eye(4), dynamic=False, friction=0.6,
+        vertices=verts, faces=faces, T_world_drop=np.eye(4), dynamic=False, friction=0.6,
         material={"name": "carrier_plastic", "base_color": carrier.color, "roughness": carrier.roughness, "metallic": 0.0},
     )
     dc = config.distractors

@@ -55,9 +55,9 @@ def pack_release_poses(bodies, carrier: CarrierSpec, rng: np.random.Generator, g
         bottom = base + gap
         height[i0:i1, j0:j1] = bottom + (hi[2] - lo[2])
         top = max(top, bottom + hi[2] - lo[2])
-        T = body.T_world_obj.copy()
+        T = body.T_world_drop.copy()
         T[:3, 3] = (c[0] - mid[0], c[1] - mid[1], bottom - lo[2])
-        body.T_world_obj = T
+        body.T_world_drop = T
     return top
 
 

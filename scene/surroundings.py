@@ -145,7 +145,7 @@ def make_distractors(cfg: DistractorsConfig, class_id: int, rng: np.random.Gener
             kind = f"distractor_{shape}"
         volume = abs(shapes.signed_volume(v, f)) or float(np.prod(v.max(axis=0) - v.min(axis=0)))
         out.append(InstanceSpec(instance_id=0, category="distractor", kind=kind, object_id=None, class_id=int(class_id), vertices=v, faces=f,
-                                T_world_obj=np.eye(4), mass_kg=float(rng.uniform(*cfg.density_kg_m3) * volume), friction=float(rng.uniform(0.4, 0.8)),
+                                T_world_drop=np.eye(4), mass_kg=float(rng.uniform(*cfg.density_kg_m3) * volume), friction=float(rng.uniform(0.4, 0.8)),
                                 restitution=0.05, material=_material(cfg, rng, kind), dynamic=placement == "inside"))
     return out
 
@@ -199,7 +199,7 @@ def place_outside(bodies: list, carrier: CarrierSpec, table: TableSpec | None, g
             T = np.eye(4)
             T[:3, :3] = R
             T[:3, 3] = (centre[0] - mid[0], centre[1] - mid[1], -lo[2])
-            body.T_world_obj = T
+            body.T_world_drop = T
             placed.append(body)
             boxes.append(box)
             break

@@ -105,7 +105,7 @@ class PlanWorld(PickingWorld):
             if inst.category != "object":
                 continue
             spec = specs[heldout_index(inst.object_id)]
-            T_pick_obj = self.T_pick_scene @ inst.T_world_obj  # the drop pose (inst.T_world_obj is T_scene_obj)
+            T_pick_obj = self.T_pick_scene @ inst.T_world_drop  # the drop pose in the scene frame
             position, orientation = _pose(T_pick_obj)
             if spec.urdf:
                 body = self._load_scaled(spec, inst.vertices, position, orientation)

@@ -40,6 +40,9 @@ def test_a_cube_rests_on_the_carrier_floor_and_the_simulation_leaves_nothing_beh
     z = cube.world_vertices()[:, 2]
     assert z.min() == pytest.approx(SPEC.floor_z, abs=0.0015)  # the proxy's top face is the inner floor (margin 0.5 mm)
     np.testing.assert_allclose(cube.T_world_obj[:2, 3], (0.02, -0.01), atol=2e-3)  # fell straight down
+    # the drop pose and the settled pose are kept apart; the current pose is the settled one
+    assert cube.T_world_drop[2, 3] == pytest.approx(SPEC.floor_z + 0.05) and cube.T_world_settled[2, 3] < cube.T_world_drop[2, 3] - 0.02  # it fell
+    assert cube.T_world_obj is cube.T_world_settled
     np.testing.assert_allclose(bl_build.from_matrix(objects[2].matrix_world), cube.T_world_obj, atol=1e-6)
     assert bpy.context.scene.rigidbody_world is None
     assert not [o for o in bpy.data.objects if o.name.startswith("collision_proxy")]
