@@ -29,7 +29,7 @@ def check_inputs(dataset: Dataset, cfg: ExportConfig) -> None:
         if not scene.annotation.get("files", {}).get("rgb"):
             raise DatasetError(f"{dataset.root}: scene {scene.scene_id} has no RGB image (a labels-only dataset, e.g. --preset labels), "
                                "and COCO is a format of RGB images; render RGB (rerun headless/generate.py with --preset quick or final "
-                               "and --force into a new folder), or export depth-based formats: --format jacquard or bop")
+                               "into a new folder), or export a depth format: --format jacquard (depth, masks and grasps)")
 
 
 def export(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=None, strict: bool = False) -> dict:

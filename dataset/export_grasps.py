@@ -8,7 +8,8 @@ Angle sign and corner order: see dataset/rects.py. Which grasps go where:
 
 Jacquard layout (``OUT/<scene_id>/``): ``<scene_id>_RGB.png``, ``<scene_id>_perfect_depth.tiff``
 (float32 metres), ``<scene_id>_mask.png`` (objects 255), ``<scene_id>_grasps.txt``, and
-``<scene_id>_crop.json``. Jacquard images are 1024 x 1024, and GG-CNN's loader (and those
+``<scene_id>_crop.json``; a labels-only dataset (no RGB) gets no ``_RGB.png``, counted in the
+summary as ``without_rgb`` (GG-CNN trains on depth alone). Jacquard images are 1024 x 1024, and GG-CNN's loader (and those
 forked from it) resizes the image to a square and scales the rectangles by
 ``output_size / 1024``; so every view is a square crop of the camera image around the load
 carrier (its box projected with the annotation's camera and carrier pose; the centred square
@@ -137,7 +138,7 @@ def _square(image: np.ndarray, crop: list[int], nearest: bool, size: int = JACQU
 def export_jacquard(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=None) -> dict:
     """Jacquard views: 1024 x 1024 square crops of the carrier, rectangles moved with them (see the module doc)."""
     out = Path(out).expanduser().resolve()
-    errors, n_scenes, n_grasps, n_outside, skipped = [], 0, 0, 0, 0
+    errors, n_scenes, n_grasps, n_outside, skipped, n_without_rgb = [], 0, 0, 0, 0, 0
     scenes = list(dataset.scenes())
     for scene in progress(scenes) if progress else scenes:
         folder = out / scene.scene_id
@@ -151,14 +152,17 @@ def export_jacquard(dataset: Dataset, out: str | Path, cfg: ExportConfig, progre
             n_scenes, n_grasps, n_outside = n_scenes + 1, n_grasps + len(pos), n_outside + len(moved) - len(pos)
             continue
         try:
-            rgb = scene.rgb()
+            rgb = scene.rgb() if scene.annotation.get("files", {}).get("rgb") else None  # a labels-only dataset: depth, mask, grasps
             depth = scene.depth()
             ids = {i["instance_id"] for i in scene.instances("object")}
             mask = np.isin(scene.instance_mask(), list(ids)).astype(np.uint8) * 255
         except DatasetError as err:
             errors.append((scene.scene_id, str(err)))
             continue
-        _png(folder / f"{scene.scene_id}_RGB.png", cv2.cvtColor(_square(rgb, crop, nearest=False), cv2.COLOR_RGB2BGR))
+        if rgb is not None:
+            _png(folder / f"{scene.scene_id}_RGB.png", cv2.cvtColor(_square(rgb, crop, nearest=False), cv2.COLOR_RGB2BGR))
+        else:
+            n_without_rgb += 1
         _tiff(folder / f"{scene.scene_id}_perfect_depth.tiff", _square(depth, crop, nearest=True))
         _png(folder / f"{scene.scene_id}_mask.png", _square(mask, crop, nearest=True))
         write_json_atomic(crop_file, {"format": CROP_FORMAT, "version": "1.0", "scene_id": scene.scene_id,
@@ -168,7 +172,8 @@ def export_jacquard(dataset: Dataset, out: str | Path, cfg: ExportConfig, progre
         write_text_atomic(grasp_file, "".join(to_jacquard_line(r, cfg.decimals) + "\n" for r in pos))
         n_scenes, n_grasps, n_outside = n_scenes + 1, n_grasps + len(pos), n_outside + len(moved) - len(pos)
     write_text_atomic(out / "export_config.toml", to_toml("export", cfg))
-    return {"scenes": n_scenes, "grasps": n_grasps, "grasps_outside_crop": n_outside, "skipped": skipped, "errors": errors, "path": str(out)}
+    return {"scenes": n_scenes, "grasps": n_grasps, "grasps_outside_crop": n_outside, "without_rgb": n_without_rgb, "skipped": skipped,
+            "errors": errors, "path": str(out)}
 
 
 def cornell_name(k: int) -> tuple[str, str]:

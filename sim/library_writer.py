@@ -85,7 +85,10 @@ def write_object(root: Path, doc: dict) -> Path:
         try:
             read_json(path, OBJECT_FORMAT)
         except LibraryError:  # keep what cannot be read: the user may want to recover it
-            os.replace(path, path.with_name(path.name + ".unreadable"))
+            aside, k = path.with_name(path.name + ".unreadable"), 2
+            while aside.exists():  # never over an earlier one
+                aside, k = path.with_name(f"{path.name}.unreadable{k}"), k + 1
+            os.replace(path, aside)
     write_json_atomic(path, doc, indent=None)
     return path
 

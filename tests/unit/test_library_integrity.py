@@ -41,6 +41,10 @@ def test_rewriting_an_unreadable_object_moves_it_aside(tmp_path):
     write_object(root, doc)
     assert (root / "objects" / "ring.json.unreadable").read_bytes() == before
     assert json.loads((root / "objects" / "ring.json").read_text())["object_id"] == "ring"
+    (root / "objects" / "ring.json").write_text("{cut")
+    write_object(root, doc)  # a second bad file goes beside the first, never over it
+    assert (root / "objects" / "ring.json.unreadable").read_bytes() == before
+    assert (root / "objects" / "ring.json.unreadable2").read_text() == "{cut"
 
 
 def _fake_run(jobs, cfg, root, **kwargs):
