@@ -66,6 +66,8 @@ def bench_scene_config(base: SceneConfig, mode: str, count: int) -> SceneConfig:
     }
     if hasattr(base, "distractors"):  # a section newer configs have
         changes["distractors"] = dataclasses.replace(base.distractors, inside_count=(0, 0), outside_count=(0, 0))
+    if hasattr(base.carrier, "tray_probability"):  # the benchmark's bins are always carriers, never the training scenes' low trays
+        changes["carrier"] = dataclasses.replace(base.carrier, tray_probability=0.0)
     return dataclasses.replace(base, **changes)
 
 

@@ -1,18 +1,24 @@
 """The picking benchmark's PyBullet view of a scene plan (sim/picking/plan_view.py), and the classic world kept as it was."""
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
-
-from bingrasp.common.seeding import derive_rng
 from bingrasp.common.frames import transform_points
+from bingrasp.common.seeding import derive_rng
 from bingrasp.scene.carrier_geometry import inside_violation, sample_carrier
-from bingrasp.sim.picking.plan_bins import MODE_SPAWN, T_pick_scene, bench_scene_config, carrier_inner_m, load_scene_config
+from bingrasp.sim.picking.plan_bins import (
+    MODE_SPAWN,
+    T_pick_scene,
+    bench_scene_config,
+    carrier_inner_m,
+    load_scene_config,
+)
 from bingrasp.sim.picking.plan_view import PlanWorld, SceneBins
 from bingrasp.sim.picking.world import PickingConfig, PickingWorld
 
-SMALL = dict(width=160, height=120, fx=114.25, fy=114.25, cx=80.0, cy=60.0)
+SMALL = {"width": 160, "height": 120, "fx": 114.25, "fy": 114.25, "cx": 80.0, "cy": 60.0}
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +62,8 @@ def test_modes_map_onto_the_samplers_spawn_options():
         assert (cfg.physics.spawn, cfg.objects.orientation) == (spawn, orientation)
         assert cfg.objects.total_count == (4, 4) and cfg.objects.count_per_object == (1, 1)
         assert cfg.packaging.flips_count == (0, 0) and cfg.packaging.crumpled_count == (0, 0)
-        assert cfg.carrier == base.carrier and cfg.camera == base.camera
+        assert cfg.carrier.tray_probability == 0.0  # always a carrier, never a training scene's low tray
+        assert cfg.carrier == dataclasses.replace(base.carrier, tray_probability=0.0) and cfg.camera == base.camera
     with pytest.raises(ValueError):
         bench_scene_config(base, "heap", 4)
 
