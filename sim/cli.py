@@ -61,8 +61,12 @@ def _source_sha256(job) -> str | None:
     return None if job.source.startswith("builtin:") or not path.is_file() else file_sha256(path)
 
 
-def _after_run(root: Path, done: list[str], strict: bool) -> tuple[list[dict], dict]:
-    """Warn (stderr) about unreadable object files and show the repairs of the objects written; (unreadable, repairs)."""
+def _after_run(root: Path, done: list[str], strict: bool, json_lines: bool = False) -> tuple[list[dict], dict]:
+    """Warn (stderr) about unreadable object files and show the repairs of the objects written; (unreadable, repairs).
+
+    With ``json_lines`` the summary warning is also one ``{"event": "warning", "message": ...}`` line on stdout
+    (the add-on shows it as the run's last message).
+    """
     from ..common.library import INDEX_NAME
 
     try:
@@ -72,9 +76,12 @@ def _after_run(root: Path, done: list[str], strict: bool) -> tuple[list[dict], d
     for item in unreadable:
         print(f"warning: {root / item['file']} cannot be read, kept but left out of the index: {item['reason']}", file=sys.stderr)
     if unreadable:
-        print(f"warning: {len(unreadable)} object file(s) of {root} left out of the index; simulate those objects again "
-              f"(a rerun moves the bad file aside to .json.unreadable) or restore them from a backup"
-              + ("" if strict else "; --strict makes this an error"), file=sys.stderr)
+        text = (f"{len(unreadable)} object file(s) of {root} left out of the index ({', '.join(u['file'] for u in unreadable)}); "
+                "simulate those objects again (a rerun moves the bad file aside to .json.unreadable) or restore them from a backup"
+                + ("" if strict else "; --strict makes this an error"))
+        print(f"warning: {text}", file=sys.stderr)
+        if json_lines:
+            print(json.dumps({"event": "warning", "message": f"warning: {text}", "files": [u["file"] for u in unreadable]}), flush=True)
     repairs = {}
     for object_id in done:
         try:
@@ -136,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     write_json_atomic(root / "sim_config.json", {**cfg.to_dict(), "seed": args.seed, "workers": args.workers})
     progress = Progress(len(jobs), json_lines=args.progress_json)
     summary = run(jobs, cfg, root, workers=args.workers, seed=args.seed, cache_dir=args.cache, progress=progress, force=args.force)
-    unreadable, repairs = _after_run(root, summary["done"], args.strict)
+    unreadable, repairs = _after_run(root, summary["done"], args.strict, args.progress_json)
     if not args.progress_json:
         print(json.dumps({"library": str(root), "written": summary["done"], "skipped": summary["skipped"],
                           "failed": summary["failed"], "unreadable": [u["file"] for u in unreadable], "repairs": repairs}, indent=1))

@@ -66,6 +66,20 @@ def test_sim_run_warns_about_unreadable_objects(tmp_path, monkeypatch, capsys, s
     assert _snapshot(root / "objects") == before
 
 
+def test_progress_json_ends_with_a_warning_event_the_addon_shows(tmp_path, monkeypatch, capsys):
+    from bingrasp.common.sim_process import SimulationStatus, apply_event
+
+    root = _library_with_truncated(tmp_path)
+    monkeypatch.setattr("bingrasp.sim.pipeline.run", _fake_run)
+    assert cli.main(["run", "builtin:cube", "--out", str(root), "--preset", "quick", "--progress-json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert lines[-1]["event"] == "warning" and lines[-1]["files"] == ["objects/ring.json"]
+    status = SimulationStatus()
+    for event in lines:
+        apply_event(status, event)
+    assert "objects/ring.json" in status.message and "left out of the index" in status.message
+
+
 def test_sim_run_refuses_an_id_held_by_another_source(tmp_path, monkeypatch, capsys):
     root = write_cube_library(tmp_path / "lib")
     doc = json.loads((root / "objects" / "cube_40mm.json").read_text().replace("cube_40mm", "cube"))
