@@ -20,8 +20,10 @@ prints one JSON object per line on stdout instead of progress bars::
     {"event": "object", "object": "cube", "object_index": 0, "objects_total": 6, "done": 12, "total": 60, "stage": "trials", "fraction": 0.03}
     {"event": "error", "object": "broken", "source": "/path/broken.obj", "reason": "..."}
     {"event": "finished", "objects_done": 5, "objects_failed": 1, "library": "/abs/LIBRARY", "seconds": 95.2}
+    {"event": "warning", "message": "warning: 1 object file(s) of ... left out of the index ...", "files": ["objects/x.json"]}
 
-``stage`` is ``prepare``, ``trials``, ``skipped`` (already complete) or ``written``;
+``stage`` is ``prepare``, ``trials``, ``skipped`` (already complete) or ``written``; the
+``warning`` line, after ``finished``, comes only when the library holds unreadable object files;
 ``done``/``total`` count the object's candidates, ``fraction`` is the whole run's progress.
 Exit status: 0 when every object was written or skipped, 1 when some failed (or,
 with ``--strict``, when the library holds an object file that cannot be read), 2 on a
