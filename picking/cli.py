@@ -31,7 +31,13 @@ from ..common.seeding import derive_rng
 from .figures import RoundResult, markdown_table, paired_table, summarise
 from .planners import HighestPointPlanner, RandomForegroundPlanner
 from .planning import CameraPlanner
-from .report import attempts_picture, choose_panels, example_attempts, outcome_table, write_results
+from .report import (
+    attempts_picture,
+    choose_panels,
+    example_attempts,
+    outcome_table,
+    write_results,
+)
 
 
 def intrinsics_from_dataset(dataset: Path) -> dict:

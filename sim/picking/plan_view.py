@@ -32,8 +32,15 @@ from ...scene.config import SceneConfig
 from ...scene.sampling import sample_plan
 from ...scene.spawn import pack_release_poses
 from .objects import sample_objects
-from .plan_bins import (T_pick_scene, bench_scene_config, carrier_inner_m, heldout_index, plan_camera_height, scene_objects,
-                        top_down_height)
+from .plan_bins import (
+    T_pick_scene,
+    bench_scene_config,
+    carrier_inner_m,
+    heldout_index,
+    plan_camera_height,
+    scene_objects,
+    top_down_height,
+)
 from .world import PickingConfig, PickingWorld
 
 GROUND_HALF_M = 2.0  # half size of the ground slab around the carrier
