@@ -88,6 +88,20 @@ def read_depth(path: str | Path, png_scale_m: float = 0.001) -> np.ndarray:
     return clean_depth(depth)
 
 
+def stored_as_counts(path: str | Path) -> bool:
+    """Does the file hold integer counts (read as ``png_scale_m`` metres each: millimetres by default) rather than float metres?"""
+    path = Path(path)
+    try:
+        if path.suffix.lower() == ".npy":
+            return bool(np.issubdtype(np.load(path, mmap_mode="r", allow_pickle=False).dtype, np.integer))
+        if path.suffix.lower() in (".png", ".tif", ".tiff"):
+            img = _cv2().imread(str(path), _cv2().IMREAD_UNCHANGED | _cv2().IMREAD_ANYDEPTH)
+            return img is not None and bool(np.issubdtype(img.dtype, np.integer))
+    except (ValueError, OSError, EOFError):
+        return False
+    return False
+
+
 def check_plausible(depth: np.ndarray, path: str | Path = "depth", plausible_m: tuple[float, float] = PLAUSIBLE_M) -> np.ndarray:
     """The depth with readings outside ``plausible_m`` set to 0; :class:`DepthError` naming ``path`` and the fix
     when no plausible reading is left (all zero, all NaN, or the wrong unit)."""

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..common.atomic import write_json_atomic
 from ..common.camera import Intrinsics, pixel_length_to_m, top_down_grasp_pose
-from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, working_distance
+from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, stored_as_counts, working_distance
 from .hand_room import pixel_depth
 from .postprocess import DecodedMaps, PostprocessConfig, decode, grasps_from_maps
 from .rect import to_annotation
@@ -257,6 +257,9 @@ def predict_files(model_path, paths, out: str | Path, *, backend: str | None = N
             depth = check_plausible(read_depth(path, png_scale_m), path)
             mask = parse_workspace(workspace, depth.shape)
             res = predict_image(predictor, depth, meta, post, intrinsics, mask, depth_offset_m, flips)
+            if stored_as_counts(path):
+                unit = "millimetres" if png_scale_m == 0.001 else f"counts of {png_scale_m:g} m"
+                res["notes"].insert(0, f"integer depth read as {unit} (--png-scale {png_scale_m:g}); float files are metres")
         except (DepthError, ValueError) as err:
             msg = str(err) if str(path) in str(err) else f"{path}: {err}"
             log.error("%s", msg)

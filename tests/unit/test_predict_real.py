@@ -183,6 +183,9 @@ def test_cli_predicts_and_refuses_with_exit_codes(tmp_path, model_dir, capsys):
     assert (out / "real.overlay.png").is_file()
     rc = main(["predict", str(tmp_path / "real.npy"), "--model", str(model_dir), "--out", str(out), "--no-progress", "--threads", "1"])
     assert rc == 0 and "no intrinsics" in capsys.readouterr().out
+    np.save(tmp_path / "mm.npy", np.round(_scene() * 1000).astype(np.uint16))
+    rc = main(["predict", str(tmp_path / "mm.npy"), "--model", str(model_dir), "--out", str(out), "--no-progress", "--threads", "1"])
+    assert rc == 0 and "integer depth read as millimetres" in capsys.readouterr().out
     np.save(tmp_path / "zeros.npy", np.zeros((480, 640), np.float32))
     (tmp_path / "empty.npy").write_bytes(b"")
     for bad in ("zeros.npy", "empty.npy"):
