@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m bingrasp.sim", description="Grasp simulation: meshes in, grasp library out.")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate grasps of meshes (or the built-in objects) into a library")
-    run.add_argument("meshes", nargs="*", help="OBJ/STL/PLY/GLB/GLTF/URDF files or builtin:NAME; none: built-in objects")
+    run.add_argument("meshes", nargs="*", help="OBJ/STL/PLY/GLB/GLTF/URDF files, builtin:NAME, or procedural:N[@SEED] (N generated objects); none: built-in objects")
     run.add_argument("--out", required=True, help="library folder")
     run.add_argument("--unit", choices=sorted(UNITS), default=None, help="unit of the input meshes (default m)")
     run.add_argument("--workers", type=int, default=1, help="worker processes for the trials")
@@ -61,10 +61,10 @@ def _source_sha256(job) -> str | None:
     return None if job.source.startswith("builtin:") or not path.is_file() else file_sha256(path)
 
 
-def _after_run(root: Path, done: list[str], strict: bool, json_lines: bool = False) -> tuple[list[dict], dict]:
+def _after_run(root: Path, done: list[str], strict: bool | None, json_lines: bool = False) -> tuple[list[dict], dict]:
     """Warn (stderr) about unreadable object files and show the repairs of the objects written; (unreadable, repairs).
 
-    With ``json_lines`` the summary warning is also one ``{"event": "warning", "message": ...}`` line on stdout
+    ``strict`` None: a command without --strict (no hint about it). With ``json_lines`` the summary warning is also one ``{"event": "warning", "message": ...}`` line on stdout
     (the add-on shows it as the run's last message).
     """
     from ..common.library import INDEX_NAME
@@ -74,11 +74,13 @@ def _after_run(root: Path, done: list[str], strict: bool, json_lines: bool = Fal
     except (OSError, ValueError):
         unreadable = []
     for item in unreadable:
-        print(f"warning: {root / item['file']} cannot be read, kept but left out of the index: {item['reason']}", file=sys.stderr)
+        path = root / item["file"]
+        reason = item["reason"].removeprefix(f"{path}: ")
+        print(f"warning: {path} cannot be read, kept but left out of the index: {reason}", file=sys.stderr)
     if unreadable:
         text = (f"{len(unreadable)} object file(s) of {root} left out of the index ({', '.join(u['file'] for u in unreadable)}); "
                 "simulate those objects again (a rerun moves the bad file aside to .json.unreadable) or restore them from a backup"
-                + ("" if strict else "; --strict makes this an error"))
+                + ("; --strict makes this an error" if strict is False else ""))
         print(f"warning: {text}", file=sys.stderr)
         if json_lines:
             print(json.dumps({"event": "warning", "message": f"warning: {text}", "files": [u["file"] for u in unreadable]}), flush=True)
@@ -112,6 +114,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         print(out["text"])
         print(f"report written to {out['folder']}")
+        _after_run(Path(args.library).expanduser().resolve(), [], strict=None)  # names object files the index left out
         return 0
     error = args.usage_error
     root = Path(args.out).expanduser().resolve()

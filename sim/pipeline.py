@@ -28,6 +28,7 @@ from .library_writer import (generator_info, grasp_record, read_existing_object,
                              write_object)
 from .meshes import MeshError, ObjectMesh, load_object_mesh, object_from_trimesh
 from .parameters import derive_intervals
+from . import procedural
 from .progress import Progress
 from .skeleton import skeletonize
 from .trials import TrialTask, run_task
@@ -59,6 +60,10 @@ def make_jobs(meshes: list[str], unit: str | None, builtin_names: list[str] | No
         return [ObjectJob(n, f"builtin:{n}") for n in names]
     jobs, seen = [], set()
     for item in meshes:
+        if item.startswith("procedural:"):
+            jobs += [job for job in procedural_jobs(item) if job.object_id not in seen]
+            seen.update(job.object_id for job in jobs)
+            continue
         if item.startswith("builtin:") or (item in BUILTINS and not Path(item).exists()):
             name = item.split(":", 1)[-1]
             source, ident = f"builtin:{name}", _safe_id(name)
@@ -72,7 +77,25 @@ def make_jobs(meshes: list[str], unit: str | None, builtin_names: list[str] | No
     return jobs
 
 
+def procedural_jobs(spec: str) -> list[ObjectJob]:
+    """Jobs of ``procedural:N`` or ``procedural:N@SEED`` (N generated objects of sim/procedural.py, seed 0 by default)."""
+    text = spec.split(":", 1)[1]
+    count_text, _, seed_text = text.partition("@")
+    try:
+        count, seed = int(count_text), int(seed_text or 0)
+    except ValueError:
+        raise MeshError(f"{spec}: write procedural:N or procedural:N@SEED, e.g. procedural:40@0") from None
+    if not 1 <= count <= 10000 or seed < 0:
+        raise MeshError(f"{spec}: in procedural:N@SEED, N must be 1 to 10000 and SEED >= 0")
+    families = procedural.FAMILIES
+    return [ObjectJob(f"proc_{families[k % len(families)]}_{k:03d}", f"procedural:{seed}:{k}") for k in range(count)]
+
+
 def load_job_mesh(job: ObjectJob, cfg: SimConfig) -> ObjectMesh:
+    if job.source.startswith("procedural:"):
+        _, seed, k = job.source.split(":")
+        obj = procedural.object_at(int(seed), int(k))
+        return object_from_trimesh(obj.mesh, obj.object_id, job.source, cfg.objects, cfg.gripper.stroke_m)
     if job.source.startswith("builtin:"):
         name = job.source.split(":", 1)[1]
         if name not in BUILTINS:

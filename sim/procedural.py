@@ -269,6 +269,12 @@ def generate(family: str, rng: np.random.Generator, object_id: str = "") -> Proc
     return ProceduralObject(object_id or family, family, mesh, {k: (round(v, 5) if isinstance(v, float) else v) for k, v in params.items()})
 
 
+def object_at(seed: int, k: int, families=FAMILIES) -> ProceduralObject:
+    """Object ``k`` of the set of ``seed`` (what :func:`object_set` puts at position k)."""
+    family = families[k % len(families)]
+    return generate(family, derive_rng(seed, "procedural", k), f"proc_{family}_{k:03d}")
+
+
 def object_set(count: int, seed: int, families=FAMILIES) -> list[ProceduralObject]:
     """``count`` objects cycling through ``families``; object k is drawn from its own stream of ``seed``, id ``proc_<family>_<k>``."""
     if count < 1:
@@ -276,11 +282,7 @@ def object_set(count: int, seed: int, families=FAMILIES) -> list[ProceduralObjec
     unknown = set(families) - set(FAMILIES)
     if unknown:
         raise ValueError(f"procedural families {sorted(unknown)}: choose from {', '.join(FAMILIES)}")
-    out = []
-    for k in range(count):
-        family = families[k % len(families)]
-        out.append(generate(family, derive_rng(seed, "procedural", k), f"proc_{family}_{k:03d}"))
-    return out
+    return [object_at(seed, k, families) for k in range(count)]
 
 
 def write_object_set(out_dir, count: int, seed: int, families=FAMILIES) -> list:

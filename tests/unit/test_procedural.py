@@ -52,3 +52,17 @@ def test_bad_requests_name_the_fix():
         procedural.generate("teapot", np.random.default_rng(0))
     with pytest.raises(ValueError, match="at least 1"):
         procedural.object_set(0, seed=0)
+
+
+def test_procedural_spec_on_the_sim_command_line():
+    pytest.importorskip("pybullet")
+    from bingrasp.sim.meshes import MeshError
+    from bingrasp.sim.pipeline import make_jobs
+
+    jobs = make_jobs(["procedural:3@5", "builtin:cube"], None, None)
+    assert [j.object_id for j in jobs] == ["proc_box_000", "proc_blister_001", "proc_bottle_002", "cube"]
+    assert jobs[2].source == "procedural:5:2"
+    assert np.array_equal(procedural.object_at(5, 2).mesh.vertices, procedural.object_set(3, 5)[2].mesh.vertices)
+    for bad in ("procedural:x", "procedural:0", "procedural:3@-1"):
+        with pytest.raises(MeshError, match="procedural:N"):
+            make_jobs([bad], None, None)
