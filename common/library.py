@@ -59,7 +59,7 @@ def read_json(path: Path, expected_format: str) -> dict:
     except OSError as err:
         raise LibraryError(f"{path}: cannot be read ({err.strerror}); check its permissions") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise LibraryError(f"{path}: corrupt JSON ({err}); delete it and rerun the grasp simulation for this object") from None
+        raise LibraryError(f"{path}: corrupt JSON ({err}); rerun the grasp simulation for this object (it moves the bad file aside to .json.unreadable)") from None
     if not isinstance(doc, dict) or doc.get("format") != expected_format:
         raise LibraryError(f"{path}: not a {expected_format} file (format tag is {doc.get('format') if isinstance(doc, dict) else type(doc).__name__!r})")
     version = str(doc.get("version", ""))

@@ -128,3 +128,11 @@ def test_sim_run_shows_the_mesh_repairs_it_made(tmp_path, monkeypatch, capsys):
     assert "mesh repairs of cube_40mm" in captured.err and "merged 12 duplicate vertices; filled holes with 2 faces" in captured.err
     summary = json.loads(captured.out[captured.out.index("{"):])
     assert summary["repairs"] == {"cube_40mm": doc["mesh"]["repairs"]} and summary["unreadable"] == []
+
+
+def test_sim_report_names_the_object_files_the_index_left_out(tmp_path, capsys):
+    root = _library_with_truncated(tmp_path)
+    write_index(root)
+    assert cli.main(["report", str(root), "--out", str(tmp_path / "report")]) == 0
+    err = capsys.readouterr().err
+    assert "ring.json cannot be read, kept but left out of the index: corrupt JSON" in err and "--strict" not in err
