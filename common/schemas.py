@@ -63,53 +63,84 @@ def _resolve(root: dict, ref: str) -> dict:
     return node
 
 
-def _check(value, schema: dict, root: dict, path: list, errors: list) -> None:
-    """Append (path, message) for every way ``value`` breaks ``schema`` (the keywords of schemas/ only)."""
+def _compile(schema: dict, root: dict, refs: dict):
+    """A function ``check(value, path, errors)`` appending (path, message) for each way ``value`` breaks ``schema``.
+
+    Compiled once per schema (the keywords of schemas/ only), so a reader pays
+    for the checks, not for interpreting the schema at every node.
+    """
     unknown = set(schema) - _SUPPORTED
     if unknown:
         raise ValueError(f"schema keyword(s) {sorted(unknown)} not supported by the built-in validator")
+    checks = []
     if "$ref" in schema:
-        _check(value, _resolve(root, schema["$ref"]), root, path, errors)
-    if "const" in schema and value != schema["const"]:
-        errors.append((path, f"{value!r} was expected to be {schema['const']!r}"))
-    if "enum" in schema and value not in schema["enum"]:
-        errors.append((path, f"{value!r} is not one of {schema['enum']!r}"))
-    if "type" in schema:
-        kinds = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
-        if not any(_TYPES[k](value) for k in kinds):
+        ref = schema["$ref"]
+        if ref not in refs:
+            refs[ref] = None  # a placeholder while compiling: references may recurse
+            refs[ref] = _compile(_resolve(root, ref), root, refs)
+        checks.append(lambda v, path, errors: refs[ref](v, path, errors))
+    if "const" in schema:
+        const = schema["const"]
+        checks.append(lambda v, path, errors: v == const or errors.append((path, f"{v!r} was expected to be {const!r}")))
+    if "enum" in schema:
+        enum = schema["enum"]
+        checks.append(lambda v, path, errors: v in enum or errors.append((path, f"{v!r} is not one of {enum!r}")))
+    kinds = schema.get("type")
+    kinds = None if kinds is None else (kinds if isinstance(kinds, list) else [kinds])
+    tests = None if kinds is None else [_TYPES[k] for k in kinds]
+    bounds = [(k, schema[k]) for k in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum") if k in schema]
+    min_len, pattern = schema.get("minLength"), re.compile(schema["pattern"]) if "pattern" in schema else None
+    min_items, max_items = schema.get("minItems"), schema.get("maxItems")
+    items = _compile(schema["items"], root, refs) if isinstance(schema.get("items"), dict) else None
+    required = list(schema.get("required", []))
+    props = [(key, _compile(sub, root, refs)) for key, sub in schema.get("properties", {}).items()]
+
+    def check(value, path, errors):
+        for c in checks:
+            c(value, path, errors)
+        if tests is not None and not any(t(value) for t in tests):
             errors.append((path, f"{value!r} is not of type {' or '.join(repr(k) for k in kinds)}"))
             return
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        if isinstance(value, float) and not math.isfinite(value) and any(k in schema for k in ("minimum", "maximum")):
-            errors.append((path, f"{value!r} is not a finite number"))
-        if "minimum" in schema and value < schema["minimum"]:
-            errors.append((path, f"{value!r} is less than the minimum of {schema['minimum']!r}"))
-        if "maximum" in schema and value > schema["maximum"]:
-            errors.append((path, f"{value!r} is greater than the maximum of {schema['maximum']!r}"))
-        if "exclusiveMinimum" in schema and value <= schema["exclusiveMinimum"]:
-            errors.append((path, f"{value!r} is less than or equal to the minimum of {schema['exclusiveMinimum']!r}"))
-        if "exclusiveMaximum" in schema and value >= schema["exclusiveMaximum"]:
-            errors.append((path, f"{value!r} is greater than or equal to the maximum of {schema['exclusiveMaximum']!r}"))
-    if isinstance(value, str):
-        if "minLength" in schema and len(value) < schema["minLength"]:
-            errors.append((path, f"{value!r} is shorter than {schema['minLength']} character(s)"))
-        if "pattern" in schema and not re.search(schema["pattern"], value):
-            errors.append((path, f"{value!r} does not match {schema['pattern']!r}"))
-    if isinstance(value, list):
-        if "minItems" in schema and len(value) < schema["minItems"]:
-            errors.append((path, f"has {len(value)} item(s), fewer than {schema['minItems']}"))
-        if "maxItems" in schema and len(value) > schema["maxItems"]:
-            errors.append((path, f"has {len(value)} item(s), more than {schema['maxItems']}"))
-        if isinstance(schema.get("items"), dict):
-            for k, item in enumerate(value):
-                _check(item, schema["items"], root, path + [k], errors)
-    if isinstance(value, dict):
-        for key in schema.get("required", []):
-            if key not in value:
-                errors.append((path, f"{key!r} is a required property"))
-        for key, sub in schema.get("properties", {}).items():
-            if key in value:
-                _check(value[key], sub, root, path + [key], errors)
+        if bounds and isinstance(value, (int, float)) and not isinstance(value, bool):
+            if isinstance(value, float) and not math.isfinite(value):
+                errors.append((path, f"{value!r} is not a finite number"))
+            for key, limit in bounds:
+                if key == "minimum" and value < limit:
+                    errors.append((path, f"{value!r} is less than the minimum of {limit!r}"))
+                elif key == "maximum" and value > limit:
+                    errors.append((path, f"{value!r} is greater than the maximum of {limit!r}"))
+                elif key == "exclusiveMinimum" and value <= limit:
+                    errors.append((path, f"{value!r} is less than or equal to the minimum of {limit!r}"))
+                elif key == "exclusiveMaximum" and value >= limit:
+                    errors.append((path, f"{value!r} is greater than or equal to the maximum of {limit!r}"))
+        if isinstance(value, str):
+            if min_len is not None and len(value) < min_len:
+                errors.append((path, f"{value!r} is shorter than {min_len} character(s)"))
+            if pattern is not None and not pattern.search(value):
+                errors.append((path, f"{value!r} does not match {pattern.pattern!r}"))
+        elif isinstance(value, list):
+            if min_items is not None and len(value) < min_items:
+                errors.append((path, f"has {len(value)} item(s), fewer than {min_items}"))
+            if max_items is not None and len(value) > max_items:
+                errors.append((path, f"has {len(value)} item(s), more than {max_items}"))
+            if items is not None:
+                for k, item in enumerate(value):
+                    items(item, path + (k,), errors)
+        elif isinstance(value, dict):
+            for key in required:
+                if key not in value:
+                    errors.append((path, f"{key!r} is a required property"))
+            for key, sub in props:
+                if key in value:
+                    sub(value[key], path + (key,), errors)
+
+    return check
+
+
+@lru_cache(maxsize=None)
+def _validator(name: str):
+    schema = load_schema(name)
+    return _compile(schema, schema, {})
 
 
 def find_errors(document, name: str) -> list[tuple[str, str]]:
@@ -118,9 +149,8 @@ def find_errors(document, name: str) -> list[tuple[str, str]]:
     A small validator of its own (the keywords schemas/ uses), so Blender's Python,
     which has no jsonschema, checks what it reads exactly as the tests do.
     """
-    schema = load_schema(name)
     errors: list = []
-    _check(document, schema, schema, [], errors)
+    _validator(name)(document, (), errors)
     return [("/".join(str(p) for p in path) or "(root)", message) for path, message in errors]
 
 
