@@ -134,6 +134,7 @@ def bench(args) -> int:
             for pname, planner in planners.items():
                 for mode in args.modes:
                     rounds, reasons = [], Counter()
+                    group_start = time.monotonic()
                     for i in range(args.rounds):
                         log = run_fresh_round(config, urdf_dir, planner, mode, i, args.seed, args.objects, bins=bins)
                         rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
@@ -144,6 +145,7 @@ def bench(args) -> int:
                         bar.update(1)
                     results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
                     results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
+                    results[(pname, mode)]["seconds_per_round"] = (time.monotonic() - group_start) / args.rounds
     meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
             "checkpoint": str(args.checkpoint) if args.checkpoint else None, "ggcnn_flips": args.ggcnn_flips, "depth_noise_m": args.depth_noise,
             "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start,
@@ -155,7 +157,8 @@ def bench(args) -> int:
     print(markdown_table(results))
     print(paired)
     print(outcome_table(results))
-    print(f"bins: {args.bins}, {meta['seconds_per_round']:.2f} s per round ({total} rounds)")
+    groups = ", ".join(f"{p}/{m} {s['seconds_per_round']:.1f}" for (p, m), s in results.items())
+    print(f"bins: {args.bins}, {meta['seconds_per_round']:.2f} s per round ({total} rounds; per planner and mode: {groups})")
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
     return 0
 

@@ -26,7 +26,7 @@ def write_results(out: Path, results: dict, meta: dict, paired: str = "") -> Pat
             "planner": planner, "mode": mode, "rounds": s["rounds"], "attempts": s["attempts"],
             "success_pct": _finite(s["success"].value), "success_ci": [_finite(s["success"].low), _finite(s["success"].high)],
             "cleared_pct": _finite(s["cleared"].value), "cleared_ci": [_finite(s["cleared"].low), _finite(s["cleared"].high)],
-            "outcomes": s.get("outcomes", {}),
+            "outcomes": s.get("outcomes", {}), "seconds_per_round": s.get("seconds_per_round"),
             "per_round": [[r.placed, r.attempts, r.successes, r.removed] for r in s.get("per_round", [])],
         })
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})

@@ -160,4 +160,5 @@ def test_bench_records_the_bins(tmp_path):
         meta = json.loads((out / "results.json").read_text())["meta"]
         assert meta["bins"] == bins and meta["seconds_per_round"] > 0
         assert (meta["scene_bins"] is None) == (bins == "classic")
+        assert all(row["seconds_per_round"] > 0 for row in json.loads((out / "results.json").read_text())["results"])
         assert f"Bins: {bins}" in (out / "results.md").read_text()
