@@ -271,3 +271,22 @@ def test_trays_are_low_carriers_whose_objects_may_rise_above_the_rim():
         assert any("above the rim" in m for m in messages) == broken
         assert not any("outside the carrier" in m for m in messages)
     assert load_config(scene_preset="tabletop").carrier.tray_probability == 1.0 and load_config(scene_preset="topdown").carrier.tray_probability == 0.0
+
+
+def test_mesh_folder_distractors_are_read_scaled_and_used(tmp_path):
+    v, f = shapes.wedge(60.0, 40.0, 20.0)  # millimetres
+    (tmp_path / "clamp.obj").write_text(shapes.obj_text(v, f))
+    (tmp_path / "notes.txt").write_text("not a mesh")
+    meshes = surroundings.load_mesh_folder(tmp_path, 0.001, shapes.read_obj)
+    assert [m[0] for m in meshes] == ["clamp"]
+    np.testing.assert_allclose(meshes[0][1].max(axis=0) - meshes[0][1].min(axis=0), [0.06, 0.04, 0.02], atol=1e-9)
+    cfg = load_config(None, ["distractors.source='mesh_folder'", f"distractors.mesh_folder='{tmp_path}'", "distractors.inside_count=[2, 2]",
+                             "distractors.outside_count=[1, 1]"])
+    plan = sampling.sample_plan(cfg, _objects(), np.random.default_rng(0), distractor_meshes=meshes, distractor_class=7)
+    ds = [i for i in plan.all_instances() if i.category == "distractor"]
+    assert len(ds) >= 2 and {i.kind for i in ds} == {"distractor_clamp"} and {i.class_id for i in ds} == {7}
+    with pytest.raises(ValueError, match="mesh_folder"):
+        sampling.sample_plan(cfg, _objects(), np.random.default_rng(0))
+    (tmp_path / "clamp.obj").unlink()
+    with pytest.raises(ConfigError, match=r"\[distractors\] mesh_folder"):
+        surroundings.load_mesh_folder(tmp_path, 1.0, shapes.read_obj)
