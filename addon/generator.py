@@ -30,6 +30,7 @@ from ..common.library import GraspLibrary, LibraryError
 from ..scene import annotation as ann
 from . import bl_build, bl_physics, bl_raycast, bl_render
 from ..scene import carrier_geometry, spawn as compose_spawn, reachability, rules as scene_rules, sampling as scene_sampling, silhouette, surroundings
+from ..scene import labels as scene_labels
 from ..scene.dataset_writer import DatasetStore
 from ..scene.config import SceneConfig, config_to_toml
 from ..scene.library import PACKAGING_CLASS, PLAIN_MESH_SUFFIXES, load_scene_objects, read_mesh
@@ -330,6 +331,7 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
 
     t0 = time.perf_counter()
     grasps = _reachability(ctx, plan, rays, seen.visible_ids)
+    label_rules = {"executable": scene_labels.label_executable(grasps, depth, plan.camera.K)}  # decided once, here
     timings["reachability"] = time.perf_counter() - t0
 
     scene_seed = seeding.derive_int_seed(ctx.run_seed, "scene", index)
@@ -350,7 +352,7 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
             lights=[light.to_dict() for light in plan.lights], render=render_used, instances=plan.all_instances(), stats=stats, grasps=grasps,
             extra={"materials": materials, "physics": {"attempts": attempts, "frames": settle.frames, "settled": settle.settled,
                                                        "max_speed_m_s": settle.max_speed_m_s}, "ambient": plan.ambient,
-                   **scene_sampling.plan_metadata(plan)},
+                   "labels": label_rules, **scene_sampling.plan_metadata(plan)},
         )
         store.write_arrays(tmp, depth, inst_mask, class_mask, cfg.render.depth_png_scale_m, cfg.render.png_compression)
         store.commit_scene(tmp, index, doc)

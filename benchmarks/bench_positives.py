@@ -20,7 +20,7 @@ sys.path.insert(0, str(ROOT.parent))
 
 from bingrasp.common.dataset_layout import DatasetError  # noqa: E402
 from bingrasp.model.data import GraspFilter, list_scenes, load_scene  # noqa: E402
-from bingrasp.model.hand_room import executable_top_down  # noqa: E402
+from bingrasp.scene.hand_room import executable_top_down  # noqa: E402
 
 
 def count(dataset: Path) -> None:

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..common.dataset_layout import DatasetError, load_annotation, load_depth, scene_dirs, scene_file
-from .hand_room import TopDownExecution, executable_top_down
+from ..scene import labels
+from ..scene.hand_room import TopDownExecution, executable_top_down
 from ..common.rects import from_annotation
 
 log = logging.getLogger(__name__)
@@ -32,7 +33,6 @@ POSITIVES = ("reachable", "top_down", "executable", "all")
 # whose painted region (model/maps.py: the centre third of the rectangle) covers a distractor pixel, so no distractor
 # pixel is ever a positive and the network learns quality 0 there; "ignore" keeps such grasps
 DISTRACTOR_MODES = ("negative", "ignore")
-_NOT_TOP_DOWN = ("blocked_by_object", "blocked_by_floor", "target_covered", "out_of_view", "width_out_of_stroke")
 
 
 @dataclass(frozen=True)
@@ -76,15 +76,14 @@ class GraspFilter:
     def _positive(self, grasp: dict) -> bool:
         if self.positives == "all":
             return True
-        if self.positives == "reachable" or grasp.get("reachable", False):
+        if self.positives == "reachable":
             return bool(grasp.get("reachable", False))
-        if grasp.get("reason") in _NOT_TOP_DOWN:
-            return False
-        try:
-            approach_z = float(grasp["T_cam_grasp"][2][2])  # cos of the angle between grasp +z and camera +z
-        except (KeyError, IndexError, TypeError, ValueError):
-            return False
-        return approach_z >= np.cos(np.radians(self.max_approach_deg))
+        return labels.is_top_down(grasp, self.max_approach_deg)
+
+    def stored_executable(self, annotation: dict) -> bool:
+        """Does the annotation's own ``executable`` label follow this filter's rule (so it can be read, not recomputed)?"""
+        stored = (annotation.get("labels") or {}).get("executable")
+        return bool(stored) and stored == labels.rule(self.max_approach_deg, TopDownExecution(grasp_depth_m=self.exec_depth_m))
 
     def target(self, grasp: dict) -> float:
         """The quality the map is painted with for this grasp."""
@@ -96,7 +95,7 @@ class GraspFilter:
 
 
 def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter: GraspFilter) -> bool:
-    """Positives "executable": does the top-down Panda hand fit at this rectangle (model/hand_room.py)?"""
+    """Positives "executable" of a dataset written without the label (or with another rule): the annotator's check, here."""
     cu, cv, angle, width_px = (float(x) for x in rect[:4])
     return executable_top_down(depth, K, cu, cv, angle, width_px, execution=TopDownExecution(grasp_depth_m=grasp_filter.exec_depth_m))
 
@@ -160,6 +159,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         inst_obj = {int(i["instance_id"]): i.get("object_id") or f"{i.get('category', 'object')}_{i['instance_id']}" for i in doc["instances"]}
         rows, targets, objs, insts = [], [], [], []
         h, w = depth.shape
+        use_stored = grasp_filter.positives == "executable" and grasp_filter.stored_executable(doc)
         for g in doc["grasps"]:
             oid = g.get("object_id") or inst_obj.get(int(g["instance_id"]))
             if not grasp_filter.keep(g, oid):
@@ -167,8 +167,9 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             r = from_annotation(g["rect"])
             if not (0 <= r[0] < w and 0 <= r[1] < h) or r[3] <= 0:
                 continue  # centre out of the image or no opening: cannot be drawn
-            if grasp_filter.reachable_only and grasp_filter.positives == "executable" and not _executable(depth, K, r, grasp_filter):
-                continue
+            if grasp_filter.reachable_only and grasp_filter.positives == "executable":
+                if not (bool(g.get("executable")) if use_stored else _executable(depth, K, r, grasp_filter)):
+                    continue
             rows.append(r)
             targets.append(grasp_filter.target(g))
             objs.append(oid)

@@ -23,7 +23,7 @@ import numpy as np
 from ..common.atomic import write_json_atomic
 from ..common.camera import Intrinsics, pixel_length_to_m, top_down_grasp_pose
 from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, stored_as_counts, working_distance
-from .hand_room import pixel_depth
+from ..scene.hand_room import pixel_depth
 from .postprocess import DecodedMaps, PostprocessConfig, decode, grasps_from_maps
 from .rect import to_annotation
 

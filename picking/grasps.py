@@ -15,7 +15,7 @@ import numpy as np
 
 from ..common.camera import pixel_length_to_m, top_down_grasp_pose
 from ..common.rects import wrap_half_pi
-from ..model.hand_room import pixel_depth
+from ..scene.hand_room import pixel_depth
 
 
 @dataclass(frozen=True)

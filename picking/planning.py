@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..common.camera import pixel_length_to_m, top_down_grasp_pose
-from ..model.hand_room import pixel_depth
+from ..scene.hand_room import pixel_depth
 from .clearance import ClearanceConfig, HandShape, refine
 from .grasps import to_camera_grasp
 

@@ -52,3 +52,27 @@ def test_dataset_reader_reads_the_generators_scenes(generated):
         ids = {int(i["instance_id"]) for i in scene.instances()}
         assert set(np.unique(mask).tolist()) - {0} <= ids  # every masked pixel belongs to an annotated instance
         assert scene.instances("object")
+
+
+def test_the_annotator_decides_the_executable_label_and_training_reads_it(generated):
+    """The label is written once by the annotator (scene/labels.py) and equals the check on the stored depth."""
+    import json
+
+    from bingrasp.common.dataset_layout import load_depth
+    from bingrasp.scene import labels
+
+    checked = 0
+    for folder in sorted((generated / "scenes").iterdir()):
+        doc = json.loads((folder / "annotation.json").read_text())
+        assert doc["labels"]["executable"] == labels.rule()
+        depth, K = load_depth(folder, doc), np.asarray(doc["camera"]["K"])
+        for g in doc["grasps"]:
+            assert isinstance(g["executable"], bool)
+            assert g["executable"] == labels.grasp_is_executable(g, depth, K)
+            checked += 1
+        stored = load_scene(folder, GraspFilter(positives="executable"))
+        assert GraspFilter(positives="executable").stored_executable(doc)
+        recomputed = load_scene(folder, GraspFilter(positives="executable", exec_depth_m=0.025 + 1e-12))  # another rule: checked again
+        assert not GraspFilter(positives="executable", exec_depth_m=0.025 + 1e-12).stored_executable(doc)
+        np.testing.assert_array_equal(stored.rects, recomputed.rects)
+    assert checked > 0

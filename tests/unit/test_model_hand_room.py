@@ -5,7 +5,7 @@ import pytest
 
 from bingrasp.model.data import GraspFilter, load_scene
 from bingrasp.model.config import ConfigError, load_config
-from bingrasp.model.hand_room import HandShape, TopDownExecution, executable_top_down
+from bingrasp.scene.hand_room import HandShape, TopDownExecution, executable_top_down
 from bingrasp.model.predict import FLIPS, flip_averaged_heads
 from bingrasp.model.synthetic import SynthConfig, make_dataset
 from bingrasp.common.dataset_layout import scene_dirs
