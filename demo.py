@@ -7,7 +7,8 @@ shell), so the demo exercises exactly what users and render farms run:
 2. bin scenes rendered in Blender (bpy module) -> ``OUT/dataset``
 3. statistics, bias warnings and pictures of the dataset -> ``OUT/dataset/report``
 4. GG-CNN training and evaluation -> ``OUT/model``
-5. closed-loop picking in PyBullet: GG-CNN against two baselines -> ``OUT/picking``
+5. the network on real depth images (where its grasps land) -> ``OUT/realdepth``
+6. closed-loop picking in PyBullet: GG-CNN against two baselines -> ``OUT/picking``
 
 Every stage skips work that is already complete, so a rerun after an interruption
 continues where it stopped. A failed stage is reported and the demo goes on with the
@@ -24,6 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
+QUICK_BUILTINS = ("cube", "pyramid", "ring", "cylinder", "box", "sphere")
+# the development images beside a checkout (../shared/realdepth); a user's clone passes --real-depth DIR
+DEFAULT_REAL_DEPTH = ROOT.parent / "shared" / "realdepth" / "primesense_single_object"
 
 
 @dataclass
@@ -38,8 +42,13 @@ class Stage:
 def build_stages(out: Path, args) -> list[Stage]:
     py = sys.executable
     library, dataset, model, picking = out / "library", out / "dataset", out / "model", out / "picking"
+    objects = [f"builtin:{name}" for name in QUICK_BUILTINS] + ([f"procedural:{args.procedural}@{args.seed}"] if args.procedural else [])
+    real_depth = [Stage("real depth", [py, str(ROOT / "benchmarks" / "bench_realdepth.py"), "--images", str(args.real_depth), "--model", str(model),
+                                       "--sheet", str(out / "realdepth" / "overlays.png"), "--json", str(out / "realdepth" / "summary.json")],
+                        needs=("train",))] if args.real_depth else []
     return [
-        Stage("simulate", [py, "-m", "bingrasp.sim", "run", "--preset", "quick", "--out", str(library), "--workers", str(args.workers), "--seed", str(args.seed)]),
+        Stage("simulate", [py, "-m", "bingrasp.sim", "run", *objects, "--preset", "quick", "--out", str(library), "--workers", str(args.workers),
+                           "--seed", str(args.seed)]),
         Stage("sim report", [py, "-m", "bingrasp.sim", "report", str(library)], needs=("simulate",)),
         Stage(
             "render scenes",
@@ -51,6 +60,7 @@ def build_stages(out: Path, args) -> list[Stage]:
         Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",)),
         Stage("train", [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", "quick"], needs=("render scenes",)),
         Stage("evaluate", [py, "-m", "bingrasp.model", "evaluate", str(model), str(dataset)], needs=("train",)),
+        *real_depth,
         Stage(
             "picking",
             [py, "-m", "bingrasp.picking", "bench", "--checkpoint", str(model), "--dataset", str(dataset), "--rounds", str(args.picking_rounds), "--objects", "5",
@@ -76,6 +86,7 @@ HIGHLIGHTS = (
     "dataset/report/report.html",
     "model/curves.png",
     "model/evaluation/overlays",
+    "realdepth/overlays.png",
     "picking/attempts.png",
     "picking/results.md",
 )
@@ -120,6 +131,13 @@ def figures(out: Path) -> list[str]:
                 d = doc[key]
                 parts.append(f"{label}: top-1 {100 * d['top1']:.0f} %, top-5 {100 * d['top5']:.0f} % of {d['images']} images")
         lines.append("GG-CNN IoU accuracy: " + "; ".join(parts))
+    real = out / "realdepth" / "summary.json"
+    if real.is_file():
+        doc = json.loads(real.read_text())
+        n, k = doc["images"], doc["top_k"]
+        lines.append(f"real depth ({doc['images_dir']}): top-1 grasp on the object in {doc['top1']['object']} of {n} images "
+                     f"(border {doc['top1']['border']}, depth edge {doc['top1']['edge']}, other background {doc['top1']['background']}); "
+                     f"top-{k} on the object {doc['topk']['object']} of {k * n}")
     table = out / "picking" / "results.md"
     if table.is_file():
         lines.append("picking benchmark (the outcome counts are in results.md):")
@@ -137,7 +155,18 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
     # 20 rounds of 5 objects (~6 min on 2 cores for the six planners, the network's over four mirror images): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points
     parser.add_argument("--picking-rounds", type=int, default=20, help="rounds per mode and planner of the picking benchmark (default: 20)")
+    parser.add_argument("--procedural", type=int, default=12, help="generated objects simulated beside the six built-ins (default: 12; 0: none)")
+    parser.add_argument("--real-depth", type=Path, default=DEFAULT_REAL_DEPTH if DEFAULT_REAL_DEPTH.is_dir() else None,
+                        help="folder of real depth images with object masks (depth_N.npy or .png, segmask_N.png, intrinsics.json) "
+                             "to run the trained network on (default: ../shared/realdepth/primesense_single_object where it exists)")
     args = parser.parse_args(argv)
+    for name in ("scenes", "workers", "picking_rounds"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: must be at least 1")
+    if args.procedural < 0 or args.seed < 0:
+        parser.error("--procedural and --seed must not be negative")
+    if args.real_depth is not None and not args.real_depth.is_dir():
+        parser.error(f"--real-depth {args.real_depth}: not a folder; give one with depth_N.npy, segmask_N.png and intrinsics.json")
     out = args.out.expanduser().resolve()
     out.mkdir(parents=True, exist_ok=True)
 
@@ -150,6 +179,8 @@ def main(argv=None) -> int:
         ok, seconds = run_stage(stage)
         results[stage.name] = ("ok" if ok else "FAILED", seconds)
 
+    if args.real_depth is None:
+        results["real depth"] = ("skipped (no real depth images: pass --real-depth DIR)", 0.0)
     print("\n=== summary")
     for name, (status, seconds) in results.items():
         print(f"  {name:<15} {status:<10} {seconds:7.1f} s")

@@ -101,6 +101,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sheet", type=Path, help="contact sheet of the overlays to write (e.g. docs/realdepth_overlays.png)")
     ap.add_argument("--label", default="", help="name of this run in the output and RESULTS.md")
     ap.add_argument("--record", action="store_true", help="write the figures into benchmarks/RESULTS.md")
+    ap.add_argument("--json", type=Path, help="write the counts as JSON (the demo's summary reads it)")
     args = ap.parse_args(argv)
 
     import cv2
@@ -161,6 +162,11 @@ def main(argv=None) -> int:
         if ok:
             write_bytes_atomic(args.sheet, buf.tobytes())
             print(f"overlays: {args.sheet} (green on the object, red border, orange depth edge, magenta background; blue: object mask)")
+    if args.json:
+        from bingrasp.common.atomic import write_json_atomic
+
+        write_json_atomic(args.json, {"images_dir": str(args.images), "images": n, "top_k": args.top_k, "top1": top1, "topk": topk,
+                                      "not_proposed": missing_k, "median_ms": 1000 * float(np.median(times))})
     if args.record:
         from results_md import record
 
