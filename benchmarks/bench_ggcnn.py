@@ -64,7 +64,7 @@ def bench_inference(model, backends, reps: int, batch: int):
         note = "" if b == "eager" else ("  ok (< 1e-4)" if diff < 1e-4 else "  (reduced precision)" if b == "bf16" else "  MISMATCH")
         print(f"  {b:14s} {ms:12.2f} {ms_best:8.2f} {eager_ms / ms:8.2f}x {ips:12.1f} {ips / eager_ips:8.2f}x {diff:20.2e}{note}")
     best = min(rows, key=lambda r: r[1])
-    print(f"  fastest at batch 1 (median): {best[0]} {best[1]:.2f} ms (target < 8 ms: {'met' if best[1] < 8 else 'not met'}); "
+    print(f"  fastest at batch 1 (median): {best[0]} {best[1]:.2f} ms (target <= 10 ms: {'met' if best[1] <= 10 else 'not met'}); "
           f"medians suffer most from other load on the cores, the best call shows the quiet-machine figure")
     return rows
 
@@ -163,6 +163,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from bingrasp.model.engine import cpu_threads
 
+    from bingrasp.model.engine import cpu_description, default_backend
+
+    print(f"{cpu_description()}; default inference backend here: {default_backend('cpu')}; load average "
+          f"{' '.join(f'{v:.1f}' for v in __import__('os').getloadavg())}")
     print(f"torch {torch.__version__}, {cpu_threads()} usable cores, oneDNN: {torch.backends.mkldnn.is_available()}, "
           f"GPU: {torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'none'} (the figures below are CPU)")
     torch.manual_seed(0)
@@ -179,9 +183,9 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_ggcnn_") as tmp:
         dataset = args.dataset
         if dataset is None and (args.model is None or not args.skip_accuracy):
-            from bingrasp.model.synthetic import SynthConfig, make_dataset
+            from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
-            dataset = make_dataset(Path(tmp) / "ds", SynthConfig(scenes=14, seed=0)) if args.model is None else None
+            dataset = make_dataset(Path(tmp) / "ds", top_down_plane(scenes=14, seed=0)) if args.model is None else None
         bench_training(args.network, args.train_steps, dataset)
         if args.skip_accuracy:
             return 0

@@ -90,7 +90,7 @@ def picture(depth: np.ndarray, path: Path, seed: int) -> None:
         img = np.clip(255 * (hi - d) / (hi - lo), 0, 255).astype(np.uint8)
         out = cv2.applyColorMap(img, cv2.COLORMAP_VIRIDIS)
         out[d <= 0] = 0
-        out = np.ascontiguousarray(out[60:420, 80:560])  # the carrier at full resolution
+        out = cv2.resize(np.ascontiguousarray(out[60:420, 80:560]), (360, 270), interpolation=cv2.INTER_NEAREST)  # the carrier
         cv2.putText(out, label, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
         return out
 
@@ -157,12 +157,15 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--reps", type=int, default=20)
     ap.add_argument("--threads", type=int, default=0, help="torch threads of the training step (0: all usable cores)")
+    ap.add_argument("--skip-cost", action="store_true", help="only the picture")
     ap.add_argument("--record", action="store_true", help="write the figures into benchmarks/RESULTS.md")
     args = ap.parse_args(argv)
     depth = scene_depth()
     if args.picture:
         picture(depth, args.picture, args.seed)
         print(f"picture: {args.picture}")
+    if args.skip_cost:
+        return 0
     lines = cost(depth, args.reps, args.threads)
     for line in lines:
         print(line)

@@ -71,7 +71,9 @@ def resolve_precision(precision: str, device: str | torch.device = "cpu") -> str
 
 
 def default_backend(device: str | torch.device = "cpu") -> str:
-    """The fastest exact-enough inference backend for the hardware: ``bf16`` on native-bf16 devices, else ``channels_last``."""
+    """The inference backend for the hardware: ``bf16`` where bf16 is native (AMX, AVX-512 BF16, a CUDA GPU), else
+    ``channels_last`` (fp32; on an AVX2-only CPU bf16 inference ran ~20x slower). ``onnx`` (ONNX Runtime, fp32) is the
+    other exact choice: compare both with benchmarks/bench_ggcnn.py on the machine at hand."""
     return "bf16" if native_bf16(device) else "channels_last"
 
 
