@@ -90,36 +90,59 @@ def _urdf_mesh(urdf: str) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)
 
 
-def object_mesh(spec: ObjectSpec, fit_width_m: float) -> tuple[ObjectSpec, np.ndarray, np.ndarray]:
-    """A held-out object's mesh in metres (its body frame) and the spec it is loaded with.
+BULLET_HULL_MARGIN_M = 0.003  # PyBullet's bounding box of a URDF mesh's convex hull: its local box grown by this, then turned
 
-    A URDF object is scaled, as the classic world does at load time, so its smaller
-    horizontal extent (here: of its upright frame) is 90 % of ``fit_width_m`` when it is
-    wider; the returned spec carries that scale. Primitives are built at their size.
-    """
+
+def object_mesh(spec: ObjectSpec) -> tuple[np.ndarray, np.ndarray]:
+    """A held-out object's mesh in metres, in its body frame (a URDF's collision mesh at scale 1, or the primitive)."""
     if spec.urdf:
-        vertices, faces = _urdf_mesh(spec.urdf)
-        extent = vertices.max(axis=0) - vertices.min(axis=0)
-        narrow = float(min(extent[0], extent[1]))
-        scale = 0.9 * fit_width_m / narrow if narrow > fit_width_m else 1.0
-        return dataclasses.replace(spec, scale=scale), vertices * scale, faces
+        return _urdf_mesh(spec.urdf)
     if spec.primitive == "box":
-        return spec, *shapes.box(spec.size_m)
+        return shapes.box(spec.size_m)
     if spec.primitive == "cylinder":
         radius, height = spec.size_m
-        return spec, *shapes.cylinder(radius, height)
+        return shapes.cylinder(radius, height)
     raise ValueError(f"object {spec.name}: needs a urdf or a primitive ('box' or 'cylinder')")
 
 
-def scene_objects(specs: list, fit_width_m: float) -> tuple[list, list]:
-    """(specs as loaded, SceneObjects for the sampler): object ids ``heldout_<k>`` name the held-out object ``k``."""
-    loaded, objects = [], []
+def scene_objects(specs: list) -> list:
+    """The held-out objects as the sampler's object set: object id ``heldout_<k>`` is ``specs[k]`` (URDFs at scale 1)."""
+    objects = []
     for k, spec in enumerate(specs):
-        spec, vertices, faces = object_mesh(spec, fit_width_m)
-        loaded.append(spec)
+        vertices, faces = object_mesh(spec)
         objects.append(SceneObject(object_id=f"heldout_{k}", name=spec.name, class_id=FIRST_OBJECT_CLASS + k, vertices=vertices, faces=faces,
                                    grasps=None, mesh_sha256="", gripper={}))
-    return loaded, objects
+    return objects
+
+
+def classic_fit_scale(vertices: np.ndarray, R_pick_obj: np.ndarray, fit_width_m: float) -> float:
+    """The classic world's stroke fit of a URDF (world.py ``_create``): loaded at rotation ``R_pick_obj``, an object whose
+    bounding box (PyBullet's: the local box grown by the hull margin, turned) is wider than ``fit_width_m`` along both x
+    and y is scaled so the smaller of the two is 90 % of ``fit_width_m``."""
+    lo, hi = vertices.min(axis=0) - BULLET_HULL_MARGIN_M, vertices.max(axis=0) + BULLET_HULL_MARGIN_M
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) @ np.asarray(R_pick_obj).T
+    extent = corners.max(axis=0) - corners.min(axis=0)
+    narrow = float(min(extent[0], extent[1]))
+    return 0.9 * fit_width_m / narrow if narrow > fit_width_m else 1.0
+
+
+def fit_to_stroke(plan, specs: list, fit_width_m: float) -> list:
+    """Scale the plan's held-out URDF instances as the classic world does, at their drop orientation; returns the specs to load.
+
+    The instance's ``vertices`` are replaced by the scaled mesh (so a packed layout drawn afterwards
+    packs the real sizes) and its spec gets the ``scale`` to load the URDF with; primitives keep their
+    size. The drop rotation is the same in both frames (``T_pick_scene`` only translates).
+    """
+    specs = list(specs)
+    for inst in plan.instances:
+        if inst.category != "object":
+            continue
+        k = heldout_index(inst.object_id)
+        if specs[k].urdf:
+            scale = classic_fit_scale(inst.vertices, inst.T_world_obj[:3, :3], fit_width_m)
+            inst.vertices = inst.vertices * scale
+            specs[k] = dataclasses.replace(specs[k], scale=scale)
+    return specs
 
 
 def heldout_index(object_id: str) -> int:

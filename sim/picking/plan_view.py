@@ -36,6 +36,7 @@ from .plan_bins import (
     T_pick_scene,
     bench_scene_config,
     carrier_inner_m,
+    fit_to_stroke,
     heldout_index,
     plan_camera_height,
     scene_objects,
@@ -86,12 +87,13 @@ class PlanWorld(PickingWorld):
                                         baseVisualShapeIndex=c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half),
                                         basePosition=[0.0, 0.0, ground_top_z - 0.05])
 
-    def _load_scaled(self, spec, vertices: np.ndarray, position, orientation) -> int:
-        """A held-out URDF at its fitted ``spec.scale``; mass properties as the classic world sets them (a solid box),
-        of the extents of ``vertices`` (its body frame, m) rather than of a turned bounding box."""
+    def _load_scaled(self, spec, position, orientation) -> int:
+        """A held-out URDF at its fitted ``spec.scale``; mass properties as the classic world sets them (a solid box of
+        its bounding box at the load orientation; random_urdfs' own inertias are not realistic)."""
         c = self.client
         body = c.loadURDF(spec.urdf, basePosition=position, baseOrientation=orientation, globalScaling=float(spec.scale))
-        ex, ey, ez = np.maximum(vertices.max(axis=0) - vertices.min(axis=0), 1e-3)
+        lo, hi = (np.array(v) for v in c.getAABB(body))
+        ex, ey, ez = np.maximum(hi - lo, 1e-3)
         m = spec.mass_kg
         inertia = [m * (ey * ey + ez * ez) / 12, m * (ex * ex + ez * ez) / 12, m * (ex * ex + ey * ey) / 12]
         c.changeDynamics(body, -1, mass=m, localInertiaDiagonal=inertia, lateralFriction=self.config.lateral_friction, spinningFriction=0.001,
@@ -100,7 +102,7 @@ class PlanWorld(PickingWorld):
         return body
 
     def fill_plan(self, plan, specs: list) -> list:
-        """Load held-out object ``k`` (``specs[k]``, as :func:`plan_bins.scene_objects` returned it) at the drop pose
+        """Load held-out object ``k`` (``specs[k]``, as :func:`plan_bins.fit_to_stroke` returned them) at the drop pose
         of the plan instance ``heldout_<k>``, settle, and drop what ended outside; returns the body ids in plan order.
 
         ``self.vertices[body]``: the object's mesh in its body frame (m), as the sampler laid it out.
@@ -115,7 +117,7 @@ class PlanWorld(PickingWorld):
             T_pick_obj = self.T_pick_scene @ inst.T_world_drop  # the drop pose in the scene frame
             position, orientation = _pose(T_pick_obj)
             if spec.urdf:
-                body = self._load_scaled(spec, inst.vertices, position, orientation)
+                body = self._load_scaled(spec, position, orientation)
             else:
                 body = self._create(spec, position, orientation)
             self.vertices[body] = inst.vertices
@@ -157,9 +159,10 @@ class SceneBins:
         """
         scene_rng = derive_rng(seed, "picking", mode, round_index)
         specs = sample_objects(objects_per_round, scene_rng)
-        specs, objects = scene_objects(specs, self.fit_width_m)
+        objects = scene_objects(specs)
         cfg = bench_scene_config(self.scene_config, mode, len(objects))
         plan = sample_plan(cfg, objects, scene_rng)
+        specs = fit_to_stroke(plan, specs, self.fit_width_m)
         if cfg.physics.spawn == "packed":
             pack_release_poses(plan.instances, plan.carrier, derive_rng(seed, "picking", mode, round_index, "spawn"), cfg.physics.spawn_gap_m)
         height = top_down_height(plan.carrier, plan_camera_height(plan), config.K, config.width, config.height)

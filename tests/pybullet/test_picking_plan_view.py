@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+
 from bingrasp.common.frames import transform_points
 from bingrasp.common.seeding import derive_rng
 from bingrasp.scene.carrier_geometry import inside_violation, sample_carrier
@@ -66,6 +67,27 @@ def test_modes_map_onto_the_samplers_spawn_options():
         assert cfg.carrier == dataclasses.replace(base.carrier, tray_probability=0.0) and cfg.camera == base.camera
     with pytest.raises(ValueError):
         bench_scene_config(base, "heap", 4)
+
+
+def test_urdfs_are_fitted_to_the_stroke_as_the_classic_world_fits_them(tmp_path):
+    from scipy.spatial.transform import Rotation
+
+    from bingrasp.sim.picking.objects import ObjectSpec, random_urdf_test_split
+    from bingrasp.sim.picking.plan_bins import classic_fit_scale, object_mesh
+
+    classic = PickingWorld(PickingConfig(**SMALL), tmp_path)
+    try:
+        for k, urdf in enumerate(random_urdf_test_split()[:40:8]):
+            spec = ObjectSpec(f"u{k}", urdf=urdf)
+            R = Rotation.random(random_state=k)
+            old = classic._create(spec, [0.0, 0.0, 1.0 + k], R.as_quat().tolist())  # the classic fit, at load time
+            vertices, _ = object_mesh(spec)
+            scale = classic_fit_scale(vertices, R.as_matrix(), classic.config.fit_width_m)
+            new = classic.client.loadURDF(urdf, [0.0, 0.0, 1.0 + k], R.as_quat().tolist(), globalScaling=scale)
+            extent = [np.subtract(*reversed(classic.client.getAABB(b))) for b in (old, new)]
+            assert np.allclose(extent[0], extent[1], atol=1e-5)
+    finally:
+        classic.close()
 
 
 @pytest.mark.parametrize("mode", ["pile", "packed"])
