@@ -137,7 +137,8 @@ def _run_sim(args) -> int:
                           candidates_per_task=per_task, retries=args.retries, progress=progress)
         progress.close()
     out = {"library": str(root), "written": summary["done"], "skipped": summary["skipped"], "failed": summary["failed"],
-           "tasks": summary["tasks"], "seconds": round(summary["seconds"], 3), "workers": workers}
+           "tasks": summary["tasks"], "seconds": round(summary["seconds"], 3),
+           "task_seconds": round(summary["task_seconds"], 3), "workers": workers}
     print(json.dumps(out, indent=1))
     if args.summary_json:
         args.summary_json.write_text(json.dumps(out, indent=1), encoding="utf-8")

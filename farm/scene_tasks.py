@@ -63,18 +63,20 @@ def missing_ranges(out: str | Path, first: int, end: int, size: int) -> list[tup
     return [(a, b) for a, b in split_range(first, end, size) if not all(scene_complete(out, i) for i in range(a, b))]
 
 
-def render_range(job: SceneJob, first: int, end: int, gpu_ids: list | None = None) -> dict:
+def render_range(job: SceneJob, first: int, end: int, gpu_ids: list | None = None, gpu_config: bool | None = None) -> dict:
     """Render ``[first, end)`` in processes of at most ``job.recycle_after`` scenes.
 
     Returns {"range", "failed_scenes" (process exit code 1: scenes the generator
     rejected), "processes", "seconds", "gpu_ids", "env_devices"}. A config error
     (exit code 2) raises FarmError; a process ended by a signal raises TaskKilled.
+    ``gpu_config`` (default: whether there are ``gpu_ids``) passes ``render.device=GPU``:
+    the device is part of the dataset's config, so every process of a GPU run passes it.
     """
     started = time.perf_counter()
-    extra_env, gpu_args = {}, []
+    extra_env = {}
     if gpu_ids:
         extra_env["CUDA_VISIBLE_DEVICES"] = ",".join(str(int(g)) for g in gpu_ids)
-        gpu_args = ["--set", "render.device=GPU"]
+    gpu_args = ["--set", "render.device=GPU"] if (bool(gpu_ids) if gpu_config is None else gpu_config) else []
     env = child_env(extra_env)
     failed, processes = [], 0
     for a, b in split_range(first, end, job.recycle_after):
@@ -91,12 +93,12 @@ def render_range(job: SceneJob, first: int, end: int, gpu_ids: list | None = Non
             "env_devices": extra_env.get("CUDA_VISIBLE_DEVICES")}
 
 
-def render_range_remote(job: SceneJob, first: int, end: int, use_gpus: bool) -> dict:
+def render_range_remote(job: SceneJob, first: int, end: int, use_gpus: bool, gpu_config: bool = False) -> dict:
     """Ray task: ``render_range`` on the GPUs Ray assigned this task (if it asked for any)."""
     import ray
 
     gpu_ids = ray.get_gpu_ids() if use_gpus else None
-    result = render_range(job, first, end, gpu_ids)
+    result = render_range(job, first, end, gpu_ids, gpu_config=use_gpus or gpu_config)
     result["pid"] = os.getpid()
     return result
 
@@ -137,7 +139,7 @@ def run_scenes(ray, job: SceneJob, first: int, end: int, scenes_per_task: int = 
     # the plain command over the whole range: skips complete scenes, writes dataset.json and the index as one machine does
     closing = SceneJob(job.out, job.generate_args, job.blender, job.python, recycle_after=max(1, end - first), timeout_s=job.timeout_s)
     finish_remote = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=[TaskKilled])(render_range_remote)
-    final = ray.get(finish_remote.remote(closing, first, end, False))
+    final = ray.get(finish_remote.remote(closing, first, end, False, gpus_per_task > 0))
     progress.finished("finish (index, dataset.json)")
     failed = sorted({r for res in results for r in res["failed_scenes"]} | set(final["failed_scenes"]))
     return {"tasks": sorted(results, key=lambda r: int(r["range"].split("-")[0])), "skipped_ranges": skipped,

@@ -30,13 +30,15 @@ DEFAULT_CANDIDATES_PER_TASK = 4 * CHUNK  # 24 candidates: ~0.5-2 s of trials on 
 
 
 def prepare_remote(job: ObjectJob, cfg, root: str, cache_dir: str, seed: int, urdf: str, force: bool):
-    """Ray task: ("skipped", None), ("ready", Prepared) or ("failed", reason) for one object."""
-    return prepare_job(job, cfg, Path(root), Path(cache_dir), seed, Path(urdf), force)
+    """Ray task: (("skipped", None), ("ready", Prepared) or ("failed", reason), seconds it computed)."""
+    started = time.perf_counter()
+    return prepare_job(job, cfg, Path(root), Path(cache_dir), seed, Path(urdf), force), time.perf_counter() - started
 
 
-def trials_remote(tasks: list) -> list:
-    """Ray task: the results of several TrialTask chunks of one object, in order."""
-    return [run_task(task) for task in tasks]
+def trials_remote(tasks: list) -> tuple[list, float]:
+    """Ray task: (the results of several TrialTask chunks of one object, in order; seconds it computed)."""
+    started = time.perf_counter()
+    return [run_task(task) for task in tasks], time.perf_counter() - started
 
 
 def batches(items: list, size: int) -> list[list]:
@@ -57,7 +59,10 @@ def write_sim_config(root: Path, cfg, seed: int, workers: int) -> None:
 def run_sim(ray, jobs: list[ObjectJob], cfg, root: str | Path, seed: int = 0, cache_dir: str | Path | None = None,
             force: bool = False, candidates_per_task: int = DEFAULT_CANDIDATES_PER_TASK, retries: int = 3,
             progress: TaskProgress | None = None) -> dict:
-    """Simulate ``jobs`` into ``root`` on the connected Ray; returns {"done", "skipped", "failed", "tasks", "seconds"}."""
+    """Simulate ``jobs`` into ``root`` on the connected Ray.
+
+    Returns {"done", "skipped", "failed", "tasks", "seconds" (wall, s), "task_seconds" (the tasks' own compute, s)}.
+    """
     started = time.perf_counter()
     root = Path(root).expanduser().resolve()
     root.mkdir(parents=True, exist_ok=True)
@@ -67,7 +72,7 @@ def run_sim(ray, jobs: list[ObjectJob], cfg, root: str | Path, seed: int = 0, ca
     progress = progress or TaskProgress("sim", plain=True)
     prepare_fn = ray.remote(num_cpus=1, max_retries=retries)(prepare_remote)
     trials_fn = ray.remote(num_cpus=1, max_retries=retries)(trials_remote)
-    summary = {"done": [], "skipped": [], "failed": [], "tasks": 0}
+    summary = {"done": [], "skipped": [], "failed": [], "tasks": 0, "task_seconds": 0.0}
     failed: list[tuple[int, dict]] = []
     pending: dict = {}  # ObjectRef -> ("prepare", job index) | ("trials", job index, batch number)
     objects: dict[int, dict] = {}  # job index -> {"prep", "results": {batch: [...]}, "batches", "t0"}
@@ -84,7 +89,8 @@ def run_sim(ray, jobs: list[ObjectJob], cfg, root: str | Path, seed: int = 0, ca
                 summary["tasks"] += 1
                 if kind == "prepare":
                     try:
-                        status, value = ray.get(ref)
+                        (status, value), seconds = ray.get(ref)
+                        summary["task_seconds"] += seconds
                     except ray.exceptions.RayError as err:
                         status, value = "failed", f"prepare task failed: {_reason(err)}"
                     if status == "skipped":
@@ -104,7 +110,8 @@ def run_sim(ray, jobs: list[ObjectJob], cfg, root: str | Path, seed: int = 0, ca
                     progress.finished(f"{job.object_id} trials (object failed)")
                     continue
                 try:
-                    state["results"][rest[0]] = ray.get(ref)
+                    state["results"][rest[0]], seconds = ray.get(ref)
+                    summary["task_seconds"] += seconds
                 except ray.exceptions.RayError as err:
                     state["failed"] = True
                     reason = f"trials failed: {_reason(err)}"

@@ -63,7 +63,7 @@ argv = sys.argv[1:]
 out = argv[argv.index("--out") + 1]
 records = os.path.join(os.path.dirname(out), "records")
 os.makedirs(records, exist_ok=True)
-gpu = "render.device=GPU" in argv
+gpu = "render.device=GPU" in argv and argv[argv.index("--scenes") + 1] == "1"  # a range, not the closing pass
 name = os.path.join(records, f"{{time.monotonic_ns()}}-{{os.getpid()}}.json")
 with open(name, "w") as handle:
     json.dump({{"argv": argv, "cuda": os.environ.get("CUDA_VISIBLE_DEVICES"), "gpu": gpu}}, handle)
@@ -83,8 +83,11 @@ def test_each_gpu_task_renders_on_the_device_ray_assigned_it(tmp_path):
     run = run_farm(args, ["--library", str(tmp_path / "lib"), "--seed", "0"])
     assert run.returncode == 0, run.output[-3000:]
     records = [json.loads(p.read_text()) for p in sorted((tmp_path / "records").iterdir())]
+    assert len(records) == 5  # four ranges on GPUs, then the closing pass over all four scenes
+    closing = [r for r in records if r["argv"][r["argv"].index("--scenes") + 1] == "4"]
+    assert len(closing) == 1 and "render.device=GPU" in closing[0]["argv"]  # the same config as the ranges: one dataset
     rendered = [r for r in records if r["gpu"]]
-    assert len(rendered) == 4 and len(records) == 5  # four ranges on GPUs, then the closing pass on no GPU
+    assert len(rendered) == 4
     for r in rendered:
         assert r["argv"][:4] == ["-b", "--python-exit-code", "1", "-P"] and r["argv"][4].endswith("generate.py")
         assert r["cuda"] in ("0", "1"), r

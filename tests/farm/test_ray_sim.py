@@ -51,7 +51,7 @@ def _kill_a_trials_worker_and_check_sockets(living: dict, state: dict) -> None:
     state["killed"] = (pid, living[pid])
 
 
-def test_sim_through_ray_is_the_plain_library_after_a_sigkill_and_a_rerun_does_nothing(tmp_path):
+def test_sim_through_ray_is_the_plain_library_after_a_sigkill_and_a_rerun_finishes_what_is_missing(tmp_path):
     plain = _plain_library(tmp_path / "plain")
     lib = tmp_path / "ray"
     summary = tmp_path / "summary.json"
@@ -71,11 +71,14 @@ def test_sim_through_ray_is_the_plain_library_after_a_sigkill_and_a_rerun_does_n
     assert state["host_listeners"] == [] and state["held_host_listeners"] == set()
     first = json.loads(summary.read_text())
     assert sorted(first["written"]) == ["cube", "sphere"] and first["failed"] == []
-    # a rerun prepares nothing new: one task per object, all skipped, the object files untouched
-    stamps = {p.name: p.stat().st_mtime_ns for p in (lib / "objects").iterdir()}
+    # a rerun finishes only what is missing: the deleted object is simulated again, the complete one is not touched
+    cube = lib / "objects" / "cube.json"
+    stamp = cube.stat().st_mtime_ns
+    (lib / "objects" / "sphere.json").unlink()
     again = run_farm(args)
     assert again.returncode == 0, again.output[-3000:]
     second = json.loads(summary.read_text())
-    assert sorted(second["skipped"]) == ["cube", "sphere"] and second["written"] == [] and second["tasks"] == 2
-    assert {p.name: p.stat().st_mtime_ns for p in (lib / "objects").iterdir()} == stamps
+    assert second["skipped"] == ["cube"] and second["written"] == ["sphere"] and second["failed"] == []
+    assert second["tasks"] < first["tasks"]  # no trials task for the cube
+    assert cube.stat().st_mtime_ns == stamp
     assert differences(plain, lib) == []
