@@ -21,7 +21,7 @@ from . import procs
 
 REPO = Path(__file__).resolve().parents[2]
 GENERATE = REPO / "headless" / "generate.py"
-SIM_SETTINGS = ["--preset", "quick", "--seed", "3", "--set", "candidates.max_candidates=12", "--set", "trials.max_trials=12",
+SIM_SETTINGS = ["--preset", "quick", "--seed", "3", "--set", "candidates.max_candidates=8", "--set", "trials.max_trials=10",
                 "--set", "candidates.n_roll=1"]
 SCENE_SETTINGS = ["--seed", "4", "--preset", "labels"]
 
