@@ -3,7 +3,7 @@
 * ``python -m bingrasp.farm run sim ...`` and ``run scenes ...`` (cli.py) drive a Ray
   cluster: a local one started for the run (``--address local``, the default), the
   cluster this machine belongs to (``auto``) or one named by ``HOST:PORT``.
-* ``python -m bingrasp.farm chunk --range A-B -- <generate.py options>`` renders one
+* ``python -m bingrasp.farm chunk --range A-B --out DS -- <generate.py options>`` renders one
   range of scene indices in fresh processes: the command the Open Job Description and
   Flamenco templates (``templates/``) and SLURM arrays run.
 

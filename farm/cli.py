@@ -193,19 +193,28 @@ def _chunk(args, extra: list[str]) -> int:
     return 1 if result["failed_scenes"] else 0
 
 
+def _isolated(argv: list[str]) -> int:
+    """Run this same command again inside a loopback-only network namespace (netns.py)."""
+    import subprocess
+
+    from .netns import wrap
+    from .subproc import child_env
+
+    proc = subprocess.run(wrap([sys.executable, "-m", "bingrasp.farm", *argv]), env=child_env({"BINGRASP_FARM_ISOLATED": "1"}),
+                          check=False)
+    if proc.returncode not in (0, 1, 2):
+        print(f"note: --isolate-network: the namespace run ended with {proc.returncode}; where unprivileged user namespaces "
+              "are off (sysctl kernel.unprivileged_userns_clone=0), leave the option out", file=sys.stderr)
+    return proc.returncode
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     own, extra = _split_generate_args(argv)
     args = build_parser().parse_args(own)
-    if getattr(args, "isolate_network", False) and os.environ.get("BINGRASP_FARM_ISOLATED") != "1":
-        from .netns import wrap
-        from .subproc import child_env
-
-        import subprocess
-
-        cmd = wrap([sys.executable, "-m", "bingrasp.farm", *argv])
-        return subprocess.run(cmd, env=child_env({"BINGRASP_FARM_ISOLATED": "1"}), check=False).returncode
     try:
+        if getattr(args, "isolate_network", False) and os.environ.get("BINGRASP_FARM_ISOLATED") != "1":
+            return _isolated(argv)
         if args.command == "run" and args.job == "sim":
             if extra:
                 raise FarmError(f"{' '.join(extra)}: run sim takes no options after --")

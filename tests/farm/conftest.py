@@ -79,7 +79,20 @@ def run_farm(farm_args: list[str], generate_args: list[str] | None = None, watch
 
 @pytest.fixture(scope="session")
 def ray_available():
-    return pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[farm]')")
+    """Ray, and a loopback-only network namespace to start it in (else the Ray tests skip, saying why)."""
+    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[farm]')")
+    from bingrasp.farm.errors import FarmError
+    from bingrasp.farm.netns import wrap
+
+    try:
+        argv = wrap([sys.executable, "-c", "pass"])
+    except FarmError as err:
+        pytest.skip(str(err))
+    probe = subprocess.run(argv, capture_output=True, text=True, timeout=60, check=False)
+    if probe.returncode != 0:
+        pytest.skip(f"no loopback-only network namespace here (unprivileged user namespaces off?): {probe.stderr.strip()[-300:]}; "
+                    "the tests start Ray only where nothing it opens can be reached from outside")
+    return ray
 
 
 @pytest.fixture(scope="session")
