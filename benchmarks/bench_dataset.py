@@ -22,7 +22,7 @@ from bingrasp.dataset.pictures import write_pictures
 from bingrasp.dataset.raster import silhouette
 from bingrasp.dataset.reader import Dataset
 from bingrasp.dataset.stats import write_report
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 
 def sphere(n_lat: int, n_lon: int, radius: float) -> meshio.Mesh:

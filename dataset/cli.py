@@ -81,12 +81,14 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("dataset")
     c = sub.add_parser("check", help="validate every annotation against the schema and its files")
     c.add_argument("dataset")
-    y = sub.add_parser("synthetic", help="write a synthetic dataset (numpy ray casting, boxes in a tray)")
+    y = sub.add_parser("synthetic", help="write a synthetic dataset (numpy ray casting, boxes in a tray; scene/synthetic.py)")
     y.add_argument("out")
     _flag(y, "--scenes", int, "number of scenes (8)")
     _flag(y, "--seed", int, "run seed (0)")
     _flag(y, "--width", int, "image width (320)")
     _flag(y, "--height", int, "image height (240)")
+    _flag(y, "--carrier", str, "tray (default) or plane")
+    _flag(y, "--object-set", str, "boxes (default), cylinders or mixed")
     for sp in (e, s, i, c, y) + tuple(sub.choices[n] for n in ("pictures", "report")):
         sp.add_argument("--config", default=None, help="TOML file with [export]/[stats]/[pictures]/[synthetic] sections")
         if sp is not y:
@@ -128,13 +130,14 @@ def _run(args) -> int:
     from .reader import Dataset
 
     if args.command == "synthetic":
-        from .synthetic import SyntheticConfig, make_dataset
+        from ..scene.dataset_writer import DatasetStoreError
+        from ..scene.synthetic import SyntheticConfig, make_dataset
 
         try:
             cfg = _build(SyntheticConfig, read_section(args.config, "synthetic"), _values(args, SyntheticConfig), args.config or "command line")
-        except ValueError as err:
+            out = make_dataset(args.out, cfg, progress=_progress("synthetic"))
+        except (ValueError, DatasetStoreError) as err:
             raise ConfigError(str(err)) from None
-        out = make_dataset(args.out, cfg, progress=_progress("synthetic"))
         print(f"synthetic dataset: {out} ({cfg.scenes} scenes)")
         return 0
     if args.command == "index":

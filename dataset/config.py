@@ -1,7 +1,7 @@
 """Options of the dataset commands: one dataclass per section, from TOML and the command line.
 
 A TOML file may hold ``[export]``, ``[stats]`` and ``[pictures]`` sections (and
-``[synthetic]``, see dataset/synthetic.py); command-line flags override it. An unknown
+``[synthetic]``, see scene/synthetic.py); command-line flags override it. An unknown
 key or a bad value raises :class:`ConfigError` naming the section, the key and the fix.
 """
 

@@ -69,7 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("--format", choices=["torchscript", "onnx", "both"], default="both")
     x.add_argument("--size", type=int, nargs=2, default=[300, 300], metavar=("H", "W"), help="example input size")
 
-    s = sub.add_parser("synth", help="write a small synthetic dataset (boxes and cylinders) in the bingrasp layout")
+    s = sub.add_parser("synth", help="write a small synthetic dataset (boxes and cylinders on a plane, seen from above; "
+                                     "the top_down_plane preset of scene/synthetic.py)")
     s.add_argument("out", type=Path)
     s.add_argument("--scenes", type=int, default=12)
     s.add_argument("--width", type=int, default=640)
@@ -210,9 +211,16 @@ def _export(args) -> int:
 
 
 def _synth(args) -> int:
-    from .synthetic import SynthConfig, make_dataset
+    from tqdm import tqdm
 
-    out = make_dataset(args.out, SynthConfig(scenes=args.scenes, width=args.width, height=args.height, focal_px=args.focal, seed=args.seed), progress=True)
+    from ..scene.dataset_writer import DatasetStoreError
+    from ..scene.synthetic import make_dataset, top_down_plane
+
+    cfg = top_down_plane(scenes=args.scenes, width=args.width, height=args.height, focal_px=args.focal, seed=args.seed)
+    try:
+        out = make_dataset(args.out, cfg, progress=lambda it: tqdm(it, desc="synthetic scenes", unit="scene"))
+    except DatasetStoreError as err:
+        raise ValueError(str(err)) from None
     print(f"synthetic dataset: {out}")
     return 0
 

@@ -41,7 +41,7 @@ def made(tmp_path_factory):
     cache: dict = {}
 
     def dataset() -> Path:
-        from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+        from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
         return make_dataset(base / "dataset", SyntheticConfig(scenes=2, width=160, height=120, seed=3))
 

@@ -12,7 +12,7 @@ from bingrasp.dataset.config import ExportConfig
 from bingrasp.dataset.export import export
 from bingrasp.dataset.raster import bop_bbox, silhouette
 from bingrasp.dataset.reader import Dataset
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 CFG = ExportConfig(format="bop", bop_images_per_scene=3)
 

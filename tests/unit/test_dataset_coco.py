@@ -13,7 +13,7 @@ from pycocotools.cocoeval import COCOeval
 from bingrasp.dataset.config import ExportConfig
 from bingrasp.dataset.export import export
 from bingrasp.dataset.reader import Dataset
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 
 @pytest.fixture(scope="module")

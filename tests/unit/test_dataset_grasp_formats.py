@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
+from bingrasp.common.rects import Rect, parse_cornell_text, parse_jacquard_line, to_cornell_lines, to_jacquard_line, wrap_half_pi
 from bingrasp.dataset.config import ExportConfig
 from bingrasp.dataset.export import export
 from bingrasp.dataset.reader import Dataset
-from bingrasp.common.rects import Rect, parse_cornell_text, parse_jacquard_line, to_cornell_lines, to_jacquard_line, wrap_half_pi
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 
 def ggcnn_corners_from_jacquard(line):

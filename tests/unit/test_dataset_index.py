@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bingrasp.common import dataset_index
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_camera_angles_known_answers():
     down[:3, 3] = (0, 0, 1.0)
     a = dataset_index.camera_angles(down.tolist())
     assert a["tilt_rad"] == pytest.approx(0.0, abs=1e-12) and a["distance_m"] == pytest.approx(1.0)
-    from bingrasp.dataset.synthetic import look_at
+    from bingrasp.scene.synthetic_compose import look_at
 
     eye = np.array([0.5 * math.cos(1.0), 0.5 * math.sin(1.0), 0.5 * math.sqrt(3)])  # 30 deg off vertical at azimuth 1 rad
     a = dataset_index.camera_angles(look_at(eye, [0, 0, 0], 1.0).tolist())

@@ -14,7 +14,7 @@ from bingrasp.dataset.config import PicturesConfig, StatsConfig
 from bingrasp.dataset.pictures import draw_grasps, quality_color, write_pictures
 from bingrasp.dataset.reader import Dataset
 from bingrasp.dataset.stats import collect, shape_class, warnings_for, write_report
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ import pytest
 
 from bingrasp.common import frames, schemas
 from bingrasp.common.library import GraspLibrary, grasp_arrays
-from bingrasp.dataset.raycast import Box, cast
 from bingrasp.dataset.reader import Dataset
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic_raycast import Box, cast
 
 CFG = SyntheticConfig(scenes=4, width=128, height=96, seed=11)
 

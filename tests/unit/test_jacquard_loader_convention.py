@@ -18,7 +18,7 @@ from bingrasp.common.rects import Rect, iou
 from bingrasp.dataset.config import ExportConfig
 from bingrasp.dataset.export import export
 from bingrasp.dataset.reader import Dataset
-from bingrasp.dataset.synthetic import SyntheticConfig, make_dataset
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 OUTPUT_SIZE = 300  # GG-CNN's output_size
 

@@ -6,18 +6,18 @@ import numpy as np
 import pytest
 
 from bingrasp.common.dataset_layout import load_annotation, scene_dirs
+from bingrasp.common.rects import angle_difference
 from bingrasp.common.schemas import validate
 from bingrasp.model.augment import AugmentConfig, _cv_matrix, make_sample, view_matrix, warp_rects
 from bingrasp.model.data import GraspFilter, SceneCache, list_scenes, load_scene
 from bingrasp.model.depth_io import DepthError, Normaliser, fill_holes, read_depth, write_depth_png
-from bingrasp.common.rects import angle_difference
 from bingrasp.model.splits import make_split, read_split, write_split
-from bingrasp.model.synthetic import SynthConfig, make_dataset
+from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    return make_dataset(tmp_path_factory.mktemp("synth") / "ds", SynthConfig(scenes=5, width=192, height=144, focal_px=185.0, camera_height_m=0.6, seed=11))
+    return make_dataset(tmp_path_factory.mktemp("synth") / "ds", top_down_plane(scenes=5, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=11))
 
 
 def test_synthetic_scenes_follow_the_schema_and_layout(dataset):
@@ -47,7 +47,7 @@ def test_synthetic_rects_sit_on_their_objects(dataset):
 def test_rerun_keeps_complete_scenes(dataset):
     folder = scene_dirs(dataset)[0]
     before = (folder / "annotation.json").stat().st_mtime_ns
-    make_dataset(dataset, SynthConfig(scenes=5, width=192, height=144, focal_px=185.0, camera_height_m=0.6, seed=11))
+    make_dataset(dataset, top_down_plane(scenes=5, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=11))
     assert (folder / "annotation.json").stat().st_mtime_ns == before
 
 
@@ -260,7 +260,7 @@ def test_numpy_modules_do_not_import_torch():
     import sys
 
     code = ("import sys\nimport bingrasp.model.evaluate, bingrasp.model.metric, bingrasp.model.postprocess, bingrasp.model.maps, "
-            "bingrasp.model.augment, bingrasp.model.config, bingrasp.model.synthetic, bingrasp.model.splits, bingrasp.model.cli\n"
+            "bingrasp.model.augment, bingrasp.model.config, bingrasp.scene.synthetic, bingrasp.model.splits, bingrasp.model.cli\n"
             "assert 'torch' not in sys.modules, 'torch was imported'\n")
     subprocess.run([sys.executable, "-c", code], check=True)
 

@@ -14,13 +14,13 @@ from bingrasp.common import png
 from bingrasp.common.dataset_layout import load_annotation, scene_dirs
 from bingrasp.model.data import GraspFilter, load_scene, touches_pixels
 from bingrasp.model.maps import rasterise
-from bingrasp.model.synthetic import SynthConfig, make_dataset
+from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
 
 @pytest.fixture(scope="module")
 def planted(tmp_path_factory):
     """(scene folder, distractor id, rect of the covered grasp): a distractor block over the edge of one painted positive."""
-    root = make_dataset(tmp_path_factory.mktemp("synth") / "ds", SynthConfig(scenes=2, width=192, height=144, focal_px=185.0, camera_height_m=0.6, seed=4))
+    root = make_dataset(tmp_path_factory.mktemp("synth") / "ds", top_down_plane(scenes=2, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=4))
     for folder in scene_dirs(root):
         scene = load_scene(folder, GraspFilter(distractors="ignore"))
         if len(scene.rects):

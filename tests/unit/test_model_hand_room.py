@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from bingrasp.model.data import GraspFilter, load_scene
-from bingrasp.model.config import ConfigError, load_config
-from bingrasp.scene.hand_room import HandShape, TopDownExecution, executable_top_down
-from bingrasp.model.predict import FLIPS, flip_averaged_heads
-from bingrasp.model.synthetic import SynthConfig, make_dataset
 from bingrasp.common.dataset_layout import scene_dirs
+from bingrasp.model.config import ConfigError, load_config
+from bingrasp.model.data import GraspFilter, load_scene
+from bingrasp.model.predict import FLIPS, flip_averaged_heads
+from bingrasp.scene.hand_room import HandShape, TopDownExecution, executable_top_down
+from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
 K = np.array([[457.0, 0.0, 320.0], [0.0, 457.0, 240.0], [0.0, 0.0, 1.0]])
 FLOOR = 0.9  # camera above the floor (m)
@@ -54,7 +54,7 @@ def test_an_object_too_thin_for_the_pad_depth_is_not_executable():
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    return make_dataset(tmp_path_factory.mktemp("synth") / "ds", SynthConfig(scenes=3, width=192, height=144, focal_px=185.0, camera_height_m=0.6, seed=5))
+    return make_dataset(tmp_path_factory.mktemp("synth") / "ds", top_down_plane(scenes=3, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=5))
 
 
 def test_executable_positives_are_the_top_down_ones_the_hand_fits(dataset):

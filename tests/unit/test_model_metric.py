@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bingrasp.model.metric import MetricConfig, accuracy, evaluate_image, grasp_success, match_matrix
 from bingrasp.common.rects import angle_difference, corners, intersection_area, iou, wrap_half_pi
+from bingrasp.model.metric import MetricConfig, accuracy, evaluate_image, grasp_success, match_matrix
 
 GT = np.array([100.0, 80.0, 0.3, 60.0, 20.0])  # centre (100, 80), closing axis 0.3 rad, 60 px opening, 20 px jaw
 
@@ -127,11 +127,11 @@ def test_config_changes_thresholds():
 
 
 def test_ground_truth_fed_back_scores_100_percent(tmp_path):
-    from bingrasp.model.data import GraspFilter, load_scene
-    from bingrasp.model.synthetic import SynthConfig, make_dataset
     from bingrasp.common.dataset_layout import scene_dirs
+    from bingrasp.model.data import GraspFilter, load_scene
+    from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
-    ds = make_dataset(tmp_path / "ds", SynthConfig(scenes=3, width=192, height=144, focal_px=185.0, seed=3))
+    ds = make_dataset(tmp_path / "ds", top_down_plane(scenes=3, width=192, height=144, focal_px=185.0, seed=3))
     results = []
     for folder in scene_dirs(ds):
         scene = load_scene(folder, GraspFilter())
@@ -149,9 +149,9 @@ def test_ground_truth_maps_through_the_evaluation_score_100_percent(tmp_path):
     from bingrasp.model.evaluate import evaluate_scenes
     from bingrasp.model.maps import rasterise
     from bingrasp.model.postprocess import PostprocessConfig
-    from bingrasp.model.synthetic import SynthConfig, make_dataset
+    from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
-    ds = make_dataset(tmp_path / "ds", SynthConfig(scenes=3, width=256, height=192, focal_px=300.0, camera_height_m=0.55, seed=5))
+    ds = make_dataset(tmp_path / "ds", top_down_plane(scenes=3, width=256, height=192, focal_px=300.0, camera_distance_m=(0.55, 0.55), seed=5))
     infos = list_scenes(ds)
     cache = SceneCache(infos, GraspFilter())
     ids = [s.scene_id for s in infos]

@@ -9,7 +9,7 @@ torch = pytest.importorskip("torch")
 
 from bingrasp.model.cli import main  # noqa: E402
 from bingrasp.model.config import ConfigError, load_config  # noqa: E402
-from bingrasp.model.synthetic import SynthConfig, make_dataset  # noqa: E402
+from bingrasp.scene.synthetic import make_dataset, top_down_plane  # noqa: E402
 
 TINY = ["--crop-size", "96", "--samples-per-epoch", "64", "--positive-weight", "5", "--batch-size", "8", "--val-samples", "16", "--lr", "3e-3",
         "--heldout-fraction", "0.2", "--val-fraction", "0.25", "--no-progress", "--threads", "2"]
@@ -17,7 +17,7 @@ TINY = ["--crop-size", "96", "--samples-per-epoch", "64", "--positive-weight", "
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    cfg = SynthConfig(scenes=8, width=192, height=144, focal_px=240.0, camera_height_m=0.5, objects_min=3, objects_max=5, seed=2)
+    cfg = top_down_plane(scenes=8, width=192, height=144, focal_px=240.0, camera_distance_m=(0.5, 0.5), objects=(3, 5), seed=2)
     return make_dataset(tmp_path_factory.mktemp("train") / "ds", cfg)
 
 
