@@ -25,6 +25,11 @@ class Box:
     def T_world(self) -> np.ndarray:
         return self.T_world_box
 
+    @property
+    def bound(self) -> float:
+        """Radius of the sphere about the centre that holds the shape."""
+        return float(np.linalg.norm(self.half))
+
     def hit(self, o: np.ndarray, d: np.ndarray):
         """(t, local normals) of rays o + t d (o (3,), d (N, 3), shape frame); t = inf without a hit."""
         h = np.asarray(self.half, float)
@@ -53,6 +58,10 @@ class Cylinder:
     @property
     def T_world(self) -> np.ndarray:
         return self.T_world_cyl
+
+    @property
+    def bound(self) -> float:
+        return float(np.hypot(self.radius, self.half_length))
 
     def hit(self, o: np.ndarray, d: np.ndarray):
         r, hh = float(self.radius), float(self.half_length)
@@ -109,14 +118,21 @@ def cast(T_world_cam: np.ndarray, K: np.ndarray, width: int, height: int, shapes
         ok = (t > 0) & (np.abs(hit_pts[:, 0]) <= plane_half[0]) & (np.abs(hit_pts[:, 1]) <= plane_half[1])
         best_t[ok] = t[ok]
         normals[ok] = (0.0, 0.0, 1.0)
+    d2 = np.einsum("ij,ij->i", rays_w, rays_w)
     for shape in shapes:
         Rs, ts = shape.T_world[:3, :3], shape.T_world[:3, 3]
-        t, local_n = shape.hit(Rs.T @ (o - ts), rays_w @ Rs)  # rays_w @ Rs = (Rs^T d) row-wise
-        hit = t < best_t
+        c = ts - o  # only rays passing within the shape's bounding sphere are tested (the same hits, far fewer)
+        miss2 = c @ c - (rays_w @ c) ** 2 / d2
+        near = np.flatnonzero(miss2 <= (shape.bound * (1 + 1e-9) + 1e-12) ** 2)
+        if not len(near):
+            continue
+        t, local_n = shape.hit(Rs.T @ (o - ts), rays_w[near] @ Rs)  # rays_w @ Rs = (Rs^T d) row-wise
+        hit = t < best_t[near]
         if not hit.any():
             continue
-        best_t[hit] = t[hit]
-        ids[hit] = shape.instance_id
-        normals[hit] = local_n[hit] @ Rs.T
+        rows = near[hit]
+        best_t[rows] = t[hit]
+        ids[rows] = shape.instance_id
+        normals[rows] = local_n[hit] @ Rs.T
     depth = np.where(np.isfinite(best_t), best_t, 0.0).astype(np.float32)
     return depth.reshape(height, width), ids.reshape(height, width), normals.reshape(height, width, 3)
