@@ -137,3 +137,14 @@ def test_both_command_lines_write_through_the_one_maker(tmp_path):
     direct = make_dataset(tmp_path / "direct_m", top_down_plane(scenes=1, width=64, height=48, focal_px=60.0))
     assert _files(tmp_path / "m") == _files(direct)
     assert dataset_main(["synthetic", str(tmp_path / "d"), "--scenes", "1", "--seed", "3"]) == 1  # another run's folder: refused
+
+
+def test_the_default_preset_draws_what_the_former_dataset_maker_drew(tmp_path):
+    """Known answers written by dataset/synthetic.py (removed) for this config: the merge changed no scene of it."""
+    root = make_dataset(tmp_path / "ds", SyntheticConfig(scenes=1, width=128, height=96, seed=11))
+    doc = json.loads((root / "scenes" / "scene_000000" / "annotation.json").read_text())
+    got = [(i["instance_id"], i["object_id"], i["visible_pixels"]) for i in doc["instances"]]
+    assert got == [(1, None, 8564), (2, "box_small", 125), (3, "box_flat", 146), (4, "box_small", 122), (5, None, 24)]
+    reasons = [g["reason"] for g in doc["grasps"]]
+    assert len(reasons) == 36 and reasons.count(None) == 6 and reasons.count("approach_outside_cone") == 26
+    assert reasons.count("width_out_of_stroke") == 4
