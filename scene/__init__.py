@@ -6,7 +6,8 @@ Blender and renders it, the picking benchmark builds it in PyBullet, ``model/`` 
 render and sensor sections), :mod:`.plan` (the plan records), :mod:`.sampling` and
 :mod:`.rules` (drawing a plan), :mod:`.carrier_geometry`, :mod:`.spawn`,
 :mod:`.reachability`, :mod:`.annotation`, :mod:`.dataset_writer`, :mod:`.sensors`,
-:mod:`.shapes`, :mod:`.silhouette`, :mod:`.library` and :mod:`.builtin_library`, and
-the library panel's display logic (:mod:`.glyphs`, :mod:`.grasp_filter`,
-:mod:`.config_prop_spec`).
+:mod:`.shapes`, :mod:`.silhouette`, :mod:`.library` and :mod:`.builtin_library`, the
+library panel's display logic (:mod:`.glyphs`, :mod:`.grasp_filter`,
+:mod:`.config_prop_spec`), and the synthetic dataset maker for work without Blender
+(:mod:`.synthetic`, with its ray caster, grasp library and composer).
 """
