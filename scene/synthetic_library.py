@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.atomic import write_json_atomic, write_text_atomic
+from ..common.intervals import wilson_interval
 from ..common.library import INDEX_FORMAT, OBJECT_FORMAT
 
 STROKE_M = 0.08  # Panda maximum opening
@@ -104,16 +105,6 @@ def obj_text(spec) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    denom = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
 def _grasp(gid, approach, closing, origin, width, rng) -> dict:
     """A grasp record: frame from approach (+z) and closing (+y) axes, made-up but repeatable trials."""
     z, y = np.asarray(approach, float), np.asarray(closing, float)
@@ -123,7 +114,7 @@ def _grasp(gid, approach, closing, origin, width, rng) -> dict:
     quality = float(np.clip(base if width <= STROKE_M else 0.0, 0.0, 1.0))
     outcomes = rng.random(10) < quality
     n_success = int(outcomes.sum())
-    lo, hi = _wilson(n_success, 10)
+    lo, hi = wilson_interval(n_success, 10)
     p1, p2 = origin - y * width / 2, origin + y * width / 2
     return {
         "grasp_id": gid,
