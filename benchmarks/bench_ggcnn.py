@@ -149,12 +149,44 @@ def bench_accuracy(model_dir: Path, dataset: Path, backends):
               f"   (top-1 {100 * (acc1 - ref_acc):+.1f} points vs eager)")
 
 
+class _Tee:
+    """stdout that also keeps what was written (for RESULTS.md)."""
+
+    def __init__(self, stream):
+        self.stream, self.parts = stream, []
+
+    def write(self, text):
+        self.parts.append(text)
+        return self.stream.write(text)
+
+    def flush(self):
+        self.stream.flush()
+
+
 def main(argv=None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if "--record" not in args:
+        return _main(args)
+    import contextlib
+
+    tee = _Tee(sys.stdout)
+    with contextlib.redirect_stdout(tee):
+        rc = _main(args)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from results_md import record
+
+    record(args[args.index("--record") + 1], "".join(tee.parts).splitlines())
+    return rc
+
+
+def _main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--network", default="ggcnn", choices=["ggcnn", "ggcnn2"])
     ap.add_argument("--threads", default="1,0", help="comma-separated thread counts for the inference table (0: all usable cores)")
     ap.add_argument("--reps", type=int, default=20)
     ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--backends", default=",".join(BACKENDS), help="comma-separated inference backends to time (eager first: the reference)")
+    ap.add_argument("--record", default="", help="also write what is printed into this section of benchmarks/RESULTS.md")
     ap.add_argument("--train-steps", type=int, default=6)
     ap.add_argument("--model", type=Path, help="trained model folder for the accuracy parity")
     ap.add_argument("--dataset", type=Path, help="dataset for the parity (default: the model's)")
@@ -178,7 +210,7 @@ def main(argv=None) -> int:
             counts.append(n)
     for n in counts:
         set_threads(n)
-        bench_inference(model, list(BACKENDS), args.reps, args.batch)
+        bench_inference(model, [b for b in args.backends.split(",") if b], args.reps, args.batch)
     n = set_threads(counts[-1])
     with tempfile.TemporaryDirectory(prefix="bench_ggcnn_") as tmp:
         dataset = args.dataset

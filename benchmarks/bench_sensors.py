@@ -110,13 +110,15 @@ def picture(depth: np.ndarray, path: Path, seed: int) -> None:
 
 
 def _time(fn, reps: int) -> float:
+    """The fastest of ``reps`` calls: on a shared machine the least disturbed one (medians are printed beside it)."""
     fn()
     times = []
     for _ in range(reps):
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    _time.last_median = statistics.median(times)
+    return min(times)
 
 
 def cost(depth: np.ndarray, reps: int, threads: int) -> list[str]:
@@ -130,7 +132,10 @@ def cost(depth: np.ndarray, reps: int, threads: int) -> list[str]:
     rng = np.random.default_rng(0)
     for size in (144, 300):
         crop = np.ascontiguousarray(depth[H // 2 - size // 2 : H // 2 + size // 2, W // 2 - size // 2 : W // 2 + size // 2])
-        per = {name: _time(lambda m=m: apply_sensor(crop, m, rng, focal_px=F), reps) for name, m in SENSOR_MODELS.items()}
+        per, med = {}, {}
+        for name, m in SENSOR_MODELS.items():
+            per[name] = _time(lambda m=m: apply_sensor(crop, m, rng, focal_px=F), reps)
+            med[name] = _time.last_median
         torch.manual_seed(0)
         net = build("ggcnn").to(memory_format=torch.channels_last)
         opt = torch.optim.Adam(net.parameters(), 1e-3)
@@ -143,11 +148,14 @@ def cost(depth: np.ndarray, reps: int, threads: int) -> list[str]:
             loss.backward()
             opt.step()
 
-        step_s = _time(step, max(reps // 4, 3))
-        mean_crop = float(np.mean(list(per.values())))
-        lines.append(f"crop {size}x{size}: apply_sensor median ms per crop " + ", ".join(f"{n} {1000 * s:.2f}" for n, s in per.items()))
-        lines.append(f"crop {size}x{size}: training step (batch 8, fp32 channels-last, {torch.get_num_threads()} threads) {1000 * step_s:.1f} ms; sensor models for "
-                     f"the batch {8000 * mean_crop:.1f} ms = {100 * 8 * mean_crop / step_s:.1f} % of a step (target < 10 %)")
+        step_s = _time(step, max(reps // 2, 3))
+        step_med = _time.last_median
+        mean_crop, mean_med = float(np.mean(list(per.values()))), float(np.mean(list(med.values())))
+        lines.append(f"crop {size}x{size}: apply_sensor ms per crop, fastest (median) of {reps}: "
+                     + ", ".join(f"{n} {1000 * s:.2f} ({1000 * med[n]:.2f})" for n, s in per.items()))
+        lines.append(f"crop {size}x{size}: training step (batch 8, fp32 channels-last, {torch.get_num_threads()} threads) fastest {1000 * step_s:.1f} ms "
+                     f"(median {1000 * step_med:.1f}); sensor models for the batch {8000 * mean_crop:.1f} ms = {100 * 8 * mean_crop / step_s:.1f} % of a "
+                     f"step, fastest against fastest (medians: {100 * 8 * mean_med / step_med:.1f} %; target < 10 %)")
     return lines
 
 
