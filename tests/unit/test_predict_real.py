@@ -192,3 +192,33 @@ def test_cli_predicts_and_refuses_with_exit_codes(tmp_path, model_dir, capsys):
         rc = main(["predict", str(tmp_path / bad), "--model", str(model_dir), "--out", str(out), "--no-progress", "--threads", "1"])
         err = capsys.readouterr().err
         assert rc != 0 and str(tmp_path / bad) in err and "Traceback" not in err
+
+
+def test_realdepth_benchmark_runs_on_a_folder(tmp_path, model_dir, capsys):
+    """benchmarks/bench_realdepth.py on a two-image folder in the gqcnn layout: counts, contact sheet, classes."""
+    import importlib.util
+    from pathlib import Path
+
+    import cv2
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_realdepth.py"
+    spec = importlib.util.spec_from_file_location("bench_realdepth", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    for i in range(2):
+        np.save(tmp_path / f"depth_{i}.npy", _scene()[..., None])
+        mask = np.zeros((480, 640), np.uint8)
+        mask[200:280, 280:360] = 255
+        cv2.imwrite(str(tmp_path / f"segmask_{i}.png"), mask)
+    (tmp_path / "intrinsics.json").write_text(json.dumps({"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": 640, "height": 480,
+                                                          "K": K.K.tolist()}))
+    assert bench.main(["--images", str(tmp_path), "--model", str(model_dir), "--threads", "1", "--sheet", str(tmp_path / "sheet.png")]) == 0
+    out = capsys.readouterr().out
+    assert "top-1 on object:" in out and "of 2;" in out and "of 10;" in out and "ISA" in out
+    assert cv2.imread(str(tmp_path / "sheet.png")).shape[1] == 5 * 320
+    depth, mask = _scene(), np.zeros((480, 640), bool)
+    mask[200:280, 280:360] = True
+    assert bench.classify(300, 240, depth, mask, 10, 7, 0.02) == "object"
+    assert bench.classify(3, 240, depth, mask, 10, 7, 0.02) == "border"
+    assert bench.classify(278.5, 240, depth, mask, 10, 7, 0.02) == "edge"  # beside the object's 5 cm step
+    assert bench.classify(100, 100, depth, mask, 10, 7, 0.02) == "background"
