@@ -51,8 +51,19 @@ def load_scene_config(path: str | Path | None = None, scene_preset: str | None =
     return load_config(path) if path else load_config(scene_preset=scene_preset)
 
 
-def bench_scene_config(base: SceneConfig, mode: str, count: int) -> SceneConfig:
-    """``base`` with exactly ``count`` objects (one per held-out object), the spawn of ``mode``, no packaging, no distractors."""
+PALM_ROOM = 1.5  # a carrier's shorter side must be this many palm lengths for a top-down hand to reach past objects at the walls
+
+
+def hand_footprints(footprints_m, palm_length_m: float) -> tuple:
+    """The carrier footprints (outer length x width, m) whose shorter side gives a top-down palm of ``palm_length_m`` room
+    (:data:`PALM_ROOM` palm lengths); the largest footprint when none does."""
+    fits = tuple(f for f in footprints_m if min(f) >= PALM_ROOM * palm_length_m)
+    return fits or (max(footprints_m, key=lambda f: f[0] * f[1]),)
+
+
+def bench_scene_config(base: SceneConfig, mode: str, count: int, palm_length_m: float = 0.204) -> SceneConfig:
+    """``base`` with exactly ``count`` objects (one per held-out object), the spawn of ``mode``, no packaging, no distractors,
+    and only the carriers a top-down Panda palm (``palm_length_m``) can work in (:func:`hand_footprints`)."""
     if mode not in MODE_SPAWN:
         raise ValueError(f"mode {mode!r}: use one of {', '.join(MODE_SPAWN)}")
     if base.carrier.source != "procedural":
@@ -66,8 +77,10 @@ def bench_scene_config(base: SceneConfig, mode: str, count: int) -> SceneConfig:
     }
     if hasattr(base, "distractors"):  # a section newer configs have
         changes["distractors"] = dataclasses.replace(base.distractors, inside_count=(0, 0), outside_count=(0, 0))
-    if hasattr(base.carrier, "tray_probability"):  # the benchmark's bins are always carriers, never the training scenes' low trays
-        changes["carrier"] = dataclasses.replace(base.carrier, tray_probability=0.0)
+    carrier = dataclasses.replace(base.carrier, footprints_m=hand_footprints(base.carrier.footprints_m, palm_length_m))
+    if hasattr(carrier, "tray_probability"):  # the benchmark's bins are always carriers, never the training scenes' low trays
+        carrier = dataclasses.replace(carrier, tray_probability=0.0)
+    changes["carrier"] = carrier
     return dataclasses.replace(base, **changes)
 
 

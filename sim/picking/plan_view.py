@@ -160,7 +160,7 @@ class SceneBins:
         scene_rng = derive_rng(seed, "picking", mode, round_index)
         specs = sample_objects(objects_per_round, scene_rng)
         objects = scene_objects(specs)
-        cfg = bench_scene_config(self.scene_config, mode, len(objects))
+        cfg = bench_scene_config(self.scene_config, mode, len(objects), config.gripper.palm_size_m[1])
         plan = sample_plan(cfg, objects, scene_rng)
         specs = fit_to_stroke(plan, specs, self.fit_width_m)
         if cfg.physics.spawn == "packed":

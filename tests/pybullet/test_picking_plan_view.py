@@ -14,6 +14,7 @@ from bingrasp.sim.picking.plan_bins import (
     T_pick_scene,
     bench_scene_config,
     carrier_inner_m,
+    hand_footprints,
     load_scene_config,
 )
 from bingrasp.sim.picking.plan_view import PlanWorld, SceneBins
@@ -64,7 +65,10 @@ def test_modes_map_onto_the_samplers_spawn_options():
         assert cfg.objects.total_count == (4, 4) and cfg.objects.count_per_object == (1, 1)
         assert cfg.packaging.flips_count == (0, 0) and cfg.packaging.crumpled_count == (0, 0)
         assert cfg.carrier.tray_probability == 0.0  # always a carrier, never a training scene's low tray
-        assert cfg.carrier == dataclasses.replace(base.carrier, tray_probability=0.0) and cfg.camera == base.camera
+        assert cfg.carrier == dataclasses.replace(base.carrier, tray_probability=0.0, footprints_m=((0.6, 0.4),)) and cfg.camera == base.camera
+    # only carriers a 204 mm palm can work in; the largest one when none is wide enough
+    assert hand_footprints(((0.3, 0.2), (0.4, 0.3), (0.6, 0.4)), 0.204) == ((0.6, 0.4),)
+    assert hand_footprints(((0.3, 0.2), (0.4, 0.3)), 0.204) == ((0.4, 0.3),)
     with pytest.raises(ValueError):
         bench_scene_config(base, "heap", 4)
 
