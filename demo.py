@@ -43,29 +43,103 @@ def build_stages(out: Path, args) -> list[Stage]:
     py = sys.executable
     library, dataset, model, picking = out / "library", out / "dataset", out / "model", out / "picking"
     objects = [f"builtin:{name}" for name in QUICK_BUILTINS] + ([f"procedural:{args.procedural}@{args.seed}"] if args.procedural else [])
-    real_depth = [Stage("real depth", [py, str(ROOT / "benchmarks" / "bench_realdepth.py"), "--images", str(args.real_depth), "--model", str(model),
-                                       "--sheet", str(out / "realdepth" / "overlays.png"), "--json", str(out / "realdepth" / "summary.json")],
-                        needs=("train",))] if args.real_depth else []
+    real_depth = (
+        [
+            Stage(
+                "real depth",
+                [
+                    py,
+                    str(ROOT / "benchmarks" / "bench_realdepth.py"),
+                    "--images",
+                    str(args.real_depth),
+                    "--model",
+                    str(model),
+                    "--sheet",
+                    str(out / "realdepth" / "overlays.png"),
+                    "--json",
+                    str(out / "realdepth" / "summary.json"),
+                ],
+                needs=("train",),
+            )
+        ]
+        if args.real_depth
+        else []
+    )
     return [
-        Stage("simulate", [py, "-m", "bingrasp.sim", "run", *objects, "--preset", "quick", "--out", str(library), "--workers", str(args.workers),
-                           "--seed", str(args.seed)]),
+        Stage(
+            "simulate",
+            [
+                py,
+                "-m",
+                "bingrasp.sim",
+                "run",
+                *objects,
+                "--preset",
+                "quick",
+                "--out",
+                str(library),
+                "--workers",
+                str(args.workers),
+                "--seed",
+                str(args.seed),
+            ],
+        ),
         Stage("sim report", [py, "-m", "bingrasp.sim", "report", str(library)], needs=("simulate",)),
         Stage(
             "render scenes",
-            [py, str(ROOT / "headless" / "generate.py"), "--library", str(library), "--out", str(dataset), "--scenes", str(args.scenes), "--seed", str(args.seed), "--preset", "quick",
-             # shallow Euro containers like the picking benchmark's: the 204 mm palm leaves few executable grasps in deep bins
-             "--scene-preset", "shallow"],
+            [
+                py,
+                str(ROOT / "headless" / "generate.py"),
+                "--library",
+                str(library),
+                "--out",
+                str(dataset),
+                "--scenes",
+                str(args.scenes),
+                "--seed",
+                str(args.seed),
+                "--preset",
+                "quick",
+                # shallow Euro containers like the picking benchmark's: the 204 mm palm leaves few executable grasps in deep bins
+                "--scene-preset",
+                "shallow",
+            ],
             needs=("simulate",),
         ),
         Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",)),
-        Stage("train", [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", "quick"], needs=("render scenes",)),
+        Stage(
+            "train", [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", "quick"], needs=("render scenes",)
+        ),
         Stage("evaluate", [py, "-m", "bingrasp.model", "evaluate", str(model), str(dataset)], needs=("train",)),
         *real_depth,
         Stage(
             "picking",
-            [py, "-m", "bingrasp.picking", "bench", "--checkpoint", str(model), "--dataset", str(dataset), "--rounds", str(args.picking_rounds), "--objects", "5",
-             # the network alone and with the hand clearance check, the two baselines alone and with the same check
-             "--planners", "ggcnn", "ggcnn+clearance", "random", "highest", "random+clearance", "highest+clearance", "--seed", str(args.seed), "--out", str(picking)],
+            [
+                py,
+                "-m",
+                "bingrasp.picking",
+                "bench",
+                "--checkpoint",
+                str(model),
+                "--dataset",
+                str(dataset),
+                "--rounds",
+                str(args.picking_rounds),
+                "--objects",
+                "5",
+                # the network alone and with the hand clearance check, the two baselines alone and with the same check
+                "--planners",
+                "ggcnn",
+                "ggcnn+clearance",
+                "random",
+                "highest",
+                "random+clearance",
+                "highest+clearance",
+                "--seed",
+                str(args.seed),
+                "--out",
+                str(picking),
+            ],
             needs=("train",),
         ),
     ]
@@ -126,7 +200,10 @@ def figures(out: Path) -> list[str]:
     if summary.is_file():
         doc = json.loads(summary.read_text())
         parts = []
-        for key, label in (("image_wise", "validation scenes"), ("object_wise", f"held-out objects {', '.join(doc.get('heldout_objects', []))}")):
+        for key, label in (
+            ("image_wise", "validation scenes"),
+            ("object_wise", f"held-out objects {', '.join(doc.get('heldout_objects', []))}"),
+        ):
             if key in doc:
                 d = doc[key]
                 parts.append(f"{label}: top-1 {100 * d['top1']:.0f} %, top-5 {100 * d['top5']:.0f} % of {d['images']} images")
@@ -135,9 +212,11 @@ def figures(out: Path) -> list[str]:
     if real.is_file():
         doc = json.loads(real.read_text())
         n, k = doc["images"], doc["top_k"]
-        lines.append(f"real depth ({doc['images_dir']}): top-1 grasp on the object in {doc['top1']['object']} of {n} images "
-                     f"(border {doc['top1']['border']}, depth edge {doc['top1']['edge']}, other background {doc['top1']['background']}); "
-                     f"top-{k} on the object {doc['topk']['object']} of {k * n}")
+        lines.append(
+            f"real depth ({doc['images_dir']}): top-1 grasp on the object in {doc['top1']['object']} of {n} images "
+            f"(border {doc['top1']['border']}, depth edge {doc['top1']['edge']}, other background {doc['top1']['background']}); "
+            f"top-{k} on the object {doc['topk']['object']} of {k * n}"
+        )
     table = out / "picking" / "results.md"
     if table.is_file():
         lines.append("picking benchmark (the outcome counts are in results.md):")
@@ -155,10 +234,16 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
     # 20 rounds of 5 objects (~6 min on 2 cores for the six planners, the network's over four mirror images): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points
     parser.add_argument("--picking-rounds", type=int, default=20, help="rounds per mode and planner of the picking benchmark (default: 20)")
-    parser.add_argument("--procedural", type=int, default=12, help="generated objects simulated beside the six built-ins (default: 12; 0: none)")
-    parser.add_argument("--real-depth", type=Path, default=DEFAULT_REAL_DEPTH if DEFAULT_REAL_DEPTH.is_dir() else None,
-                        help="folder of real depth images with object masks (depth_N.npy or .png, segmask_N.png, intrinsics.json) "
-                             "to run the trained network on (default: ../shared/realdepth/primesense_single_object where it exists)")
+    parser.add_argument(
+        "--procedural", type=int, default=12, help="generated objects simulated beside the six built-ins (default: 12; 0: none)"
+    )
+    parser.add_argument(
+        "--real-depth",
+        type=Path,
+        default=DEFAULT_REAL_DEPTH if DEFAULT_REAL_DEPTH.is_dir() else None,
+        help="folder of real depth images with object masks (depth_N.npy or .png, segmask_N.png, intrinsics.json) "
+        "to run the trained network on (default: ../shared/realdepth/primesense_single_object where it exists)",
+    )
     args = parser.parse_args(argv)
     for name in ("scenes", "workers", "picking_rounds"):
         if getattr(args, name) < 1:

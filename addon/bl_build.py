@@ -14,9 +14,9 @@ import numpy as np
 from mathutils import Matrix
 
 from ..common import frames
-from . import bl_compat
 from ..scene import surroundings
 from ..scene.plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
+from . import bl_compat
 
 TAG = "bingrasp"
 GROUND_SIZE_M = surroundings.GROUND_SIZE_M
@@ -136,7 +136,9 @@ def build_bodies(plan: ScenePlan, collection=None) -> dict:
     objects = {}
     table = getattr(plan, "table", None)
     gv, gf = ground_mesh(table)
-    objects[0] = mesh_object("ground", gv, gf, np.eye(4), make_material({"name": "ground", "base_color": plan.ground_color, "roughness": 0.8}), collection)
+    objects[0] = mesh_object(
+        "ground", gv, gf, np.eye(4), make_material({"name": "ground", "base_color": plan.ground_color, "roughness": 0.8}), collection
+    )
     if table is not None:
         objects[0].data.materials.append(make_material({"name": "table", "base_color": table.color, "roughness": table.roughness}))
         floor_faces = len(surroundings.ground_parts(table)[0][1])
@@ -144,7 +146,12 @@ def build_bodies(plan: ScenePlan, collection=None) -> dict:
         objects[0].data.update()
     materials = {}
     for inst in plan.all_instances():
-        key = (inst.material.get("name"), tuple(inst.material.get("base_color", ())), inst.material.get("roughness"), inst.material.get("metallic"))
+        key = (
+            inst.material.get("name"),
+            tuple(inst.material.get("base_color", ())),
+            inst.material.get("roughness"),
+            inst.material.get("metallic"),
+        )
         if key not in materials:
             materials[key] = make_material(inst.material)
         name = f"{inst.instance_id:04d}_{inst.kind}"

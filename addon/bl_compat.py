@@ -55,7 +55,12 @@ def set_denoiser(cycles, denoiser: str, quality: str, prefilter: str) -> None:
 def principled_inputs(node) -> dict:
     """Names of the Principled BSDF inputs used here (stable from 4.0 on)."""
     names = {s.name for s in node.inputs}
-    return {"base": "Base Color", "rough": "Roughness", "metal": "Metallic", "spec": "Specular IOR Level" if "Specular IOR Level" in names else None}
+    return {
+        "base": "Base Color",
+        "rough": "Roughness",
+        "metal": "Metallic",
+        "spec": "Specular IOR Level" if "Specular IOR Level" in names else None,
+    }
 
 
 def ensure_nodes(idblock) -> None:

@@ -15,8 +15,8 @@ import bpy
 import numpy as np
 
 from ..scene import shapes
-from .bl_build import mesh_object, to_matrix
 from ..scene.config import PhysicsConfig
+from .bl_build import mesh_object, to_matrix
 
 MIN_MASS_KG = 0.001
 
@@ -32,7 +32,9 @@ def _add_bodies(objs, kind: str) -> None:
     """Rigid bodies of type ``kind`` for all of ``objs`` in one operator call (one per object rebuilds the depsgraph each time: ~3 ms each)."""
     if not objs:
         return
-    with bpy.context.temp_override(object=objs[0], active_object=objs[0], selected_objects=list(objs), selected_editable_objects=list(objs)):
+    with bpy.context.temp_override(
+        object=objs[0], active_object=objs[0], selected_objects=list(objs), selected_editable_objects=list(objs)
+    ):
         bpy.ops.rigidbody.objects_add(type=kind)
     missing = [o.name for o in objs if o.rigid_body is None]
     if missing:
@@ -56,8 +58,10 @@ def _check_box_centred(inst) -> None:
     v = np.asarray(inst.vertices, dtype=float)
     lo, hi = v.min(axis=0), v.max(axis=0)
     if np.abs(lo + hi).max() > 1e-6 * max(float(np.abs(v).max()), 1e-9):
-        raise ValueError(f"instance {inst.instance_id} ({inst.kind}): a BOX collision shape needs a mesh whose bounding box is centred on "
-                         "its origin (Blender centres the box there); use CONVEX_HULL for it")
+        raise ValueError(
+            f"instance {inst.instance_id} ({inst.kind}): a BOX collision shape needs a mesh whose bounding box is centred on "
+            "its origin (Blender centres the box there); use CONVEX_HULL for it"
+        )
 
 
 def _orthonormal(T: np.ndarray) -> np.ndarray:
@@ -82,8 +86,9 @@ def _proxy(size, T):
     return obj
 
 
-def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CONVEX_HULL", static_boxes=(), static_mesh_ids=(),
-           kind_shapes=None) -> SettleResult:
+def settle(
+    objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CONVEX_HULL", static_boxes=(), static_mesh_ids=(), kind_shapes=None
+) -> SettleResult:
     """Simulate until the bodies rest; writes ``T_world_settled`` into each dynamic InstanceSpec (the drop pose stays).
 
     ``static_boxes``: (size, T_world) passive collision boxes (hidden, removed afterwards);
@@ -120,7 +125,15 @@ def settle(objects: dict, instances: list, cfg: PhysicsConfig, shape: str = "CON
         _set_body(obj, "MESH", 1.0, 0.6, 0.0, cfg.collision_margin_m, True)
     for inst in dynamic:
         obj = objects[inst.instance_id]
-        _set_body(obj, kind_shapes.get(inst.kind, shape), max(inst.mass_kg, cfg.min_mass_kg), inst.friction, inst.restitution, cfg.collision_margin_m, False)
+        _set_body(
+            obj,
+            kind_shapes.get(inst.kind, shape),
+            max(inst.mass_kg, cfg.min_mass_kg),
+            inst.friction,
+            inst.restitution,
+            cfg.collision_margin_m,
+            False,
+        )
         rb = obj.rigid_body
         rb.linear_damping = cfg.linear_damping
         rb.angular_damping = cfg.angular_damping

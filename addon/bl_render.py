@@ -6,10 +6,10 @@ from pathlib import Path
 
 import bpy
 
-from . import bl_compat
 from ..common import png
 from ..common.c_stdout import c_stdout_captured, pass_on
 from ..scene.config import RenderConfig
+from . import bl_compat
 
 GPU_BACKENDS = ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")
 BLENDER_RENDER_NOISE = ("Saved:", "Time:", "Fra:")  # what a still render prints on stdout when all is well
@@ -57,14 +57,24 @@ def configure(scene, cfg: RenderConfig, seed: int) -> dict:
                 used["gpu_backend"] = backend
         cycles.device = device
         cycles.samples = cfg.samples
-        cycles.seed = int(seed) % (2 ** 31)
+        cycles.seed = int(seed) % (2**31)
         cycles.use_denoising = cfg.denoise
         if cfg.denoise:
-            bl_compat.set_denoiser(cycles, cfg.denoiser if device == "GPU" or cfg.denoiser != "OPTIX" else "OPENIMAGEDENOISE",
-                                   cfg.denoise_quality, cfg.denoise_prefilter)
+            bl_compat.set_denoiser(
+                cycles,
+                cfg.denoiser if device == "GPU" or cfg.denoiser != "OPTIX" else "OPENIMAGEDENOISE",
+                cfg.denoise_quality,
+                cfg.denoise_prefilter,
+            )
         cycles.max_bounces = cfg.max_bounces
-        used.update(device=device, samples=cfg.samples, denoise=cfg.denoise, denoise_quality=cfg.denoise_quality,
-                    denoise_prefilter=cfg.denoise_prefilter, max_bounces=cfg.max_bounces)
+        used.update(
+            device=device,
+            samples=cfg.samples,
+            denoise=cfg.denoise,
+            denoise_quality=cfg.denoise_quality,
+            denoise_prefilter=cfg.denoise_prefilter,
+            max_bounces=cfg.max_bounces,
+        )
     elif cfg.engine == "EEVEE":
         bl_compat.set_eevee_samples(scene, cfg.eevee_samples)
         used.update(samples=cfg.eevee_samples)

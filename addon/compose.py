@@ -27,13 +27,13 @@ import numpy as np
 
 from ..common import frames, seeding
 from ..common.library import GraspLibrary, LibraryError, grasp_arrays
-from . import bl_build, bl_render
 from ..scene.builtin_library import ensure_builtin_library
-from .generator import SceneRejected, build_scene, generate_scene, observe, prepare_context, prepare_run, reachability_records
-from .library_browser import LIBRARY_PROP, OBJECT_ID_PROP, REACHABILITY_PROP
 from ..scene.config import RENDER_PRESETS, RenderConfig, SceneConfig
 from ..scene.plan import CameraSpec, InstanceSpec
 from ..scene.sensors import Intrinsics
+from . import bl_build, bl_render
+from .generator import SceneRejected, build_scene, generate_scene, observe, prepare_context, prepare_run, reachability_records
+from .library_browser import LIBRARY_PROP, OBJECT_ID_PROP, REACHABILITY_PROP
 
 COLLECTION_NAME = "BinGrasp Bin"
 WORK_SCENE_NAME = "BinGrasp Dataset"
@@ -66,8 +66,10 @@ def resolve_library(candidates, use_builtin: bool, builtin_dir: Path | None = No
             root = Path(bpy.path.abspath(folder)).expanduser()
             GraspLibrary(root)  # a clear LibraryError for a missing or broken folder
             return root.resolve()
-    raise LibraryError("no grasp library folder set: choose one in the Composition panel, the Grasp Library panel or the add-on "
-                       "preferences, or tick Built-in Shapes")
+    raise LibraryError(
+        "no grasp library folder set: choose one in the Composition panel, the Grasp Library panel or the add-on "
+        "preferences, or tick Built-in Shapes"
+    )
 
 
 def with_render_preset(config: SceneConfig, preset: str) -> SceneConfig:
@@ -93,8 +95,10 @@ def compose_bin(config: SceneConfig, library_root, seed: int, index: int, scene=
     """Build scene ``index`` of run ``seed`` into the collection "BinGrasp Bin" of ``scene`` (replacing an earlier one)."""
     scene = scene or bpy.context.scene
     if scene.rigidbody_world is not None:
-        raise ComposeError(f"scene {scene.name!r} has a rigid body world of its own; Compose Bin settles the bin in one it removes "
-                           "afterwards. Compose in a new scene, or remove the rigid body world (Scene properties > Rigid Body World)")
+        raise ComposeError(
+            f"scene {scene.name!r} has a rigid body world of its own; Compose Bin settles the bin in one it removes "
+            "afterwards. Compose in a new scene, or remove the rigid body world (Scene properties > Rigid Body World)"
+        )
     if scene.world is not None and not scene.world.get(bl_build.TAG):
         scene.world.use_fake_user = True  # the bin brings its own world; keep the user's for later
     ctx = prepare_context(config, library_root, seed, reset_mode="collection", collection=COLLECTION_NAME, warn=warn)
@@ -102,8 +106,14 @@ def compose_bin(config: SceneConfig, library_root, seed: int, index: int, scene=
         built = build_scene(ctx, index)
         _tag(built, ctx, scene, seed, index)
     plan = built.plan
-    return ComposeResult(COLLECTION_NAME, sum(i.category == "object" for i in plan.instances), sum(i.category == "packaging" for i in plan.instances),
-                         built.attempts, bool(plan.settle.settled), int(plan.settle.frames))
+    return ComposeResult(
+        COLLECTION_NAME,
+        sum(i.category == "object" for i in plan.instances),
+        sum(i.category == "packaging" for i in plan.instances),
+        built.attempts,
+        bool(plan.settle.settled),
+        int(plan.settle.frames),
+    )
 
 
 def _tag(built, ctx, scene, seed, index) -> None:
@@ -248,7 +258,9 @@ def check_reachability(collection, config: SceneConfig, scene=None) -> Reachabil
         bpy.context.view_layer.update()
         composed = read_composed(collection, bpy.context.evaluated_depsgraph_get())
     if not composed.instances:
-        raise ComposeError(f"collection {collection.name!r} holds no library object (objects carry '{OBJECT_ID_PROP}'); compose a bin first")
+        raise ComposeError(
+            f"collection {collection.name!r} holds no library object (objects carry '{OBJECT_ID_PROP}'); compose a bin first"
+        )
     blocks = config.packaging.blocks_grasps
     transparent = [] if blocks else [i for i, c in composed.categories.items() if c == "packaging"]
     rays = SceneRays(composed.bodies, transparent_ids=transparent, ground_id=0 if _ground_is_flat(composed.bodies) else None)
@@ -271,8 +283,9 @@ def check_reachability(collection, config: SceneConfig, scene=None) -> Reachabil
                 scene_objects[object_id] = _LibraryObject(grasp_arrays(doc), dict(doc.get("gripper") or {}))
             except LibraryError as err:
                 warnings.append(str(err))
-        records = reachability_records(config.reachability, scene_objects, instances, composed.categories, composed.floor_z,
-                                       composed.carrier_id, camera, rays, visible)
+        records = reachability_records(
+            config.reachability, scene_objects, instances, composed.categories, composed.floor_z, composed.carrier_id, camera, rays, visible
+        )
         for rec in records:
             results.setdefault(rec["instance_id"], {})[rec["grasp_id"]] = rec["reason"]
     reasons = Counter()
@@ -294,8 +307,12 @@ def render_preview(scene, render: RenderConfig, seed: int, path: Path | None = N
     if scene.camera is None:
         raise ComposeError(f"scene {scene.name!r} has no camera; compose a bin first")
     if render.engine == "NONE":
-        raise ComposeError("the render settings make no picture (engine NONE, preset 'labels'); choose the preview, quick, final or eevee preset")
-    path = Path(path) if path else Path(bpy.app.tempdir or tempfile.gettempdir()) / f"bingrasp_preview_{bpy.path.clean_name(scene.name)}.png"
+        raise ComposeError(
+            "the render settings make no picture (engine NONE, preset 'labels'); choose the preview, quick, final or eevee preset"
+        )
+    path = (
+        Path(path) if path else Path(bpy.app.tempdir or tempfile.gettempdir()) / f"bingrasp_preview_{bpy.path.clean_name(scene.name)}.png"
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     old = scene.render.resolution_percentage
     try:
@@ -339,8 +356,16 @@ class DatasetJob:
         self.counts = Counter()
         try:
             with self._override():
-                self.ctx = prepare_run(config, library_root, out_dir, seed, scene_count=int(start) + int(count), reset_mode="collection",
-                                       warn=warn, collection=self.collection)
+                self.ctx = prepare_run(
+                    config,
+                    library_root,
+                    out_dir,
+                    seed,
+                    scene_count=int(start) + int(count),
+                    reset_mode="collection",
+                    warn=warn,
+                    collection=self.collection,
+                )
             self.ctx.store.sync_index()
         except BaseException:
             self.close()
@@ -369,8 +394,11 @@ class DatasetJob:
         except Exception as err:  # a broken scene must not stop the batch
             outcome = StepOutcome(index, "failed", f"scene {index}: {type(err).__name__}: {err}")
         else:
-            outcome = StepOutcome(index, "skipped" if result.skipped else "written",
-                                  "complete, skipped" if result.skipped else f"{result.n_reachable}/{result.n_grasps} grasps reachable")
+            outcome = StepOutcome(
+                index,
+                "skipped" if result.skipped else "written",
+                "complete, skipped" if result.skipped else f"{result.n_reachable}/{result.n_grasps} grasps reachable",
+            )
         self.counts[outcome.status] += 1
         return outcome
 

@@ -15,15 +15,15 @@ from bpy.props import BoolProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from ..common.atomic import write_text_atomic
-from ..common.library import LibraryError
-from . import compose, library_actions
 from ..common.config_fields import ConfigError
-from .config_properties import add_item, config_from_properties, config_to_properties, ensure_defaults, remove_item
+from ..common.library import LibraryError
+from ..scene.config import SceneConfig, config_to_toml, load_config
 from ..scene.dataset_writer import DatasetStoreError
+from . import compose, library_actions
+from .config_properties import add_item, config_from_properties, config_to_properties, ensure_defaults, remove_item
 from .generator import SceneRejected
 from .modal_job import ModalJob
 from .preferences import get_preferences
-from ..scene.config import SceneConfig, config_to_toml, load_config
 
 USER_ERRORS = (ConfigError, LibraryError, compose.ComposeError, SceneRejected, DatasetStoreError, OSError)
 
@@ -60,14 +60,23 @@ class BINGRASP_OT_compose_bin(bpy.types.Operator):
     def execute(self, context):
         panel = _panel(context)
         try:
-            result = compose.compose_bin(scene_config(context), library_root(context), panel.seed, panel.scene_index, context.scene,
-                                         warn=lambda text: self.report({"WARNING"}, text))
+            result = compose.compose_bin(
+                scene_config(context),
+                library_root(context),
+                panel.seed,
+                panel.scene_index,
+                context.scene,
+                warn=lambda text: self.report({"WARNING"}, text),
+            )
         except USER_ERRORS as err:
             self.report({"WARNING"}, str(err))
             return {"CANCELLED"}
         state = "settled" if result.settled else "NOT settled"
-        self.report({"INFO"}, f"Composed scene {panel.scene_index} of seed {panel.seed} in '{result.collection}': {result.objects} objects, "
-                              f"{result.packaging} packaging pieces ({result.attempts} attempt(s), {state} after {result.frames} frames)")
+        self.report(
+            {"INFO"},
+            f"Composed scene {panel.scene_index} of seed {panel.seed} in '{result.collection}': {result.objects} objects, "
+            f"{result.packaging} packaging pieces ({result.attempts} attempt(s), {state} after {result.frames} frames)",
+        )
         return {"FINISHED"}
 
 
@@ -99,7 +108,10 @@ class BINGRASP_OT_check_reachability(bpy.types.Operator):
             except LibraryError as err:
                 self.report({"WARNING"}, str(err))
         rejected = ", ".join(f"{n} {reason.replace('_', ' ')}" for reason, n in result.reasons.most_common() if reason != "reachable")
-        self.report({"INFO"}, f"{result.reachable} of {result.grasps} grasps reachable on {result.objects} objects" + (f"; {rejected}" if rejected else ""))
+        self.report(
+            {"INFO"},
+            f"{result.reachable} of {result.grasps} grasps reachable on {result.objects} objects" + (f"; {rejected}" if rejected else ""),
+        )
         return {"FINISHED"}
 
 
@@ -114,8 +126,13 @@ class BINGRASP_OT_render_preview(bpy.types.Operator):
         panel = _panel(context)
         try:
             config = compose.with_render_preset(scene_config(context), panel.preview_preset)
-            image = compose.render_preview(context.scene, config.render, compose.preview_seed(panel.seed, panel.scene_index),
-                                           _abspath(panel.preview_path) or None, panel.preview_percentage)
+            image = compose.render_preview(
+                context.scene,
+                config.render,
+                compose.preview_seed(panel.seed, panel.scene_index),
+                _abspath(panel.preview_path) or None,
+                panel.preview_percentage,
+            )
         except USER_ERRORS as err:
             self.report({"WARNING"}, str(err))
             return {"CANCELLED"}
@@ -146,8 +163,16 @@ class BINGRASP_OT_render_dataset(ModalJob, bpy.types.Operator):
         try:
             config = scene_config(context)
             library = library_root(context, builtin_dir=out / "library")
-            self._job = compose.DatasetJob(config, library, out, panel.seed, panel.start, panel.scene_count, panel.force,
-                                           warn=lambda text: self.report({"WARNING"}, text))
+            self._job = compose.DatasetJob(
+                config,
+                library,
+                out,
+                panel.seed,
+                panel.start,
+                panel.scene_count,
+                panel.force,
+                warn=lambda text: self.report({"WARNING"}, text),
+            )
         except USER_ERRORS as err:
             self.report({"WARNING"}, str(err))
             return False
@@ -209,9 +234,11 @@ class BINGRASP_OT_save_config(bpy.types.Operator, ExportHelper):
         path = Path(_abspath(self.filepath))
         library = "" if panel.use_builtin_library else next((p for p in (panel.library_dir, context.scene.bingrasp.library_dir) if p), "")
         library_arg = f" --library {_abspath(library)}" if library else ""
-        header = (f"bingrasp scene config, saved from the Blender Composition panel\n"
-                  f"farm: blender -b -P headless/generate.py -- --config {path}{library_arg} --seed {panel.seed} "
-                  f"--scenes {panel.scene_count} --out DATASET_FOLDER")
+        header = (
+            f"bingrasp scene config, saved from the Blender Composition panel\n"
+            f"farm: blender -b -P headless/generate.py -- --config {path}{library_arg} --seed {panel.seed} "
+            f"--scenes {panel.scene_count} --out DATASET_FOLDER"
+        )
         try:
             write_text_atomic(path, config_to_toml(config, header))
         except OSError as err:
@@ -272,7 +299,9 @@ class BINGRASP_OT_config_item_add(bpy.types.Operator):
 
     def execute(self, context):
         settings = context.scene.bingrasp
-        active = settings.objects[settings.active_object_index].object_id if 0 <= settings.active_object_index < len(settings.objects) else ""
+        active = (
+            settings.objects[settings.active_object_index].object_id if 0 <= settings.active_object_index < len(settings.objects) else ""
+        )
         try:
             add_item(_panel(context).config, self.section, self.field, key=active)
         except ValueError as err:

@@ -91,17 +91,21 @@ def _draw_section(self, context):
 
 
 def _section_panel(section: str):
-    return type(f"BINGRASP_PT_compose_{section}", (bpy.types.Panel,), {
-        "bl_label": section.capitalize(),
-        "bl_idname": f"BINGRASP_PT_compose_{section}",
-        "bl_space_type": "VIEW_3D",
-        "bl_region_type": "UI",
-        "bl_category": "BinGrasp",
-        "bl_parent_id": "BINGRASP_PT_compose",
-        "bl_options": {"DEFAULT_CLOSED"},
-        "section": section,
-        "draw": _draw_section,
-    })
+    return type(
+        f"BINGRASP_PT_compose_{section}",
+        (bpy.types.Panel,),
+        {
+            "bl_label": section.capitalize(),
+            "bl_idname": f"BINGRASP_PT_compose_{section}",
+            "bl_space_type": "VIEW_3D",
+            "bl_region_type": "UI",
+            "bl_category": "BinGrasp",
+            "bl_parent_id": "BINGRASP_PT_compose",
+            "bl_options": {"DEFAULT_CLOSED"},
+            "section": section,
+            "draw": _draw_section,
+        },
+    )
 
 
 SECTION_PANELS = tuple(_section_panel(section) for section in SECTIONS)

@@ -14,11 +14,20 @@ validation a TOML file goes through, so a bad value gives the same clear error.
 from __future__ import annotations
 
 import bpy
-from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, IntVectorProperty
-from bpy.props import PointerProperty, StringProperty
+from bpy.props import (
+    BoolProperty,
+    CollectionProperty,
+    EnumProperty,
+    FloatProperty,
+    FloatVectorProperty,
+    IntProperty,
+    IntVectorProperty,
+    PointerProperty,
+    StringProperty,
+)
 
-from ..scene.config_prop_spec import EMPTY_CHOICE, PropSpec, from_property, section_specs, to_property
 from ..scene.config import RENDER_PRESETS, SECTIONS, SceneConfig, config_from_dict
+from ..scene.config_prop_spec import EMPTY_CHOICE, PropSpec, from_property, section_specs, to_property
 
 PREFIX = "BINGRASP_PG_cfg_"
 SOURCE = "BinGrasp composition settings"
@@ -33,8 +42,16 @@ def _on_render_preset(self, context):
 
 UPDATES = {("render", "preset"): _on_render_preset}
 
-_SCALAR = {"FLOAT": FloatProperty, "INT": IntProperty, "BOOL": BoolProperty, "STRING": StringProperty, "ENUM": EnumProperty,
-           "ENUM_FLAG": EnumProperty, "FLOAT_VECTOR": FloatVectorProperty, "INT_VECTOR": IntVectorProperty}
+_SCALAR = {
+    "FLOAT": FloatProperty,
+    "INT": IntProperty,
+    "BOOL": BoolProperty,
+    "STRING": StringProperty,
+    "ENUM": EnumProperty,
+    "ENUM_FLAG": EnumProperty,
+    "FLOAT_VECTOR": FloatVectorProperty,
+    "INT_VECTOR": IntVectorProperty,
+}
 
 
 def _item_class(spec: PropSpec):
@@ -45,9 +62,15 @@ def _item_class(spec: PropSpec):
     elif spec.item == "STRING":
         annotations = {"value": StringProperty(**spec.item_args)}
     else:
-        annotations = {"key": StringProperty(name="Name", description="library object id"),
-                       "value": IntVectorProperty(name="Count", size=2, description="[low, high] instances", **spec.item_args)}
-    return type(f"{PREFIX}{spec.section}_{spec.name}", (bpy.types.PropertyGroup,), {"__annotations__": annotations, "__doc__": spec.args["description"]})
+        annotations = {
+            "key": StringProperty(name="Name", description="library object id"),
+            "value": IntVectorProperty(name="Count", size=2, description="[low, high] instances", **spec.item_args),
+        }
+    return type(
+        f"{PREFIX}{spec.section}_{spec.name}",
+        (bpy.types.PropertyGroup,),
+        {"__annotations__": annotations, "__doc__": spec.args["description"]},
+    )
 
 
 def _section_classes(section: str, cls):
@@ -61,8 +84,16 @@ def _section_classes(section: str, cls):
         else:
             update = UPDATES.get((section, spec.name))
             annotations[spec.name] = _SCALAR[spec.prop](**spec.args, **({"update": update} if update else {}))
-    group = type(f"{PREFIX}{section}", (bpy.types.PropertyGroup,),
-                 {"__annotations__": annotations, "__doc__": (cls.__doc__ or section).strip().splitlines()[0], "specs": tuple(specs), "section": section})
+    group = type(
+        f"{PREFIX}{section}",
+        (bpy.types.PropertyGroup,),
+        {
+            "__annotations__": annotations,
+            "__doc__": (cls.__doc__ or section).strip().splitlines()[0],
+            "specs": tuple(specs),
+            "section": section,
+        },
+    )
     return items, group
 
 
@@ -74,7 +105,11 @@ def _build_classes():
         groups[section] = group
     annotations = {name: PointerProperty(type=group) for name, group in groups.items()}
     annotations["initialised"] = BoolProperty(name="Initialised", default=False, description="List-valued settings hold their defaults")
-    config = type("BINGRASP_PG_cfg", (bpy.types.PropertyGroup,), {"__annotations__": annotations, "__doc__": "The scene config, one group per section"})
+    config = type(
+        "BINGRASP_PG_cfg",
+        (bpy.types.PropertyGroup,),
+        {"__annotations__": annotations, "__doc__": "The scene config, one group per section"},
+    )
     return tuple(items), groups, config
 
 
@@ -87,15 +122,21 @@ class BINGRASP_PG_compose(bpy.types.PropertyGroup):
     """The Composition panel: the scene config and how to compose, preview and render."""
 
     config: PointerProperty(type=BINGRASP_PG_cfg)
-    library_dir: StringProperty(name="Library", subtype="DIR_PATH",
-                                description="Grasp library to compose from (empty: the Grasp Library panel's folder, then the add-on preferences)")
-    use_builtin_library: BoolProperty(name="Built-in Shapes", default=False,
-                                      description="Use bingrasp's built-in primitive shapes (analytic grasps, NOT simulated)")
+    library_dir: StringProperty(
+        name="Library",
+        subtype="DIR_PATH",
+        description="Grasp library to compose from (empty: the Grasp Library panel's folder, then the add-on preferences)",
+    )
+    use_builtin_library: BoolProperty(
+        name="Built-in Shapes", default=False, description="Use bingrasp's built-in primitive shapes (analytic grasps, NOT simulated)"
+    )
     seed: IntProperty(name="Seed", min=0, default=0, description="Run seed: scene i of a run always gets the same numbers")
     scene_index: IntProperty(name="Scene", min=0, default=0, description="Which scene of the run Compose Bin builds")
     preview_preset: EnumProperty(name="Preset", items=PREVIEW_PRESETS, default="preview", description="Render preset of the preview")
     preview_percentage: IntProperty(name="Size", min=1, max=100, default=100, subtype="PERCENTAGE", description="Preview resolution")
-    preview_path: StringProperty(name="Preview File", subtype="FILE_PATH", description="PNG the preview is written to (empty: a temporary file)")
+    preview_path: StringProperty(
+        name="Preview File", subtype="FILE_PATH", description="PNG the preview is written to (empty: a temporary file)"
+    )
     out_dir: StringProperty(name="Output", subtype="DIR_PATH", description="Dataset folder (created; a rerun continues it)")
     scene_count: IntProperty(name="Scenes", min=1, default=10, description="Number of scenes to render")
     start: IntProperty(name="First Scene", min=0, default=0, description="Index of the first scene")

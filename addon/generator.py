@@ -23,17 +23,20 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..common.version import __version__
 from ..common import frames, seeding
 from ..common.dataset_layout import scene_id as make_scene_id
 from ..common.library import GraspLibrary, LibraryError
+from ..common.version import __version__
 from ..scene import annotation as ann
-from . import bl_build, bl_physics, bl_raycast, bl_render
-from ..scene import carrier_geometry, spawn as compose_spawn, reachability, rules as scene_rules, sampling as scene_sampling, silhouette, surroundings
+from ..scene import carrier_geometry, reachability, silhouette, surroundings
 from ..scene import labels as scene_labels
-from ..scene.dataset_writer import DatasetStore
+from ..scene import rules as scene_rules
+from ..scene import sampling as scene_sampling
+from ..scene import spawn as compose_spawn
 from ..scene.config import SceneConfig, config_to_toml
+from ..scene.dataset_writer import DatasetStore
 from ..scene.library import PACKAGING_CLASS, PLAIN_MESH_SUFFIXES, load_scene_objects, read_mesh
+from . import bl_build, bl_physics, bl_raycast, bl_render
 
 STAGES = ("compose", "physics", "depth_masks", "reachability", "render", "write")
 
@@ -105,8 +108,9 @@ def _library_digest(root: Path, objects) -> str:
     return h.hexdigest()
 
 
-def prepare_context(config: SceneConfig, library_root, run_seed: int, reset_mode: str = "factory", collection: str | None = None,
-                    warn=print) -> RunContext:
+def prepare_context(
+    config: SceneConfig, library_root, run_seed: int, reset_mode: str = "factory", collection: str | None = None, warn=print
+) -> RunContext:
     """Open the grasp library (and a mesh carrier) for a run; no output folder is touched."""
     library_root = Path(library_root).expanduser().resolve()
     library = GraspLibrary(library_root)
@@ -123,14 +127,37 @@ def prepare_context(config: SceneConfig, library_root, run_seed: int, reset_mode
     if config.distractors.enabled:
         distractor_class, class_names = len(class_names), [*class_names, "distractor"]
         if config.distractors.source == "mesh_folder":
-            distractor_meshes = surroundings.load_mesh_folder(config.distractors.mesh_folder, config.distractors.mesh_scale_to_m, _mesh_reader)
-    return RunContext(config, library_root, objects, class_names, int(run_seed), library_info, versions,
-                      carrier_mesh=carrier_mesh, reset_mode=reset_mode, collection=collection, skipped_objects=skipped,
-                      distractor_meshes=distractor_meshes, distractor_class=distractor_class)
+            distractor_meshes = surroundings.load_mesh_folder(
+                config.distractors.mesh_folder, config.distractors.mesh_scale_to_m, _mesh_reader
+            )
+    return RunContext(
+        config,
+        library_root,
+        objects,
+        class_names,
+        int(run_seed),
+        library_info,
+        versions,
+        carrier_mesh=carrier_mesh,
+        reset_mode=reset_mode,
+        collection=collection,
+        skipped_objects=skipped,
+        distractor_meshes=distractor_meshes,
+        distractor_class=distractor_class,
+    )
 
 
-def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scene_count: int = 0, reset_mode: str = "factory_once",
-                warn=print, collection: str | None = None, strict: bool = False) -> RunContext:
+def prepare_run(
+    config: SceneConfig,
+    library_root,
+    out_root,
+    run_seed: int,
+    scene_count: int = 0,
+    reset_mode: str = "factory_once",
+    warn=print,
+    collection: str | None = None,
+    strict: bool = False,
+) -> RunContext:
     """Open the grasp library and the dataset folder (writes dataset.json and config.toml).
 
     ``reset_mode``: one of bl_build.RESET_MODES for every scene, or ``factory_once`` (the
@@ -144,17 +171,26 @@ def prepare_run(config: SceneConfig, library_root, out_root, run_seed: int, scen
         reset_mode = "purge"
     ctx = prepare_context(config, library_root, run_seed, reset_mode, collection, warn)
     if strict and ctx.skipped_objects:
-        raise LibraryError(f"{ctx.library_root}: {len(ctx.skipped_objects)} library object(s) cannot be read "
-                           f"({', '.join(o['object_id'] for o in ctx.skipped_objects)}; see above) and --strict is set; "
-                           "fix or resimulate them, or drop --strict to render without them")
+        raise LibraryError(
+            f"{ctx.library_root}: {len(ctx.skipped_objects)} library object(s) cannot be read "
+            f"({', '.join(o['object_id'] for o in ctx.skipped_objects)}; see above) and --strict is set; "
+            "fix or resimulate them, or drop --strict to render without them"
+        )
     store = DatasetStore(out_root)
     try:
         ctx.library_info["path"] = str(ctx.library_root.relative_to(store.root))
     except ValueError:
         pass
-    meta = {"format": "bingrasp.dataset", "seed": int(run_seed), "library": ctx.library_info,
-            "library_sha256": _library_digest(ctx.library_root, ctx.objects), "versions": ctx.versions, "scene_count": int(scene_count),
-            "classes": ctx.class_names, "skipped_objects": ctx.skipped_objects}
+    meta = {
+        "format": "bingrasp.dataset",
+        "seed": int(run_seed),
+        "library": ctx.library_info,
+        "library_sha256": _library_digest(ctx.library_root, ctx.objects),
+        "versions": ctx.versions,
+        "scene_count": int(scene_count),
+        "classes": ctx.class_names,
+        "skipped_objects": ctx.skipped_objects,
+    }
     store.open_run(meta, config_to_toml(config))
     ctx.store = store
     return ctx
@@ -170,9 +206,14 @@ def _compose(ctx: RunContext, index: int, attempt: int):
     if ctx.config.physics.spawn == "packed":
         spawn_rng = seeding.derive_rng(ctx.run_seed, "scene", index, "attempt", attempt, "spawn")
         physics = ctx.config.physics
-        box_kinds = [kind for kind, shape in (("flips", physics.flips_collision_shape), ("crumpled", physics.crumpled_collision_shape)) if shape == "BOX"]
-        compose_spawn.pack_release_poses(plan.instances, plan.carrier, spawn_rng, physics.spawn_gap_m, box_kinds=box_kinds,
-                                         box_padding=physics.box_padding)
+        box_kinds = [
+            kind
+            for kind, shape in (("flips", physics.flips_collision_shape), ("crumpled", physics.crumpled_collision_shape))
+            if shape == "BOX"
+        ]
+        compose_spawn.pack_release_poses(
+            plan.instances, plan.carrier, spawn_rng, physics.spawn_gap_m, box_kinds=box_kinds, box_padding=physics.box_padding
+        )
     bl_build.reset_scene(ctx.reset_mode, ctx.collection)
     objects = bl_build.build_bodies(plan, bl_build.target_collection(ctx.collection))
     return plan, objects
@@ -216,8 +257,10 @@ def build_settled_scene(ctx: RunContext, index: int, timings: dict):
         if not broken:
             plan.settle = result
             return plan, objects, rays, attempt + 1
-    raise SceneRejected(f"scene {index}: {cfg.objects.max_attempts} attempts broke the rules, last: {'; '.join(broken[:3])}; "
-                        "lower [objects] total_count or [packaging] counts, or raise [objects] max_attempts")
+    raise SceneRejected(
+        f"scene {index}: {cfg.objects.max_attempts} attempts broke the rules, last: {'; '.join(broken[:3])}; "
+        "lower [objects] total_count or [packaging] counts, or raise [objects] max_attempts"
+    )
 
 
 def build_scene(ctx: RunContext, index: int, timings: dict | None = None) -> BuiltScene:
@@ -251,8 +294,9 @@ def observe(rays, camera, instances) -> Observation:
     return Observation(depth, inst_mask, stats, visible_ids)
 
 
-def reachability_records(cfg, scene_objects: dict, instances, categories: dict, floor_z: float, carrier_id: int, camera, rays,
-                         visible_ids) -> list:
+def reachability_records(
+    cfg, scene_objects: dict, instances, categories: dict, floor_z: float, carrier_id: int, camera, rays, visible_ids
+) -> list:
     """Annotation records of every grasp of every object instance, with its reachability verdict.
 
     ``cfg``: ReachabilityConfig; ``scene_objects``: object id -> SceneObject (``grasps``,
@@ -272,16 +316,26 @@ def reachability_records(cfg, scene_objects: dict, instances, categories: dict, 
             continue
         gripper = reachability.Gripper.from_config(cfg, obj.gripper)
         T_world_grasp = np.einsum("ij,njk->nik", inst.T_world_obj, g.T_obj_grasp)
-        verdict = reachability.classify_grasps(T_world_grasp, g.width_m, np.full(len(g.width_m), inst.instance_id), visible_ids,
-                                               rays.cast, classifier, gripper, cfg, camera)
+        verdict = reachability.classify_grasps(
+            T_world_grasp, g.width_m, np.full(len(g.width_m), inst.instance_id), visible_ids, rays.cast, classifier, gripper, cfg, camera
+        )
         records += ann.grasp_records(T_cam_world, inst, g, T_world_grasp, verdict, camera.K, gripper.finger_width)
     return records
 
 
 def _reachability(ctx: RunContext, plan, rays, visible_ids):
     categories = {i.instance_id: i.category for i in plan.all_instances()}
-    return reachability_records(ctx.config.reachability, {o.object_id: o for o in ctx.objects}, plan.instances, categories,
-                                plan.carrier.floor_z, plan.carrier_instance.instance_id, plan.camera, rays, visible_ids)
+    return reachability_records(
+        ctx.config.reachability,
+        {o.object_id: o for o in ctx.objects},
+        plan.instances,
+        categories,
+        plan.carrier.floor_z,
+        plan.carrier_instance.instance_id,
+        plan.camera,
+        rays,
+        visible_ids,
+    )
 
 
 def _scene_metadata(plan):
@@ -289,14 +343,29 @@ def _scene_metadata(plan):
     for inst in plan.instances:
         if inst.category == "packaging":
             counts.setdefault(inst.kind, []).append(inst)
-    packaging = {"items": [{"kind": kind, "count": len(items), "material": {"name": items[0].material["name"], "owner": "packaging",
-                                                                          "base_color": list(items[0].material["base_color"]),
-                                                                          "roughness": items[0].material["roughness"]}}
-                           for kind, items in counts.items()]}
+    packaging = {
+        "items": [
+            {
+                "kind": kind,
+                "count": len(items),
+                "material": {
+                    "name": items[0].material["name"],
+                    "owner": "packaging",
+                    "base_color": list(items[0].material["base_color"]),
+                    "roughness": items[0].material["roughness"],
+                },
+            }
+            for kind, items in counts.items()
+        ]
+    }
     c = plan.carrier
     depth = c.height - c.floor
-    carrier = dict(c.to_dict(), kind=f"{c.source}_carrier", inner_size_m=[float(2 * h) for h in c.inner_half(c.rim_z)] + [float(depth)],
-                   material={"name": "carrier_plastic", "base_color": list(c.color), "roughness": c.roughness})
+    carrier = dict(
+        c.to_dict(),
+        kind=f"{c.source}_carrier",
+        inner_size_m=[float(2 * h) for h in c.inner_half(c.rim_z)] + [float(depth)],
+        material={"name": "carrier_plastic", "base_color": list(c.color), "roughness": c.roughness},
+    )
     materials = [{"owner": "floor", "name": "ground", "base_color": list(plan.ground_color), "roughness": 0.8}]
     seen = set()
     for inst in plan.instances:
@@ -304,7 +373,15 @@ def _scene_metadata(plan):
         key = (m["name"], tuple(m["base_color"]))
         if key not in seen:
             seen.add(key)
-            materials.append({"owner": inst.category, "name": m["name"], "base_color": list(m["base_color"]), "roughness": m["roughness"], "metallic": m.get("metallic", 0.0)})
+            materials.append(
+                {
+                    "owner": inst.category,
+                    "name": m["name"],
+                    "base_color": list(m["base_color"]),
+                    "roughness": m["roughness"],
+                    "metallic": m.get("metallic", 0.0),
+                }
+            )
     return carrier, packaging, materials
 
 
@@ -347,12 +424,33 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
         render_used.update(depth_png_scale_m=cfg.render.depth_png_scale_m, depth_source="bvh_ray_cast", mask_source="bvh_ray_cast")
         settle = plan.settle
         doc = ann.build_annotation(
-            scene_index=index, scene_id=sid, run_seed=ctx.run_seed, scene_seed=scene_seed, versions=ctx.versions, library=ctx.library_info,
-            camera=plan.camera, class_names=ctx.class_names, carrier=carrier, packaging=packaging,
-            lights=[light.to_dict() for light in plan.lights], render=render_used, instances=plan.all_instances(), stats=stats, grasps=grasps,
-            extra={"materials": materials, "physics": {"attempts": attempts, "frames": settle.frames, "settled": settle.settled,
-                                                       "max_speed_m_s": settle.max_speed_m_s}, "ambient": plan.ambient,
-                   "labels": label_rules, **scene_sampling.plan_metadata(plan)},
+            scene_index=index,
+            scene_id=sid,
+            run_seed=ctx.run_seed,
+            scene_seed=scene_seed,
+            versions=ctx.versions,
+            library=ctx.library_info,
+            camera=plan.camera,
+            class_names=ctx.class_names,
+            carrier=carrier,
+            packaging=packaging,
+            lights=[light.to_dict() for light in plan.lights],
+            render=render_used,
+            instances=plan.all_instances(),
+            stats=stats,
+            grasps=grasps,
+            extra={
+                "materials": materials,
+                "physics": {
+                    "attempts": attempts,
+                    "frames": settle.frames,
+                    "settled": settle.settled,
+                    "max_speed_m_s": settle.max_speed_m_s,
+                },
+                "ambient": plan.ambient,
+                "labels": label_rules,
+                **scene_sampling.plan_metadata(plan),
+            },
         )
         store.write_arrays(tmp, depth, inst_mask, class_mask, cfg.render.depth_png_scale_m, cfg.render.png_compression)
         store.commit_scene(tmp, index, doc)
@@ -364,5 +462,19 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
     return SceneResult(index, sid, skipped=False, timings=timings, attempts=attempts, n_grasps=len(grasps), n_reachable=n_reach)
 
 
-__all__ = ["BuiltScene", "Observation", "RunContext", "SceneRejected", "SceneResult", "STAGES", "build_scene", "build_settled_scene", "generate_scene",
-           "observe", "prepare_context", "prepare_run", "reachability_records", "PACKAGING_CLASS"]
+__all__ = [
+    "BuiltScene",
+    "Observation",
+    "RunContext",
+    "SceneRejected",
+    "SceneResult",
+    "STAGES",
+    "build_scene",
+    "build_settled_scene",
+    "generate_scene",
+    "observe",
+    "prepare_context",
+    "prepare_run",
+    "reachability_records",
+    "PACKAGING_CLASS",
+]

@@ -14,8 +14,8 @@ import bpy
 import numpy as np
 
 from ..common.library import GraspLibrary, LibraryError, grasp_arrays
-from . import mesh_io
 from ..scene.glyphs import glyph_batch, quality_colour, reason_colour
+from . import mesh_io
 
 OBJECT_ID_PROP = "bingrasp_object_id"
 LIBRARY_PROP = "bingrasp_library"
@@ -91,8 +91,12 @@ def scene_glyphs(scene, settings, colour_by_reason: bool = False):
     """
     libraries: dict = {}
     all_pos, all_col = [], []
-    active_id = settings.objects[settings.active_object_index].object_id if 0 <= settings.active_object_index < len(settings.objects) else None
-    active_grasp = settings.grasps[settings.active_grasp_index].grasp_id if 0 <= settings.active_grasp_index < len(settings.grasps) else None
+    active_id = (
+        settings.objects[settings.active_object_index].object_id if 0 <= settings.active_object_index < len(settings.objects) else None
+    )
+    active_grasp = (
+        settings.grasps[settings.active_grasp_index].grasp_id if 0 <= settings.active_grasp_index < len(settings.grasps) else None
+    )
     for obj in scene.objects:
         object_id = obj.get(OBJECT_ID_PROP)
         root = obj.get(LIBRARY_PROP)

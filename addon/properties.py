@@ -55,16 +55,31 @@ class BINGRASP_PG_settings(bpy.types.PropertyGroup):
     min_quality: FloatProperty(name="Min Quality", min=0.0, max=1.0, default=0.0, description="Hide grasps below this quality")
     reason_filter: EnumProperty(name="Reason", items=REASON_ITEMS, default="ALL")
     show_grasps: BoolProperty(name="Show Grasps", default=False)
-    colour_by_reason: BoolProperty(name="Colour by Reason", default=False, description="Colour glyphs by reachability reason instead of quality")
+    colour_by_reason: BoolProperty(
+        name="Colour by Reason", default=False, description="Colour glyphs by reachability reason instead of quality"
+    )
 
     sim_source: EnumProperty(
         name="Source",
-        items=[("SELECTED", "Selected Objects", "Simulate the selected mesh objects"), ("FILES", "Mesh Files", "Simulate mesh files from a folder"), ("BUILTIN", "Built-in", "Simulate bingrasp's built-in objects")],
+        items=[
+            ("SELECTED", "Selected Objects", "Simulate the selected mesh objects"),
+            ("FILES", "Mesh Files", "Simulate mesh files from a folder"),
+            ("BUILTIN", "Built-in", "Simulate bingrasp's built-in objects"),
+        ],
         default="SELECTED",
     )
     sim_files_dir: StringProperty(name="Mesh Folder", subtype="DIR_PATH", description="Folder of OBJ/STL/PLY/GLB/URDF files to simulate")
-    sim_unit: EnumProperty(name="Unit", items=[("m", "m", ""), ("cm", "cm", ""), ("mm", "mm", ""), ("in", "in", "")], default="m", description="Unit of the mesh files")
-    sim_preset: EnumProperty(name="Preset", items=[("quick", "Quick", "Fewer approach directions, 10+ trials each"), ("full", "Full", "The thorough default of bingrasp.sim")], default="quick")
+    sim_unit: EnumProperty(
+        name="Unit",
+        items=[("m", "m", ""), ("cm", "cm", ""), ("mm", "mm", ""), ("in", "in", "")],
+        default="m",
+        description="Unit of the mesh files",
+    )
+    sim_preset: EnumProperty(
+        name="Preset",
+        items=[("quick", "Quick", "Fewer approach directions, 10+ trials each"), ("full", "Full", "The thorough default of bingrasp.sim")],
+        default="quick",
+    )
     sim_workers: IntProperty(name="Workers", min=1, max=64, default=2)
     sim_seed: IntProperty(name="Seed", min=0, default=0)
     sim_running: BoolProperty(name="Running", default=False)

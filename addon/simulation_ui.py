@@ -36,7 +36,9 @@ class BINGRASP_OT_check_interpreter(bpy.types.Operator):
     bl_label = "Check Simulation Python"
     bl_options = {"REGISTER"}
 
-    python_path: StringProperty(name="Python", description="Interpreter to check (empty: the one in the add-on preferences)", subtype="FILE_PATH", default="")
+    python_path: StringProperty(
+        name="Python", description="Interpreter to check (empty: the one in the add-on preferences)", subtype="FILE_PATH", default=""
+    )
 
     def execute(self, context):
         report = check_interpreter(_python_path(context, self.python_path))
@@ -68,9 +70,15 @@ class BINGRASP_OT_run_simulation(ModalJob, bpy.types.Operator):
         self._work_dir = tempfile.TemporaryDirectory(prefix="bingrasp_sim_")
         try:
             meshes = library_browser.simulation_inputs(context, settings, Path(self._work_dir.name))
-            request = SimulationRequest(python=python, library_dir=bpy.path.abspath(library_dir), meshes=meshes,
-                                        unit=settings.sim_unit if settings.sim_source == "FILES" else "m",
-                                        preset=settings.sim_preset, workers=settings.sim_workers, seed=settings.sim_seed)
+            request = SimulationRequest(
+                python=python,
+                library_dir=bpy.path.abspath(library_dir),
+                meshes=meshes,
+                unit=settings.sim_unit if settings.sim_source == "FILES" else "m",
+                preset=settings.sim_preset,
+                workers=settings.sim_workers,
+                seed=settings.sim_seed,
+            )
             self._process = SimulationProcess(request)
         except (FileNotFoundError, ValueError, OSError) as err:
             self._work_dir.cleanup()

@@ -28,7 +28,11 @@ from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 def sphere(n_lat: int, n_lon: int, radius: float) -> meshio.Mesh:
     lat = np.linspace(0, np.pi, n_lat)[1:-1]
     lon = np.linspace(0, 2 * np.pi, n_lon, endpoint=False)
-    v = [[0, 0, radius]] + [[radius * np.sin(a) * np.cos(b), radius * np.sin(a) * np.sin(b), radius * np.cos(a)] for a in lat for b in lon] + [[0, 0, -radius]]
+    v = (
+        [[0, 0, radius]]
+        + [[radius * np.sin(a) * np.cos(b), radius * np.sin(a) * np.sin(b), radius * np.cos(a)] for a in lat for b in lon]
+        + [[0, 0, -radius]]
+    )
     f = []
     rows = len(lat)
     for j in range(n_lon):
@@ -73,7 +77,7 @@ def main() -> None:
         mesh = sphere(n_lat, n_lon, 0.05)
         sil, t = timed(silhouette, mesh.vertices, mesh.faces, T, K, 640, 480)
         r_px = 600 * 0.05 / 0.6
-        print(f"silhouette of a {len(mesh.faces)}-triangle sphere (~{np.pi * r_px ** 2:.0f} px): {t * 1000:.1f} ms, {sil.canvas.sum()} px")
+        print(f"silhouette of a {len(mesh.faces)}-triangle sphere (~{np.pi * r_px**2:.0f} px): {t * 1000:.1f} ms, {sil.canvas.sum()} px")
 
 
 if __name__ == "__main__":

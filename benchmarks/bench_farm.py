@@ -54,16 +54,45 @@ def _trials(library: Path) -> int:
 
 def bench_sim(work: Path, objects: list[str]) -> list[str]:
     sources = [f"builtin:{name}" for name in objects]
-    stdout, wall = _run([sys.executable, "-m", "bingrasp.sim", "run", *sources, "--out", str(work / "plain"), "--workers", "1",
-                         *SIM_SETTINGS, "--progress-json"])
+    stdout, wall = _run(
+        [
+            sys.executable,
+            "-m",
+            "bingrasp.sim",
+            "run",
+            *sources,
+            "--out",
+            str(work / "plain"),
+            "--workers",
+            "1",
+            *SIM_SETTINGS,
+            "--progress-json",
+        ]
+    )
     plain_s = json.loads(stdout.strip().splitlines()[-1])["seconds"]  # the run's own clock, after the imports
     trials = _trials(work / "plain")
     rows = {}
     for cpus in (1, 2):
         summary = work / f"ray{cpus}.json"
-        _, ray_wall = _run([sys.executable, "-m", "bingrasp.farm", "run", "sim", *sources, "--out", str(work / f"ray{cpus}"),
-                            *SIM_SETTINGS, "--num-cpus", str(cpus), "--isolate-network", "--no-progress",
-                            "--summary-json", str(summary)])
+        _, ray_wall = _run(
+            [
+                sys.executable,
+                "-m",
+                "bingrasp.farm",
+                "run",
+                "sim",
+                *sources,
+                "--out",
+                str(work / f"ray{cpus}"),
+                *SIM_SETTINGS,
+                "--num-cpus",
+                str(cpus),
+                "--isolate-network",
+                "--no-progress",
+                "--summary-json",
+                str(summary),
+            ]
+        )
         doc = json.loads(summary.read_text())
         assert _trials(work / f"ray{cpus}") == trials, "the Ray library has other trials than the plain one"
         rows[cpus] = (doc["seconds"], doc["tasks"], ray_wall, doc["task_seconds"])
@@ -83,21 +112,72 @@ def bench_sim(work: Path, objects: list[str]) -> list[str]:
 
 
 def bench_scenes(work: Path, scenes: int) -> list[str]:
-    _run([sys.executable, str(REPO / "headless" / "generate.py"), "--out", str(work / "libsrc"), "--scenes", "1", "--preset", "labels",
-          "--no-progress"])
+    _run(
+        [
+            sys.executable,
+            str(REPO / "headless" / "generate.py"),
+            "--out",
+            str(work / "libsrc"),
+            "--scenes",
+            "1",
+            "--preset",
+            "labels",
+            "--no-progress",
+        ]
+    )
     library = ["--library", str(work / "libsrc" / "library")]
     started = time.perf_counter()
-    shards = [subprocess.Popen([sys.executable, str(REPO / "headless" / "generate.py"), "--out", str(work / "shards"), "--scenes",
-                                str(scenes), "--shard", f"{i}/2", *library, *SCENE_SETTINGS, "--no-progress"], cwd=REPO,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True) for i in range(2)]
+    shards = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                str(REPO / "headless" / "generate.py"),
+                "--out",
+                str(work / "shards"),
+                "--scenes",
+                str(scenes),
+                "--shard",
+                f"{i}/2",
+                *library,
+                *SCENE_SETTINGS,
+                "--no-progress",
+            ],
+            cwd=REPO,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+        for i in range(2)
+    ]
     codes = [p.wait(timeout=1800) for p in shards]
     if any(codes):
         raise SystemExit(f"a --shard process failed: {codes}")
     shard_s = time.perf_counter() - started
     summary = work / "scenes.json"
-    _, wall = _run([sys.executable, "-m", "bingrasp.farm", "run", "scenes", "--out", str(work / "ray_scenes"), "--scenes", str(scenes),
-                    "--scenes-per-task", str(max(1, scenes // 2)), "--num-cpus", "2", "--isolate-network", "--no-progress",
-                    "--summary-json", str(summary), "--", *library, *SCENE_SETTINGS])
+    _, wall = _run(
+        [
+            sys.executable,
+            "-m",
+            "bingrasp.farm",
+            "run",
+            "scenes",
+            "--out",
+            str(work / "ray_scenes"),
+            "--scenes",
+            str(scenes),
+            "--scenes-per-task",
+            str(max(1, scenes // 2)),
+            "--num-cpus",
+            "2",
+            "--isolate-network",
+            "--no-progress",
+            "--summary-json",
+            str(summary),
+            "--",
+            *library,
+            *SCENE_SETTINGS,
+        ]
+    )
     ray_s = json.loads(summary.read_text())["seconds"]
     return [
         f"scenes: {scenes} scenes, render preset quick (Cycles), seed 0",
@@ -117,8 +197,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.scenes < 2:
         parser.error(f"--scenes {args.scenes}: need at least 2 (two shards)")
     load = os.getloadavg()
-    lines = [f"load average at the start: {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} on {os.cpu_count()} cores "
-             "(other work on the machine takes CPU from the workers: compare ratios only on a quiet machine)"]
+    lines = [
+        f"load average at the start: {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} on {os.cpu_count()} cores "
+        "(other work on the machine takes CPU from the workers: compare ratios only on a quiet machine)"
+    ]
     print(lines[0], flush=True)
     with tempfile.TemporaryDirectory(prefix="bench_farm_") as tmp:
         for line in bench_sim(Path(tmp), args.objects):

@@ -58,14 +58,20 @@ def bench_inference(model, backends, reps: int, batch: int):
         diff = float(np.abs(p(x1) - ref1).max())
         rows.append((b, ms, ips, diff, ms_best))
     eager_ms, eager_ips = rows[0][1], rows[0][2]
-    print(f"\ninference, 300x300, {torch.get_num_threads()} threads ({'random' if not getattr(model, '_trained', False) else 'trained'} weights)")
-    print(f"  {'backend':14s} {'ms @ batch 1':>12s} {'(best)':>8s} {'speed-up':>9s} {'img/s @ ' + str(batch):>12s} {'speed-up':>9s} {'max |diff| vs eager':>20s}")
+    print(
+        f"\ninference, 300x300, {torch.get_num_threads()} threads ({'random' if not getattr(model, '_trained', False) else 'trained'} weights)"
+    )
+    print(
+        f"  {'backend':14s} {'ms @ batch 1':>12s} {'(best)':>8s} {'speed-up':>9s} {'img/s @ ' + str(batch):>12s} {'speed-up':>9s} {'max |diff| vs eager':>20s}"
+    )
     for b, ms, ips, diff, ms_best in rows:
         note = "" if b == "eager" else ("  ok (< 1e-4)" if diff < 1e-4 else "  (reduced precision)" if b == "bf16" else "  MISMATCH")
         print(f"  {b:14s} {ms:12.2f} {ms_best:8.2f} {eager_ms / ms:8.2f}x {ips:12.1f} {ips / eager_ips:8.2f}x {diff:20.2e}{note}")
     best = min(rows, key=lambda r: r[1])
-    print(f"  fastest at batch 1 (median): {best[0]} {best[1]:.2f} ms (target <= 10 ms: {'met' if best[1] <= 10 else 'not met'}); "
-          f"medians suffer most from other load on the cores, the best call shows the quiet-machine figure")
+    print(
+        f"  fastest at batch 1 (median): {best[0]} {best[1]:.2f} ms (target <= 10 ms: {'met' if best[1] <= 10 else 'not met'}); "
+        f"medians suffer most from other load on the cores, the best call shows the quiet-machine figure"
+    )
     return rows
 
 
@@ -145,8 +151,10 @@ def bench_accuracy(model_dir: Path, dataset: Path, backends):
         same = np.mean([a == b for a, b in zip(tops, ref_top)])
         acc1 = accuracy(img.image_wise, 1)
         o1 = accuracy(obj.object_wise, 1) if obj.object_wise else float("nan")
-        print(f"  {b:14s} {100 * acc1:10.1f}% {100 * accuracy(img.image_wise, 5):10.1f}% {100 * o1:11.1f}% {100 * same:16.1f}%"
-              f"   (top-1 {100 * (acc1 - ref_acc):+.1f} points vs eager)")
+        print(
+            f"  {b:14s} {100 * acc1:10.1f}% {100 * accuracy(img.image_wise, 5):10.1f}% {100 * o1:11.1f}% {100 * same:16.1f}%"
+            f"   (top-1 {100 * (acc1 - ref_acc):+.1f} points vs eager)"
+        )
 
 
 class _Tee:
@@ -185,7 +193,9 @@ def _main(argv=None) -> int:
     ap.add_argument("--threads", default="1,0", help="comma-separated thread counts for the inference table (0: all usable cores)")
     ap.add_argument("--reps", type=int, default=20)
     ap.add_argument("--batch", type=int, default=32)
-    ap.add_argument("--backends", default=",".join(BACKENDS), help="comma-separated inference backends to time (eager first: the reference)")
+    ap.add_argument(
+        "--backends", default=",".join(BACKENDS), help="comma-separated inference backends to time (eager first: the reference)"
+    )
     ap.add_argument("--record", default="", help="also write what is printed into this section of benchmarks/RESULTS.md")
     ap.add_argument("--train-steps", type=int, default=6)
     ap.add_argument("--model", type=Path, help="trained model folder for the accuracy parity")
@@ -193,14 +203,16 @@ def _main(argv=None) -> int:
     ap.add_argument("--train-seconds", type=float, default=90.0, help="without --model: train a quick model this long for the parity")
     ap.add_argument("--skip-accuracy", action="store_true")
     args = ap.parse_args(argv)
-    from bingrasp.model.engine import cpu_threads
+    from bingrasp.model.engine import cpu_description, cpu_threads, default_backend
 
-    from bingrasp.model.engine import cpu_description, default_backend
-
-    print(f"{cpu_description()}; default inference backend here: {default_backend('cpu')}; load average "
-          f"{' '.join(f'{v:.1f}' for v in __import__('os').getloadavg())}")
-    print(f"torch {torch.__version__}, {cpu_threads()} usable cores, oneDNN: {torch.backends.mkldnn.is_available()}, "
-          f"GPU: {torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'none'} (the figures below are CPU)")
+    print(
+        f"{cpu_description()}; default inference backend here: {default_backend('cpu')}; load average "
+        f"{' '.join(f'{v:.1f}' for v in __import__('os').getloadavg())}"
+    )
+    print(
+        f"torch {torch.__version__}, {cpu_threads()} usable cores, oneDNN: {torch.backends.mkldnn.is_available()}, "
+        f"GPU: {torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'none'} (the figures below are CPU)"
+    )
     torch.manual_seed(0)
     model = build(args.network).eval()
     counts = []
@@ -228,8 +240,12 @@ def _main(argv=None) -> int:
 
             model_dir = Path(tmp) / "model"
             print(f"\ntraining a quick model for the parity check ({args.train_seconds:.0f} s) ...")
-            train(dataset, model_dir, load_config("quick", None, {"network": args.network, "time_limit_s": args.train_seconds, "epochs": 40,
-                                                                  "threads": n}), progress=False)
+            train(
+                dataset,
+                model_dir,
+                load_config("quick", None, {"network": args.network, "time_limit_s": args.train_seconds, "epochs": 40, "threads": n}),
+                progress=False,
+            )
         if dataset is None:
             import json
 

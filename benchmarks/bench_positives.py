@@ -39,8 +39,10 @@ def count(dataset: Path) -> None:
         print(f"  {name:<26} {n:6d} grasps ({n / len(infos):5.1f} per scene)")
     share = totals["reachable and executable"] / max(totals["reachable"], 1)
     print(f"  reachable grasps a top-down hand can execute: {100 * share:.0f} %")
-    print(f"  reading: {1000 * seconds['top_down']:.0f} ms/scene plain, {1000 * seconds['executable']:.0f} ms/scene with the hand check "
-          f"(ratio {seconds['executable'] / max(seconds['top_down'], 1e-9):.2f})")
+    print(
+        f"  reading: {1000 * seconds['top_down']:.0f} ms/scene plain, {1000 * seconds['executable']:.0f} ms/scene with the hand check "
+        f"(ratio {seconds['executable'] / max(seconds['top_down'], 1e-9):.2f})"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -92,8 +92,12 @@ def main(argv=None) -> int:
     ap.add_argument("--border-px", type=int, default=10)
     ap.add_argument("--edge-window", type=int, default=7, help="px: window of the discontinuity test")
     ap.add_argument("--edge-step-m", type=float, default=0.02, help="m: depth span that makes a discontinuity")
-    ap.add_argument("--threshold", type=float, default=0.0, help="lowest quality of a proposed grasp (0: always the best k peaks, "
-                                                                 "as the picking planner; the model's own threshold with -1)")
+    ap.add_argument(
+        "--threshold",
+        type=float,
+        default=0.0,
+        help="lowest quality of a proposed grasp (0: always the best k peaks, as the picking planner; the model's own threshold with -1)",
+    )
     ap.add_argument("--no-intrinsics", action="store_true", help="run without intrinsics (no pixel-density match)")
     ap.add_argument("--flips", action="store_true", help="average over the image and its mirror images")
     ap.add_argument("--backend", default=None, help="inference backend (default: the hardware's, engine.default_backend)")
@@ -122,10 +126,12 @@ def main(argv=None) -> int:
         import dataclasses
 
         post = dataclasses.replace(post, threshold=args.threshold)
-    lines = [f"{cpu_description()}; backend {predictor.backend}",
-             f"model {args.model} ({meta['network']}, train.sensor {meta.get('train', {}).get('sensor', 'n/a (older run)')}, "
-             f"pixel density {meta.get('pixel_density', {}) and round(meta['pixel_density']['px_per_m'])} px/m), images {args.images} ({len(pairs)}), "
-             f"intrinsics {'none' if K is None else 'yes'}, flips {'on' if args.flips else 'off'}{', ' + args.label if args.label else ''}"]
+    lines = [
+        f"{cpu_description()}; backend {predictor.backend}",
+        f"model {args.model} ({meta['network']}, train.sensor {meta.get('train', {}).get('sensor', 'n/a (older run)')}, "
+        f"pixel density {meta.get('pixel_density', {}) and round(meta['pixel_density']['px_per_m'])} px/m), images {args.images} ({len(pairs)}), "
+        f"intrinsics {'none' if K is None else 'yes'}, flips {'on' if args.flips else 'off'}{', ' + args.label if args.label else ''}",
+    ]
     top1 = dict.fromkeys(CLASSES, 0)
     topk = dict.fromkeys(CLASSES, 0)
     missing_k = 0
@@ -148,10 +154,14 @@ def main(argv=None) -> int:
         lines.append(f"  {depth_path.name}: top-{args.top_k} {' '.join(classes) or 'none'} (q {q}); scale {res['scale'][0]:.3f}")
         tiles.append(overlay_tile(depth, mask, rects, classes, f"{depth_path.stem}: {classes[0] if classes else 'none'}"))
     n = len(pairs)
-    lines.append(f"top-1 on object: {top1['object']} of {n}; on the border: {top1['border']}; on a depth edge off the object: "
-                 f"{top1['edge']}; on other background: {top1['background']}; no grasp: {n - sum(top1.values())}")
-    lines.append(f"top-{args.top_k} on object: {topk['object']} of {args.top_k * n}; on the border: {topk['border']}; on a depth edge off "
-                 f"the object: {topk['edge']}; on other background: {topk['background']}; not proposed: {missing_k}")
+    lines.append(
+        f"top-1 on object: {top1['object']} of {n}; on the border: {top1['border']}; on a depth edge off the object: "
+        f"{top1['edge']}; on other background: {top1['background']}; no grasp: {n - sum(top1.values())}"
+    )
+    lines.append(
+        f"top-{args.top_k} on object: {topk['object']} of {args.top_k * n}; on the border: {topk['border']}; on a depth edge off "
+        f"the object: {topk['edge']}; on other background: {topk['background']}; not proposed: {missing_k}"
+    )
     lines.append(f"predict time per image (incl. resize, hole filling, post-processing): median {1000 * float(np.median(times)):.1f} ms")
     for line in lines:
         print(line)
@@ -165,8 +175,18 @@ def main(argv=None) -> int:
     if args.json:
         from bingrasp.common.atomic import write_json_atomic
 
-        write_json_atomic(args.json, {"images_dir": str(args.images), "images": n, "top_k": args.top_k, "top1": top1, "topk": topk,
-                                      "not_proposed": missing_k, "median_ms": 1000 * float(np.median(times))})
+        write_json_atomic(
+            args.json,
+            {
+                "images_dir": str(args.images),
+                "images": n,
+                "top_k": args.top_k,
+                "top1": top1,
+                "topk": topk,
+                "not_proposed": missing_k,
+                "median_ms": 1000 * float(np.median(times)),
+            },
+        )
     if args.record:
         from results_md import record
 

@@ -27,13 +27,18 @@ from generate import _bootstrap  # noqa: E402
 
 _bootstrap()
 
-from bingrasp.scene.builtin_library import ensure_builtin_library  # noqa: E402
 from bingrasp.addon.generator import STAGES, generate_scene, prepare_run  # noqa: E402
-from bingrasp.scene.config import load_config  # noqa: E402
 from bingrasp.headless.cli import resident_mb  # noqa: E402
+from bingrasp.scene.builtin_library import ensure_builtin_library  # noqa: E402
+from bingrasp.scene.config import load_config  # noqa: E402
 
-SCENE = ["camera.intrinsics='realsense_l515'", "objects.total_count=[8, 8]", "objects.count_per_object=[2, 4]",
-         "packaging.flips_count=[20, 20]", "packaging.crumpled_count=[2, 2]"]
+SCENE = [
+    "camera.intrinsics='realsense_l515'",
+    "objects.total_count=[8, 8]",
+    "objects.count_per_object=[2, 4]",
+    "packaging.flips_count=[20, 20]",
+    "packaging.crumpled_count=[2, 2]",
+]
 SETTINGS = {
     "cycles32+denoise": ["render.preset='final'"],
     "cycles8 fast (quick)": ["render.preset='quick'"],
@@ -76,8 +81,13 @@ def main(argv=None):
     p.add_argument("--scenes", type=int, default=2, help="scenes per render setting (default 2)")
     p.add_argument("--memory-scenes", type=int, nargs="*", default=[20, 200], help="RSS checkpoints (default 20 200; none: skip)")
     p.add_argument("--skip-eevee", action="store_true", help="EEVEE is slow on software OpenGL")
-    p.add_argument("--only", choices=[name.split()[0] for name in SETTINGS], action="append", default=[],
-                   help="run only this render setting (repeatable; default: all)")
+    p.add_argument(
+        "--only",
+        choices=[name.split()[0] for name in SETTINGS],
+        action="append",
+        default=[],
+        help="run only this render setting (repeatable; default: all)",
+    )
     args = p.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench_render_") as tmp:
         work = Path(tmp)

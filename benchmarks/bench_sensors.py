@@ -52,12 +52,16 @@ def scene_depth(floor_m: float = 0.8) -> np.ndarray:
     v = (np.arange(H) + 0.5 - H / 2) / F
     x, y = np.meshgrid(u, v)
     f = floor_m
-    boxes = [((-2, -2, f + 0.05), (2, 2, f + 0.06)),  # the table
-             ((-0.26, -0.19, f), (0.26, 0.19, f + 0.05)),  # carrier floor (its top is the floor)
-             ((-0.26, -0.19, f - 0.15), (-0.24, 0.19, f)), ((0.24, -0.19, f - 0.15), (0.26, 0.19, f)),  # walls
-             ((-0.26, -0.19, f - 0.15), (0.26, -0.17, f)), ((-0.26, 0.17, f - 0.15), (0.26, 0.19, f)),
-             ((-0.20, -0.12, f - 0.06), (-0.10, -0.05, f)),  # a box 6 cm high
-             ((-0.05, 0.085, f - 0.03), (0.09, 0.135, f))]  # a flat box
+    boxes = [
+        ((-2, -2, f + 0.05), (2, 2, f + 0.06)),  # the table
+        ((-0.26, -0.19, f), (0.26, 0.19, f + 0.05)),  # carrier floor (its top is the floor)
+        ((-0.26, -0.19, f - 0.15), (-0.24, 0.19, f)),
+        ((0.24, -0.19, f - 0.15), (0.26, 0.19, f)),  # walls
+        ((-0.26, -0.19, f - 0.15), (0.26, -0.17, f)),
+        ((-0.26, 0.17, f - 0.15), (0.26, 0.19, f)),
+        ((-0.20, -0.12, f - 0.06), (-0.10, -0.05, f)),  # a box 6 cm high
+        ((-0.05, 0.085, f - 0.03), (0.09, 0.135, f)),
+    ]  # a flat box
     z = np.full(x.shape, np.inf)
     for lo, hi in boxes:
         z = np.minimum(z, _box(x, y, np.array(lo), np.array(hi)))
@@ -151,11 +155,15 @@ def cost(depth: np.ndarray, reps: int, threads: int) -> list[str]:
         step_s = _time(step, max(reps // 2, 3))
         step_med = _time.last_median
         mean_crop, mean_med = float(np.mean(list(per.values()))), float(np.mean(list(med.values())))
-        lines.append(f"crop {size}x{size}: apply_sensor ms per crop, fastest (median) of {reps}: "
-                     + ", ".join(f"{n} {1000 * s:.2f} ({1000 * med[n]:.2f})" for n, s in per.items()))
-        lines.append(f"crop {size}x{size}: training step (batch 8, fp32 channels-last, {torch.get_num_threads()} threads) fastest {1000 * step_s:.1f} ms "
-                     f"(median {1000 * step_med:.1f}); sensor models for the batch {8000 * mean_crop:.1f} ms = {100 * 8 * mean_crop / step_s:.1f} % of a "
-                     f"step, fastest against fastest (medians: {100 * 8 * mean_med / step_med:.1f} %; target < 10 %)")
+        lines.append(
+            f"crop {size}x{size}: apply_sensor ms per crop, fastest (median) of {reps}: "
+            + ", ".join(f"{n} {1000 * s:.2f} ({1000 * med[n]:.2f})" for n, s in per.items())
+        )
+        lines.append(
+            f"crop {size}x{size}: training step (batch 8, fp32 channels-last, {torch.get_num_threads()} threads) fastest {1000 * step_s:.1f} ms "
+            f"(median {1000 * step_med:.1f}); sensor models for the batch {8000 * mean_crop:.1f} ms = {100 * 8 * mean_crop / step_s:.1f} % of a "
+            f"step, fastest against fastest (medians: {100 * 8 * mean_med / step_med:.1f} %; target < 10 %)"
+        )
     return lines
 
 

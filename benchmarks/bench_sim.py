@@ -45,7 +45,6 @@ from bingrasp.sim.skeleton import skeletonize  # noqa: E402
 from bingrasp.sim.stats import wilson_interval  # noqa: E402
 from bingrasp.sim.world import GraspWorld, ObjectBody  # noqa: E402
 
-
 REFERENCE_RESIDUAL = 1e-7  # PyBullet's default: all 50 iterations, every step
 NUDGE = np.array([1e-4, 0.0, 0.0, 0.0, 0.0, 0.0])  # m and rad, added to each trial's pose error
 
@@ -97,7 +96,9 @@ def bench_frontier(name, body, trials, ref, cfg, urdf):
         out, dt = run_trials((body, trials, cfg.gripper, physics, urdf))
         same = np.array(out) == np.array(ref)
         lo, hi = wilson_interval(int(same.sum()), len(same))
-        print(f"{'':11s} {label:18s} {len(trials) / dt:6.0f} trials/s/core, agreement {same.mean():.1%} [{lo:.1%}-{hi:.1%}], held {np.mean(out):.0%}")
+        print(
+            f"{'':11s} {label:18s} {len(trials) / dt:6.0f} trials/s/core, agreement {same.mean():.1%} [{lo:.1%}-{hi:.1%}], held {np.mean(out):.0%}"
+        )
 
 
 def bench_object(name, cfg, work, urdf, n_trials, n_agree, frontier=False):
@@ -112,7 +113,13 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree, frontier=False):
     with ctx.Pool(2) as pool:
         pool.map(run_trials, [(body, trials[:2], cfg.gripper, cfg.physics, urdf)] * 2)  # start and import
         t0 = time.perf_counter()
-        pool.map(run_trials, [(body, trials[0:2 * half:2], cfg.gripper, cfg.physics, urdf), (body, trials[1:2 * half:2], cfg.gripper, cfg.physics, urdf)])
+        pool.map(
+            run_trials,
+            [
+                (body, trials[0 : 2 * half : 2], cfg.gripper, cfg.physics, urdf),
+                (body, trials[1 : 2 * half : 2], cfg.gripper, cfg.physics, urdf),
+            ],
+        )
         wall2 = time.perf_counter() - t0
     rate2 = 2 * half / wall2
     ref_physics = dataclasses.replace(cfg.physics, hz=240.0, solver_iterations=50, solver_residual=REFERENCE_RESIDUAL)
@@ -128,20 +135,28 @@ def bench_object(name, cfg, work, urdf, n_trials, n_agree, frontier=False):
     ref_nudged, _ = run_trials((body, nudged, cfg.gripper, ref_physics, urdf))
     floor = float(np.mean(np.array(ref) == np.array(ref_nudged)))
     # the reference's own convergence: the same trials with three times the solver iterations
-    finer, _ = run_trials((body, agree_trials, cfg.gripper, dataclasses.replace(ref_physics, solver_iterations=3 * ref_physics.solver_iterations), urdf))
+    finer, _ = run_trials(
+        (body, agree_trials, cfg.gripper, dataclasses.replace(ref_physics, solver_iterations=3 * ref_physics.solver_iterations), urdf)
+    )
     converged = float(np.mean(np.array(ref) == np.array(finer)))
     # and with half its time step: the reference's own convergence in time
     halved = dataclasses.replace(ref_physics, hz=2 * ref_physics.hz, close_hz=2 * ref_physics.hz, shake_rate_hz=2 * ref_physics.hz)
     finer_dt, _ = run_trials((body, agree_trials, cfg.gripper, halved, urdf))
     converged_dt = float(np.mean(np.array(ref) == np.array(finer_dt)))
-    print(f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
-          f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}")
-    print(f"{'':11s} agreement {cfg.physics.hz:.0f} Hz (shake {cfg.physics.shake_rate_hz:.0f} Hz)/{cfg.physics.solver_iterations} it/residual {cfg.physics.solver_residual:g} "
-          f"vs 240 Hz/50 it/residual {REFERENCE_RESIDUAL:g}: {agreement:.1%} "
-          f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)")
-    print(f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm, "
-          f"on {converged:.1%} with {3 * ref_physics.solver_iterations} solver iterations instead of {ref_physics.solver_iterations}, "
-          f"and on {converged_dt:.1%} at {halved.hz:.0f} Hz throughout (held {np.mean(finer_dt):.0%})")
+    print(
+        f"{name:11s} candidates {len(cands):4d}  1 worker {rate1:6.0f} trials/s/core  2 workers {rate2:6.0f} trials/s "
+        f"(x{rate2 / rate1:.2f})  success {np.mean(outcomes):.0%}"
+    )
+    print(
+        f"{'':11s} agreement {cfg.physics.hz:.0f} Hz (shake {cfg.physics.shake_rate_hz:.0f} Hz)/{cfg.physics.solver_iterations} it/residual {cfg.physics.solver_residual:g} "
+        f"vs 240 Hz/50 it/residual {REFERENCE_RESIDUAL:g}: {agreement:.1%} "
+        f"[95 % interval {lo:.1%}-{hi:.1%}] of {len(agree_trials)} trials (fast held {np.mean(fast):.0%}, reference {np.mean(ref):.0%}; reference {len(agree_trials) / dt_ref:.0f} trials/s)"
+    )
+    print(
+        f"{'':11s} noise floor: the reference agrees with itself on {floor:.1%} when every pose error moves by 0.1 mm, "
+        f"on {converged:.1%} with {3 * ref_physics.solver_iterations} solver iterations instead of {ref_physics.solver_iterations}, "
+        f"and on {converged_dt:.1%} at {halved.hz:.0f} Hz throughout (held {np.mean(finer_dt):.0%})"
+    )
     if frontier:
         bench_frontier(name, body, agree_trials, ref, cfg, urdf)
     return rate1, rate2 / rate1, agreement
@@ -152,16 +167,25 @@ def bench_ring(cfg, work):
     t0 = time.perf_counter()
     import io
 
-    run([ObjectJob("ring", "builtin:ring")], cfg10, work / "ring_lib", workers=2, seed=0,
-        cache_dir=work / "ring_cache", progress=Progress(1, json_lines=True, stream=io.StringIO()))
+    run(
+        [ObjectJob("ring", "builtin:ring")],
+        cfg10,
+        work / "ring_lib",
+        workers=2,
+        seed=0,
+        cache_dir=work / "ring_cache",
+        progress=Progress(1, json_lines=True, stream=io.StringIO()),
+    )
     wall = time.perf_counter() - t0
     from bingrasp.common.library import GraspLibrary
 
     doc = GraspLibrary(work / "ring_lib").load_object("ring")
     n = len(doc["grasps"])
     t = doc["timings"]
-    print(f"ring whole object on 2 workers: {wall:.1f} s ({n} candidates x 10 trials; decomposition {t['decomposition_s']:.1f} s, "
-          f"skeleton {t['skeleton_s']:.2f} s, candidates {t['candidates_s']:.2f} s, worker start included)")
+    print(
+        f"ring whole object on 2 workers: {wall:.1f} s ({n} candidates x 10 trials; decomposition {t['decomposition_s']:.1f} s, "
+        f"skeleton {t['skeleton_s']:.2f} s, candidates {t['candidates_s']:.2f} s, worker start included)"
+    )
 
 
 def main(argv=None):
@@ -173,9 +197,11 @@ def main(argv=None):
     ap.add_argument("--frontier", action="store_true", help="also time other physics rates and print their agreement")
     args = ap.parse_args(argv)
     cfg = build_config(args.preset)
-    print(f"bingrasp sim benchmark: {os.cpu_count()} CPUs, physics {cfg.physics.hz:.0f} Hz (closing {cfg.physics.close_hz:.0f} Hz, "
-          f"shake {cfg.physics.shake_rate_hz:.0f} Hz) / {cfg.physics.solver_iterations} iterations, "
-          f"SAT contacts {cfg.physics.sat_contacts}")
+    print(
+        f"bingrasp sim benchmark: {os.cpu_count()} CPUs, physics {cfg.physics.hz:.0f} Hz (closing {cfg.physics.close_hz:.0f} Hz, "
+        f"shake {cfg.physics.shake_rate_hz:.0f} Hz) / {cfg.physics.solver_iterations} iterations, "
+        f"SAT contacts {cfg.physics.sat_contacts}"
+    )
     with tempfile.TemporaryDirectory(prefix="bench_sim_") as tmp:
         work = Path(tmp)
         urdf = str(write_urdf(cfg.gripper, work))

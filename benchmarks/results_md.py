@@ -41,7 +41,11 @@ def isa() -> str:
         flags = set(re.search(r"^flags\s*:(.*)$", Path("/proc/cpuinfo").read_text(), re.M).group(1).split())
     except (OSError, AttributeError):
         flags = set()
-    found = [name for flag, name in (("amx_tile", "AMX"), ("avx512_bf16", "AVX-512 BF16"), ("avx512f", "AVX-512"), ("avx2", "AVX2")) if flag in flags]
+    found = [
+        name
+        for flag, name in (("amx_tile", "AMX"), ("avx512_bf16", "AVX-512 BF16"), ("avx512f", "AVX-512"), ("avx2", "AVX2"))
+        if flag in flags
+    ]
     text = ", ".join(found) or "no AVX2"
     torch = sys.modules.get("torch")
     if torch is not None:
@@ -61,9 +65,9 @@ def cores() -> int:
 def section_text(name: str, lines: list[str], command: list[str] | None = None) -> str:
     """The Markdown of one section: heading, provenance, the figures in a code block."""
     cmd = " ".join(shlex.quote(a) for a in (command if command is not None else ["python", *sys.argv]))
-    when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     body = "\n".join(lines).rstrip("\n")
-    return (f"## {name}\n\n{when}; {cpu_model()}, {cores()} cores, {isa()}\n\n`{cmd}`\n\n```\n{body}\n```\n")
+    return f"## {name}\n\n{when}; {cpu_model()}, {cores()} cores, {isa()}\n\n`{cmd}`\n\n```\n{body}\n```\n"
 
 
 def replace_section(text: str, name: str, section: str) -> str:

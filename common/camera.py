@@ -32,7 +32,7 @@ class Intrinsics:
     def has_size(self) -> bool:
         return self.width > 0 and self.height > 0
 
-    def scaled(self, factor: float) -> "Intrinsics":
+    def scaled(self, factor: float) -> Intrinsics:
         """The same camera at ``factor`` times the resolution (pixel edges scale, so cx scales with width)."""
         if not self.has_size:
             raise ValueError("intrinsics without an image size cannot be scaled")
@@ -45,19 +45,19 @@ class Intrinsics:
         return {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy, "width": self.width, "height": self.height}
 
     @classmethod
-    def from_K(cls, K, width: int = 0, height: int = 0) -> "Intrinsics":
+    def from_K(cls, K, width: int = 0, height: int = 0) -> Intrinsics:
         K = np.asarray(K, dtype=float)
         if K.shape != (3, 3):
             raise ValueError(f"K must be 3x3, got shape {K.shape}")
         return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), int(width), int(height))
 
     @classmethod
-    def from_camera(cls, camera: dict) -> "Intrinsics":
+    def from_camera(cls, camera: dict) -> Intrinsics:
         """From a scene annotation's ``camera`` block (K, width, height)."""
         return cls.from_K(camera["K"], camera.get("width", 0), camera.get("height", 0))
 
     @classmethod
-    def parse(cls, text: str, need_size: bool = False) -> "Intrinsics":
+    def parse(cls, text: str, need_size: bool = False) -> Intrinsics:
         """From 'fx,fy,cx,cy' or 'fx,fy,cx,cy,width,height' (pixels), or a JSON file holding K (3x3,
         with optional width and height) or a scene annotation's camera block."""
         path = Path(text)

@@ -197,10 +197,14 @@ def open_index(path: str | os.PathLike, timeout_s: float = 60.0) -> sqlite3.Conn
         has_tables = conn.execute("SELECT count(*) FROM sqlite_master WHERE type='table'").fetchone()[0]
     except sqlite3.DatabaseError as err:
         conn.close()
-        raise DatasetIndexError(f"{path}: not an SQLite scene index ({err}); delete it and run `python -m bingrasp.dataset index DATASET` to rebuild it") from None
+        raise DatasetIndexError(
+            f"{path}: not an SQLite scene index ({err}); delete it and run `python -m bingrasp.dataset index DATASET` to rebuild it"
+        ) from None
     if has_tables and version != SCHEMA_VERSION:
         conn.close()
-        raise DatasetIndexError(f"{path}: scene index schema version {version}, this bingrasp writes {SCHEMA_VERSION}; rebuild it with `python -m bingrasp.dataset index DATASET`")
+        raise DatasetIndexError(
+            f"{path}: scene index schema version {version}, this bingrasp writes {SCHEMA_VERSION}; rebuild it with `python -m bingrasp.dataset index DATASET`"
+        )
     with conn:
         conn.executescript(_TABLES)
         conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")

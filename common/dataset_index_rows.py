@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 
+
 def _dump(value) -> str | None:
     return None if value is None else json.dumps(value, sort_keys=True)
 
@@ -114,11 +115,25 @@ def insert_camera(conn, sid, cam):
     conn.execute(
         "INSERT INTO cameras VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
         (
-            sid, 0, cam.get("preset"), cam.get("width"), cam.get("height"),
-            _num(K[0][0]), _num(K[1][1]), _num(K[0][2]), _num(K[1][2]),
-            angles.get("x"), angles.get("y"), angles.get("z"), angles.get("distance_m"),
-            angles.get("tilt_rad"), angles.get("azimuth_rad"), angles.get("roll_rad"),
-            _num(clip[0]), _num(clip[1]), _dump(T),
+            sid,
+            0,
+            cam.get("preset"),
+            cam.get("width"),
+            cam.get("height"),
+            _num(K[0][0]),
+            _num(K[1][1]),
+            _num(K[0][2]),
+            _num(K[1][2]),
+            angles.get("x"),
+            angles.get("y"),
+            angles.get("z"),
+            angles.get("distance_m"),
+            angles.get("tilt_rad"),
+            angles.get("azimuth_rad"),
+            angles.get("roll_rad"),
+            _num(clip[0]),
+            _num(clip[1]),
+            _dump(T),
         ),
     )
 
@@ -133,7 +148,17 @@ def insert_lights(conn, sid, lights):
         r, g, b = _rgb(_first(light, "color", "colour", "color_rgb"))
         conn.execute(
             "INSERT INTO lights VALUES (?,?,?,?,?,?,?,?,?,?,?)",
-            (sid, k, _first(light, "type", "kind"), _num(_first(light, "power_w", "power", "energy_w", "energy")), r, g, b, *pos, _dump(light)),
+            (
+                sid,
+                k,
+                _first(light, "type", "kind"),
+                _num(_first(light, "power_w", "power", "energy_w", "energy")),
+                r,
+                g,
+                b,
+                *pos,
+                _dump(light),
+            ),
         )
 
 
@@ -145,7 +170,15 @@ def insert_carrier(conn, sid, carrier):
     color = _first(carrier, "color", "colour") or _first(material, "base_color", "color", "colour")
     conn.execute(
         "INSERT INTO carriers VALUES (?,?,?,?,?,?,?,?,?,?,?)",
-        (sid, _first(carrier, "kind", "type", "name", "preset"), *size, _num(_first(carrier, "wall_m", "wall_thickness_m")), _name(material), *_rgb(color), _dump(carrier)),
+        (
+            sid,
+            _first(carrier, "kind", "type", "name", "preset"),
+            *size,
+            _num(_first(carrier, "wall_m", "wall_thickness_m")),
+            _name(material),
+            *_rgb(color),
+            _dump(carrier),
+        ),
     )
 
 
@@ -165,7 +198,14 @@ def insert_packaging(conn, sid, packaging):
         count = _first(item, "count", "n", "amount")
         conn.execute(
             "INSERT INTO packaging VALUES (?,?,?,?,?,?)",
-            (sid, k, _first(item, "kind", "type", "name"), int(count) if _num(count) is not None else None, _name(item.get("material")), _dump(item)),
+            (
+                sid,
+                k,
+                _first(item, "kind", "type", "name"),
+                int(count) if _num(count) is not None else None,
+                _name(item.get("material")),
+                _dump(item),
+            ),
         )
 
 
@@ -200,9 +240,18 @@ def insert_instances(conn, sid, doc) -> dict:
         conn.execute(
             "INSERT INTO instances VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
             (
-                sid, iid, inst.get("object_id"), inst.get("category"), inst.get("class_id"), names.get(inst.get("class_id")),
-                inst.get("visible_pixels"), _num(inst.get("visible_fraction")), *(_num(v) for v in bbox[:4]), depth,
-                _dump(T), _dump(inst.get("T_world_obj")),
+                sid,
+                iid,
+                inst.get("object_id"),
+                inst.get("category"),
+                inst.get("class_id"),
+                names.get(inst.get("class_id")),
+                inst.get("visible_pixels"),
+                _num(inst.get("visible_fraction")),
+                *(_num(v) for v in bbox[:4]),
+                depth,
+                _dump(T),
+                _dump(inst.get("T_world_obj")),
             ),
         )
     return out
@@ -218,9 +267,23 @@ def insert_grasps(conn, sid, grasps, instances):
         conn.execute(
             "INSERT INTO grasps VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
             (
-                sid, k, g.get("instance_id"), object_id, g.get("grasp_id"), _num(g.get("quality")), _num(g.get("success_rate")),
-                1 if g.get("reachable") else 0, None if g.get("reachable") else (g.get("reason") or "unknown"),
-                g.get("blocker_instance_id"), _num(g.get("width_m")), _num(center[0]), _num(center[1]),
-                _num(rect.get("angle_rad")), _num(rect.get("width_px")), _num(rect.get("jaw_px")), tilt, _dump(T),
+                sid,
+                k,
+                g.get("instance_id"),
+                object_id,
+                g.get("grasp_id"),
+                _num(g.get("quality")),
+                _num(g.get("success_rate")),
+                1 if g.get("reachable") else 0,
+                None if g.get("reachable") else (g.get("reason") or "unknown"),
+                g.get("blocker_instance_id"),
+                _num(g.get("width_m")),
+                _num(center[0]),
+                _num(center[1]),
+                _num(rect.get("angle_rad")),
+                _num(rect.get("width_px")),
+                _num(rect.get("jaw_px")),
+                tilt,
+                _dump(T),
             ),
         )

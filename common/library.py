@@ -59,18 +59,27 @@ def read_json(path: Path, expected_format: str) -> dict:
     except OSError as err:
         raise LibraryError(f"{path}: cannot be read ({err.strerror}); check its permissions") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise LibraryError(f"{path}: corrupt JSON ({err}); rerun the grasp simulation for this object (it moves the bad file aside to .json.unreadable)") from None
+        raise LibraryError(
+            f"{path}: corrupt JSON ({err}); rerun the grasp simulation for this object (it moves the bad file aside to .json.unreadable)"
+        ) from None
     if not isinstance(doc, dict) or doc.get("format") != expected_format:
-        raise LibraryError(f"{path}: not a {expected_format} file (format tag is {doc.get('format') if isinstance(doc, dict) else type(doc).__name__!r})")
+        raise LibraryError(
+            f"{path}: not a {expected_format} file (format tag is {doc.get('format') if isinstance(doc, dict) else type(doc).__name__!r})"
+        )
     version = str(doc.get("version", ""))
     if version.split(".")[0] != SUPPORTED_MAJOR:
-        raise LibraryError(f"{path}: format version {version!r} is not supported (this bingrasp reads {SUPPORTED_MAJOR}.x); upgrade bingrasp or regenerate the library")
+        raise LibraryError(
+            f"{path}: format version {version!r} is not supported (this bingrasp reads {SUPPORTED_MAJOR}.x); upgrade bingrasp or regenerate the library"
+        )
     problems = schemas.find_errors(doc, _SCHEMA_OF[expected_format])
     if problems:
         where, message = problems[0]
         more = f" (and {len(problems) - 1} more problem(s))" if len(problems) > 1 else ""
-        fix = ("rerun the grasp simulation for this object (it redoes an invalid file) or correct the field"
-               if expected_format == OBJECT_FORMAT else "rerun the grasp simulation into this folder to rebuild the index, or correct the field")
+        fix = (
+            "rerun the grasp simulation for this object (it redoes an invalid file) or correct the field"
+            if expected_format == OBJECT_FORMAT
+            else "rerun the grasp simulation into this folder to rebuild the index, or correct the field"
+        )
         raise LibraryError(f"{path}: field {where}: {message}{more}; {fix}")
     return doc
 

@@ -28,7 +28,7 @@ class Mesh:
     vertices: np.ndarray
     faces: np.ndarray
 
-    def scaled(self, factor: float) -> "Mesh":
+    def scaled(self, factor: float) -> Mesh:
         return Mesh(self.vertices * float(factor), self.faces.copy())
 
     def vertex_normals(self) -> np.ndarray:
@@ -101,8 +101,24 @@ def _weld(tri_vertices: np.ndarray) -> Mesh:
     return Mesh(unique, inverse.reshape(-1, 3).astype(np.int64))
 
 
-_PLY_TYPES = {"char": "i1", "uchar": "u1", "short": "i2", "ushort": "u2", "int": "i4", "uint": "u4", "float": "f4", "double": "f8",
-              "int8": "i1", "uint8": "u1", "int16": "i2", "uint16": "u2", "int32": "i4", "uint32": "u4", "float32": "f4", "float64": "f8"}
+_PLY_TYPES = {
+    "char": "i1",
+    "uchar": "u1",
+    "short": "i2",
+    "ushort": "u2",
+    "int": "i4",
+    "uint": "u4",
+    "float": "f4",
+    "double": "f8",
+    "int8": "i1",
+    "uint8": "u1",
+    "int16": "i2",
+    "uint16": "u2",
+    "int32": "i4",
+    "uint32": "u4",
+    "float32": "f4",
+    "float64": "f8",
+}
 
 
 def _parse_ply(data: bytes) -> Mesh:
@@ -199,8 +215,12 @@ def ply_bytes(mesh: Mesh, comment: str = "") -> bytes:
         lines.append(f"comment {comment}")
     lines += [
         f"element vertex {len(mesh.vertices)}",
-        "property float x", "property float y", "property float z",
-        "property float nx", "property float ny", "property float nz",
+        "property float x",
+        "property float y",
+        "property float z",
+        "property float nx",
+        "property float ny",
+        "property float nz",
         f"element face {len(mesh.faces)}",
         "property list uchar int vertex_indices",
         "end_header",

@@ -96,8 +96,12 @@ def _in_front(points: np.ndarray) -> np.ndarray:
 def project_grasp(K, T_cam_grasp, width_m: float, jaw_m: float) -> dict:
     """The annotation ``rect`` object of one grasp (see :func:`project_grasps`)."""
     r = project_grasps(K, T_cam_grasp, [width_m], jaw_m)
-    return {"center_px": [float(x) for x in r["center_px"][0]], "angle_rad": float(r["angle_rad"][0]),
-            "width_px": float(r["width_px"][0]), "jaw_px": float(r["jaw_px"][0])}
+    return {
+        "center_px": [float(x) for x in r["center_px"][0]],
+        "angle_rad": float(r["angle_rad"][0]),
+        "width_px": float(r["width_px"][0]),
+        "jaw_px": float(r["jaw_px"][0]),
+    }
 
 
 def as_rects(rects) -> np.ndarray:
@@ -208,11 +212,11 @@ class Rect:
     jaw_px: float
 
     @classmethod
-    def from_annotation(cls, rect: dict) -> "Rect":
+    def from_annotation(cls, rect: dict) -> Rect:
         return cls(*(float(x) for x in from_annotation(rect)))
 
     @classmethod
-    def from_corners(cls, points) -> "Rect":
+    def from_corners(cls, points) -> Rect:
         """The rectangle of four corners (u, v) in the Cornell order."""
         return cls(*(float(x) for x in from_corners(points)))
 
@@ -223,7 +227,7 @@ class Rect:
         """(4, 2) corners (u, v) in the Cornell order, bingrasp pixel coordinates."""
         return corners(self.as_array())
 
-    def close_to(self, other: "Rect", tol_px: float = 1e-3, tol_rad: float = 1e-4) -> bool:
+    def close_to(self, other: Rect, tol_px: float = 1e-3, tol_rad: float = 1e-4) -> bool:
         """Same rectangle within tolerances (the angle compared as an axis, modulo pi)."""
         return (
             abs(self.u - other.u) <= tol_px

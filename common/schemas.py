@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 SCHEMA_DIR = Path(__file__).resolve().parent.parent / "schemas"
@@ -27,7 +27,7 @@ FORMAT_VERSION = {
 }
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_schema(name: str) -> dict:
     """The parsed JSON Schema ``schemas/<name>.schema.json``."""
     path = SCHEMA_DIR / f"{name}.schema.json"
@@ -49,9 +49,30 @@ _TYPES = {
     "integer": lambda v: (isinstance(v, int) and not isinstance(v, bool)) or (isinstance(v, float) and v.is_integer()),
     "number": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
 }
-_SUPPORTED = {"$schema", "$id", "$defs", "title", "description", "type", "required", "properties", "items",
-              "minItems", "maxItems", "minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "pattern",
-              "const", "enum", "$ref", "minLength", "default", "examples"}
+_SUPPORTED = {
+    "$schema",
+    "$id",
+    "$defs",
+    "title",
+    "description",
+    "type",
+    "required",
+    "properties",
+    "items",
+    "minItems",
+    "maxItems",
+    "minimum",
+    "maximum",
+    "exclusiveMinimum",
+    "exclusiveMaximum",
+    "pattern",
+    "const",
+    "enum",
+    "$ref",
+    "minLength",
+    "default",
+    "examples",
+}
 
 
 def _resolve(root: dict, ref: str) -> dict:
@@ -137,7 +158,7 @@ def _compile(schema: dict, root: dict, refs: dict):
     return check
 
 
-@lru_cache(maxsize=None)
+@cache
 def _validator(name: str):
     schema = load_schema(name)
     return _compile(schema, schema, {})

@@ -52,8 +52,11 @@ def _parser() -> argparse.ArgumentParser:
     _flag(e, "--positive-min-quality", float, "Jacquard/Cornell: minimum quality of a positive grasp")
     _flag(e, "--negative-max-quality", float, "Cornell: quality below which a grasp is negative")
     _flag(e, "--decimals", int, "decimals in grasp text files")
-    e.add_argument("--strict", action="store_true", help="refuse to export when a library object cannot be read "
-                   "(by default it is left out and named in the summary, exit status 2)")
+    e.add_argument(
+        "--strict",
+        action="store_true",
+        help="refuse to export when a library object cannot be read (by default it is left out and named in the summary, exit status 2)",
+    )
 
     s = sub.add_parser("stats", help="bias report from the SQLite index (plots + report.md/html)")
     s.add_argument("dataset")
@@ -64,7 +67,10 @@ def _parser() -> argparse.ArgumentParser:
     _flag(s, "--parallel-face-deg", float, "tolerance of 'parallel faces' in degrees")
     _flag(s, "--rebuild-index", bool, "rebuild index.sqlite from the annotations first")
 
-    for name, help_text in (("pictures", "grasp overlays per scene and a contact sheet"), ("report", "stats and pictures, then print both paths")):
+    for name, help_text in (
+        ("pictures", "grasp overlays per scene and a contact sheet"),
+        ("report", "stats and pictures, then print both paths"),
+    ):
         q = sub.add_parser(name, help=help_text)
         q.add_argument("dataset")
         q.add_argument("--out", default=None, help="output folder (DATASET/pictures or DATASET/report)")
@@ -134,7 +140,9 @@ def _run(args) -> int:
         from ..scene.synthetic import SyntheticConfig, make_dataset
 
         try:
-            cfg = _build(SyntheticConfig, read_section(args.config, "synthetic"), _values(args, SyntheticConfig), args.config or "command line")
+            cfg = _build(
+                SyntheticConfig, read_section(args.config, "synthetic"), _values(args, SyntheticConfig), args.config or "command line"
+            )
             out = make_dataset(args.out, cfg, progress=_progress("synthetic"))
         except (ValueError, DatasetStoreError) as err:
             raise ConfigError(str(err)) from None
@@ -160,8 +168,11 @@ def _run(args) -> int:
         summary = export(dataset, args.out, cfg, progress=_progress(f"export {cfg.format}"), strict=args.strict)
         print(f"{cfg.format}: " + ", ".join(f"{k} {v}" for k, v in summary.items() if k not in ("errors", "skipped_objects")))
         if summary["skipped_objects"]:
-            print(f"warning: {len(summary['skipped_objects'])} library object(s) left out of the export: {', '.join(summary['skipped_objects'])} "
-                  "(reasons below); fix or resimulate them and export again; --strict makes this an error", file=sys.stderr)
+            print(
+                f"warning: {len(summary['skipped_objects'])} library object(s) left out of the export: {', '.join(summary['skipped_objects'])} "
+                "(reasons below); fix or resimulate them and export again; --strict makes this an error",
+                file=sys.stderr,
+            )
         return _report_errors(summary["errors"])
     if args.command == "stats":
         from .stats import write_report

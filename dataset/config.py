@@ -8,10 +8,11 @@ key or a bad value raises :class:`ConfigError` naming the section, the key and t
 from __future__ import annotations
 
 import dataclasses
-from ..common.toml_files import read_toml
 from dataclasses import dataclass, fields
 from pathlib import Path
+
 from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
+from ..common.toml_files import read_toml
 
 FORMATS = ("coco", "bop", "jacquard", "cornell")
 
@@ -108,7 +109,9 @@ def build(cls, toml_values: dict, cli_values: dict, source: str = "config"):
     merged = {}
     for key, value in {**toml_values, **{k: v for k, v in cli_values.items() if v is not None}}.items():
         if key not in known:
-            raise ConfigError(f"{source}: unknown option {key!r} for [{cls.__name__.removesuffix('Config').lower()}]; known: {', '.join(known)}")
+            raise ConfigError(
+                f"{source}: unknown option {key!r} for [{cls.__name__.removesuffix('Config').lower()}]; known: {', '.join(known)}"
+            )
         want = type(known[key].default)
         if want is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)

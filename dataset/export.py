@@ -16,8 +16,10 @@ def check_out(dataset: Dataset, out: str | Path) -> Path:
         raise DatasetError(f"OUT {out}: is a file, not a folder; pass a new or existing export folder (e.g. {out.with_suffix('')}_export)")
     scenes = dataset.root / SCENES_DIR
     if out == dataset.root or out == scenes or scenes in out.parents:
-        raise DatasetError(f"OUT {out}: is the dataset folder {dataset.root} (or inside its scenes); an export beside the scenes "
-                           f"mixes with them; pass another folder, e.g. {dataset.root.parent / (dataset.root.name + '_export')}")
+        raise DatasetError(
+            f"OUT {out}: is the dataset folder {dataset.root} (or inside its scenes); an export beside the scenes "
+            f"mixes with them; pass another folder, e.g. {dataset.root.parent / (dataset.root.name + '_export')}"
+        )
     return out
 
 
@@ -27,9 +29,11 @@ def check_inputs(dataset: Dataset, cfg: ExportConfig) -> None:
         return
     for scene in dataset.scenes(limit=1):
         if not scene.annotation.get("files", {}).get("rgb"):
-            raise DatasetError(f"{dataset.root}: scene {scene.scene_id} has no RGB image (a labels-only dataset, e.g. --preset labels), "
-                               "and COCO is a format of RGB images; render RGB (rerun headless/generate.py with --preset quick or final "
-                               "into a new folder), or export a depth format: --format jacquard (depth, masks and grasps)")
+            raise DatasetError(
+                f"{dataset.root}: scene {scene.scene_id} has no RGB image (a labels-only dataset, e.g. --preset labels), "
+                "and COCO is a format of RGB images; render RGB (rerun headless/generate.py with --preset quick or final "
+                "into a new folder), or export a depth format: --format jacquard (depth, masks and grasps)"
+            )
 
 
 def export(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=None, strict: bool = False) -> dict:
@@ -45,8 +49,10 @@ def export(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=None, 
     except DatasetError:
         pass  # a missing library: the formats that need one say so themselves
     if strict and dataset.skipped_objects:
-        raise DatasetError(f"{len(dataset.skipped_objects)} library object(s) cannot be read and --strict is set: "
-                           + "; ".join(message for _, message in dataset.skipped_objects))
+        raise DatasetError(
+            f"{len(dataset.skipped_objects)} library object(s) cannot be read and --strict is set: "
+            + "; ".join(message for _, message in dataset.skipped_objects)
+        )
     if cfg.format == "coco":
         from .export_coco import export_coco as run
     elif cfg.format == "bop":

@@ -34,13 +34,12 @@ import hashlib
 import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 
+from ..common import mesh_io as meshio
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.dataset_layout import ANNOTATION_NAME, DatasetError
 from ..common.library import LibraryError
-from ..common import mesh_io as meshio
 from ..common.png import write_png
 from .config import ExportConfig, to_toml
 from .export_coco import _place_image
@@ -70,8 +69,15 @@ def write_models(out: Path, models: dict) -> None:
         mm = mesh.scaled(1000.0)
         write_bytes_atomic(out / "models" / f"obj_{obj_id:06d}.ply", meshio.ply_bytes(mm, comment=f"bingrasp object {oid}, millimetres"))
         lo, size = mm.vertices.min(axis=0), mm.extents()
-        info[str(obj_id)] = {"diameter": meshio.diameter(mm.vertices), "min_x": float(lo[0]), "min_y": float(lo[1]), "min_z": float(lo[2]),
-                             "size_x": float(size[0]), "size_y": float(size[1]), "size_z": float(size[2])}
+        info[str(obj_id)] = {
+            "diameter": meshio.diameter(mm.vertices),
+            "min_x": float(lo[0]),
+            "min_y": float(lo[1]),
+            "min_z": float(lo[2]),
+            "size_x": float(size[0]),
+            "size_y": float(size[1]),
+            "size_z": float(size[2]),
+        }
         ids[str(obj_id)] = {"object_id": oid, "mesh_sha256": obj["mesh"].get("sha256")}
     write_json_atomic(out / "models" / "models_info.json", info)
     write_json_atomic(out / "bingrasp_objects.json", ids)
@@ -106,14 +112,20 @@ def _export_image(scene: Scene, im_id: int, folder: Path, models: dict, cfg: Exp
     masks = scene.instance_mask()
     counts = np.round(depth_m * 1000.0 / cfg.depth_scale)
     if counts.max() > 65535:
-        raise DatasetError(f"scene {scene.scene_id}: depth {depth_m.max():.2f} m does not fit 16 bits at depth_scale {cfg.depth_scale}; use --depth-scale {cfg.depth_scale * 2:g} or more")
+        raise DatasetError(
+            f"scene {scene.scene_id}: depth {depth_m.max():.2f} m does not fit 16 bits at depth_scale {cfg.depth_scale}; use --depth-scale {cfg.depth_scale * 2:g} or more"
+        )
     write_png(folder / "depth" / f"{im_id:06d}.png", counts.astype(np.uint16))
     rgb = scene.path("rgb")
     _place_image(rgb, folder / "rgb" / f"{im_id:06d}{rgb.suffix}", cfg.link_images)
     K = scene.K
     T_cam_world = np.linalg.inv(scene.T_world_cam)
-    camera = {"cam_K": K.reshape(-1).tolist(), "depth_scale": cfg.depth_scale,
-              "cam_R_w2c": T_cam_world[:3, :3].reshape(-1).tolist(), "cam_t_w2c": (T_cam_world[:3, 3] * 1000.0).tolist()}
+    camera = {
+        "cam_K": K.reshape(-1).tolist(),
+        "depth_scale": cfg.depth_scale,
+        "cam_R_w2c": T_cam_world[:3, :3].reshape(-1).tolist(),
+        "cam_t_w2c": (T_cam_world[:3, 3] * 1000.0).tolist(),
+    }
     gts, infos = [], []
     for inst in scene.instances("object"):
         model = models.get(inst.get("object_id"))
@@ -126,8 +138,14 @@ def _export_image(scene: Scene, im_id: int, folder: Path, models: dict, cfg: Exp
         gt_id = len(gts)
         write_png(folder / "mask" / f"{im_id:06d}_{gt_id:06d}.png", ((sil.in_image() | visib) * 255).astype(np.uint8))
         write_png(folder / "mask_visib" / f"{im_id:06d}_{gt_id:06d}.png", (visib * 255).astype(np.uint8))
-        gts.append({"cam_R_m2c": T[:3, :3].reshape(-1).tolist(), "cam_t_m2c": (T[:3, 3] * 1000.0).tolist(), "obj_id": obj_id,
-                    "bingrasp_instance_id": int(inst["instance_id"])})
+        gts.append(
+            {
+                "cam_R_m2c": T[:3, :3].reshape(-1).tolist(),
+                "cam_t_m2c": (T[:3, 3] * 1000.0).tolist(),
+                "obj_id": obj_id,
+                "bingrasp_instance_id": int(inst["instance_id"]),
+            }
+        )
         infos.append(gt_info(sil, visib, depth_m))
     return camera, gts, infos
 
@@ -174,12 +192,29 @@ def export_bop(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=No
         write_json_atomic(folder / "scene_gt_info.json", scene_gt_info)
     first = scenes[0]
     K = first.K
-    write_json_atomic(out / "camera.json", {"cx": K[0, 2], "cy": K[1, 2], "fx": K[0, 0], "fy": K[1, 1], "width": first.width,
-                                            "height": first.height, "depth_scale": cfg.depth_scale})
+    write_json_atomic(
+        out / "camera.json",
+        {
+            "cx": K[0, 2],
+            "cy": K[1, 2],
+            "fx": K[0, 0],
+            "fy": K[1, 1],
+            "width": first.width,
+            "height": first.height,
+            "depth_scale": cfg.depth_scale,
+        },
+    )
     write_json_atomic(out / "test_targets_bop19.json", targets)
     write_text_atomic(out / "export_config.toml", to_toml("export", cfg))
-    return {"images": n_images, "gt": n_gt, "models": len(models), "bop_scenes": len(chunks), "skipped_bop_scenes": skipped,
-            "errors": errors, "path": str(out)}
+    return {
+        "images": n_images,
+        "gt": n_gt,
+        "models": len(models),
+        "bop_scenes": len(chunks),
+        "skipped_bop_scenes": skipped,
+        "errors": errors,
+        "path": str(out),
+    }
 
 
 def _targets(bop_scene: int, im_id: int, gts: list, infos: list, min_visib: float = 0.1) -> list:

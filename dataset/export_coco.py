@@ -84,8 +84,9 @@ def export_coco(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=N
         image_id = len(images) + 1
         file_name = f"{scene.scene_id}{rgb.suffix}"
         _place_image(rgb, out / IMAGES_DIR / file_name, cfg.link_images)
-        images.append({"id": image_id, "file_name": file_name, "width": scene.width, "height": scene.height,
-                       "bingrasp_scene_id": scene.scene_id})
+        images.append(
+            {"id": image_id, "file_name": file_name, "width": scene.width, "height": scene.height, "bingrasp_scene_id": scene.scene_id}
+        )
         for inst in scene.instances():
             if inst["category"] == "object":
                 cat = cat_of.get(inst.get("object_id"))
@@ -96,22 +97,39 @@ def export_coco(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=N
             else:
                 continue
             if cat is None:
-                errors.append((scene.scene_id, f"instance {inst['instance_id']}: object {inst.get('object_id')!r} has no category; left out"))
+                errors.append(
+                    (scene.scene_id, f"instance {inst['instance_id']}: object {inst.get('object_id')!r} has no category; left out")
+                )
                 continue
             mask = masks == inst["instance_id"]
             if int(mask.sum()) < cfg.min_visible_px:
                 continue
             rle = encode_mask(mask)
-            annotations.append({
-                "id": len(annotations) + 1, "image_id": image_id, "category_id": cat, "segmentation": rle,
-                "area": float(mask_utils.area(rle)), "bbox": [float(x) for x in mask_utils.toBbox(rle)], "iscrowd": 0,
-                "bingrasp_scene_id": scene.scene_id, "bingrasp_instance_id": int(inst["instance_id"]),
-                "object_id": inst.get("object_id"), "visible_fraction": float(inst.get("visible_fraction", 1.0)),
-            })
+            annotations.append(
+                {
+                    "id": len(annotations) + 1,
+                    "image_id": image_id,
+                    "category_id": cat,
+                    "segmentation": rle,
+                    "area": float(mask_utils.area(rle)),
+                    "bbox": [float(x) for x in mask_utils.toBbox(rle)],
+                    "iscrowd": 0,
+                    "bingrasp_scene_id": scene.scene_id,
+                    "bingrasp_instance_id": int(inst["instance_id"]),
+                    "object_id": inst.get("object_id"),
+                    "visible_fraction": float(inst.get("visible_fraction", 1.0)),
+                }
+            )
     doc = {
-        "info": {"description": f"bingrasp dataset {dataset.root.name}", "version": "1.0", "year": datetime.date.today().year,
-                 "date_created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                 "contributor": "bingrasp", "url": "", "seed": dataset.meta.get("seed")},
+        "info": {
+            "description": f"bingrasp dataset {dataset.root.name}",
+            "version": "1.0",
+            "year": datetime.date.today().year,
+            "date_created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+            "contributor": "bingrasp",
+            "url": "",
+            "seed": dataset.meta.get("seed"),
+        },
         "licenses": [],
         "images": images,
         "annotations": annotations,
@@ -119,5 +137,10 @@ def export_coco(dataset: Dataset, out: str | Path, cfg: ExportConfig, progress=N
     }
     write_json_atomic(out / ANNOTATIONS_NAME, doc, indent=None)
     write_text_atomic(out / "export_config.toml", to_toml("export", cfg))
-    return {"images": len(images), "annotations": len(annotations), "categories": len(cats), "errors": errors,
-            "path": str(out / ANNOTATIONS_NAME)}
+    return {
+        "images": len(images),
+        "annotations": len(annotations),
+        "categories": len(cats),
+        "errors": errors,
+        "path": str(out / ANNOTATIONS_NAME),
+    }

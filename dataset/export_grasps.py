@@ -33,9 +33,9 @@ import numpy as np
 
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.dataset_layout import DatasetError
+from ..common.rects import Rect, to_cornell_lines, to_jacquard_line
 from .config import ExportConfig, to_toml
 from .export_coco import _place_image
-from .rects import Rect, to_cornell_lines, to_jacquard_line
 from .reader import Dataset, Scene
 
 CORNELL_FIRST = 100
@@ -165,15 +165,33 @@ def export_jacquard(dataset: Dataset, out: str | Path, cfg: ExportConfig, progre
             n_without_rgb += 1
         _tiff(folder / f"{scene.scene_id}_perfect_depth.tiff", _square(depth, crop, nearest=True))
         _png(folder / f"{scene.scene_id}_mask.png", _square(mask, crop, nearest=True))
-        write_json_atomic(crop_file, {"format": CROP_FORMAT, "version": "1.0", "scene_id": scene.scene_id,
-                                      "source_size_px": [scene.width, scene.height], "crop_px": crop, "size_px": JACQUARD_SIZE,
-                                      "scale": JACQUARD_SIZE / crop[2], "from": source,
-                                      "grasps_kept": len(pos), "grasps_outside": len(moved) - len(pos)})
+        write_json_atomic(
+            crop_file,
+            {
+                "format": CROP_FORMAT,
+                "version": "1.0",
+                "scene_id": scene.scene_id,
+                "source_size_px": [scene.width, scene.height],
+                "crop_px": crop,
+                "size_px": JACQUARD_SIZE,
+                "scale": JACQUARD_SIZE / crop[2],
+                "from": source,
+                "grasps_kept": len(pos),
+                "grasps_outside": len(moved) - len(pos),
+            },
+        )
         write_text_atomic(grasp_file, "".join(to_jacquard_line(r, cfg.decimals) + "\n" for r in pos))
         n_scenes, n_grasps, n_outside = n_scenes + 1, n_grasps + len(pos), n_outside + len(moved) - len(pos)
     write_text_atomic(out / "export_config.toml", to_toml("export", cfg))
-    return {"scenes": n_scenes, "grasps": n_grasps, "grasps_outside_crop": n_outside, "without_rgb": n_without_rgb, "skipped": skipped,
-            "errors": errors, "path": str(out)}
+    return {
+        "scenes": n_scenes,
+        "grasps": n_grasps,
+        "grasps_outside_crop": n_outside,
+        "without_rgb": n_without_rgb,
+        "skipped": skipped,
+        "errors": errors,
+        "path": str(out),
+    }
 
 
 def cornell_name(k: int) -> tuple[str, str]:

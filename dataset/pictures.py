@@ -16,10 +16,10 @@ import cv2
 import numpy as np
 
 from ..common import rejection
-from ..common.png import write_png
 from ..common.dataset_layout import DatasetError
-from .config import PicturesConfig
+from ..common.png import write_png
 from ..common.rects import Rect
+from .config import PicturesConfig
 from .reader import Dataset, Scene
 
 REASON_CODES = {name: r.code for name, r in rejection.BY_NAME.items()}
@@ -109,7 +109,9 @@ def legend(width: int) -> np.ndarray:
         img[6:18, 10 + x] = quality_color(x / max(bar_w - 1, 1))
     cv2.putText(img, "quality 0", (10, 34), FONT, 0.4, (230, 230, 230), 1, cv2.LINE_AA)
     cv2.putText(img, "1", (bar_w + 2, 34), FONT, 0.4, (230, 230, 230), 1, cv2.LINE_AA)
-    text = "solid: reachable (thick = fingers)   faint: rejected  " + "  ".join(f"{c}={r.replace('_', ' ')}" for r, c in REASON_CODES.items())
+    text = "solid: reachable (thick = fingers)   faint: rejected  " + "  ".join(
+        f"{c}={r.replace('_', ' ')}" for r, c in REASON_CODES.items()
+    )
     x0 = bar_w + 30
     words, line, y = text.split("  "), "", 16
     for w in words:
@@ -141,8 +143,12 @@ def scene_pictures(scene: Scene, cfg: PicturesConfig) -> dict:
         "classes": cv2.resize(false_color(scene.class_mask()), size, interpolation=cv2.INTER_NEAREST),
     }
     n_reach = sum(1 for g in grasps if g.get("reachable"))
-    top = np.hstack([_label(pics["rgb_grasps"], f"{scene.scene_id}: RGB, {n_reach}/{len(grasps)} grasps reachable"),
-                     _label(pics["depth_grasps"], "depth (turbo, near = red)")])
+    top = np.hstack(
+        [
+            _label(pics["rgb_grasps"], f"{scene.scene_id}: RGB, {n_reach}/{len(grasps)} grasps reachable"),
+            _label(pics["depth_grasps"], "depth (turbo, near = red)"),
+        ]
+    )
     bottom = np.hstack([_label(pics["instances"], f"instances ({len(scene.instances())})"), _label(pics["classes"], "classes")])
     panel = np.vstack([top, bottom])
     pics["panel"] = np.vstack([panel, legend(panel.shape[1])])

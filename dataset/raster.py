@@ -34,7 +34,9 @@ class Silhouette:
         return xs - self.offset[0], ys - self.offset[1]
 
 
-def silhouette(vertices_obj: np.ndarray, faces: np.ndarray, T_cam_obj: np.ndarray, K: np.ndarray, width: int, height: int, margin: int = 1) -> Silhouette:
+def silhouette(
+    vertices_obj: np.ndarray, faces: np.ndarray, T_cam_obj: np.ndarray, K: np.ndarray, width: int, height: int, margin: int = 1
+) -> Silhouette:
     """Silhouette of a mesh (vertices in the object frame, metres) posed by ``T_cam_obj``.
 
     A pixel is inside when its centre lies in a projected triangle (the rule a ray cast
@@ -90,9 +92,9 @@ def _fill_small(canvas: np.ndarray, tri: np.ndarray, lo: np.ndarray) -> None:
     grid_y, grid_x = np.mgrid[0:TILE, 0:TILE]
     gx, gy = grid_x.reshape(1, -1), grid_y.reshape(1, -1)
     for start in range(0, len(tri), CHUNK):
-        t, l = tri[start : start + CHUNK], lo[start : start + CHUNK]
-        ix = l[:, 0:1] + gx
-        iy = l[:, 1:2] + gy
+        t, low = tri[start : start + CHUNK], lo[start : start + CHUNK]
+        ix = low[:, 0:1] + gx
+        iy = low[:, 1:2] + gy
         inside = _inside(t, ix + 0.5, iy + 0.5) & (ix < W) & (iy < H)
         canvas[iy[inside], ix[inside]] = True
 

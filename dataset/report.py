@@ -39,7 +39,9 @@ def _bars(ax, counter: Counter, title, color="#4477aa", rotate=True):
     if items:
         names, counts = zip(*items)
         ax.bar(range(len(names)), counts, color=color)
-        ax.set_xticks(range(len(names)), [str(n) for n in names], rotation=35 if rotate else 0, ha="right" if rotate else "center", fontsize=8)
+        ax.set_xticks(
+            range(len(names)), [str(n) for n in names], rotation=35 if rotate else 0, ha="right" if rotate else "center", fontsize=8
+        )
     else:
         ax.text(0.5, 0.5, "no data", ha="center", va="center", transform=ax.transAxes)
     ax.set_title(title, fontsize=10)
@@ -79,7 +81,14 @@ def plot_all(s: dict, out: Path) -> dict:
     _hist(ax[0], s["light_power_w"], "light power", "W", color="#ee9944")
     _swatches(ax[1], s["light_colors"], "light colours")
     _bars(ax[2], s["light_types"], "light types", color="#ee9944", rotate=False)
-    _hist(ax[3], s["lights_per_scene"], "lights per scene", "lights", bins=np.arange(-0.5, max(s["lights_per_scene"].max(initial=0), 1) + 1.5), color="#ee9944")
+    _hist(
+        ax[3],
+        s["lights_per_scene"],
+        "lights per scene",
+        "lights",
+        bins=np.arange(-0.5, max(s["lights_per_scene"].max(initial=0), 1) + 1.5),
+        color="#ee9944",
+    )
     files["lights"] = _save(fig, out / "lights.png")
 
     fig = Figure(figsize=(13, 3.4))
@@ -132,9 +141,13 @@ def plot_all(s: dict, out: Path) -> dict:
 
 
 def _summary_rows(s: dict) -> list[tuple[str, str]]:
-    rows = [("scenes", str(s["n_scenes"])), ("object instances", str(sum(s["instances_per_object"].values()))),
-            ("objects (distinct)", str(len(s["instances_per_object"]))), ("grasps", str(s["n_grasps"])),
-            ("reachable grasps", f"{s['n_reachable']} ({s['n_reachable'] / max(s['n_grasps'], 1):.1%})")]
+    rows = [
+        ("scenes", str(s["n_scenes"])),
+        ("object instances", str(sum(s["instances_per_object"].values()))),
+        ("objects (distinct)", str(len(s["instances_per_object"]))),
+        ("grasps", str(s["n_grasps"])),
+        ("reachable grasps", f"{s['n_reachable']} ({s['n_reachable'] / max(s['n_grasps'], 1):.1%})"),
+    ]
     if len(s["quality_reachable"]):
         rows.append(("mean quality (reachable)", f"{s['quality_reachable'].mean():.3f}"))
     if s.get("geometry_known_reachable"):
@@ -146,8 +159,14 @@ def _summary_rows(s: dict) -> list[tuple[str, str]]:
     return rows
 
 
-SECTIONS = (("Camera pose", "camera"), ("Lights", "lights"), ("Carrier and packaging", "carrier"), ("Objects", "objects"),
-            ("Grasps, quality and reachability", "grasps"), ("Grasp geometry", "geometry"))
+SECTIONS = (
+    ("Camera pose", "camera"),
+    ("Lights", "lights"),
+    ("Carrier and packaging", "carrier"),
+    ("Objects", "objects"),
+    ("Grasps, quality and reachability", "grasps"),
+    ("Grasp geometry", "geometry"),
+)
 
 
 def _jsonable(value):
@@ -166,7 +185,7 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     out.mkdir(parents=True, exist_ok=True)
     files = plot_all(s, out)
     title = f"bingrasp dataset report: {dataset.root.name}"
-    when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     rows = _summary_rows(s)
     # without one from this run, link where `pictures DATASET` puts it (it may come later)
     sheet = Path(contact_sheet) if contact_sheet else dataset.root / "pictures" / "contact_sheet.png"
@@ -192,8 +211,12 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     for heading, key in SECTIONS:
         body.append(f'<h2>{esc(heading)}</h2><img src="{esc(files[key])}" alt="{esc(heading)}">')
     body.append(f'<h2>Contact sheet</h2><img src="{esc(sheet_rel)}" alt="contact sheet (run the pictures command)">')
-    style = "body{font-family:sans-serif;max-width:1250px;margin:auto}img{max-width:100%}.warn{color:#a00}th{text-align:left;padding-right:1em}"
-    html_path = write_text_atomic(out / "report.html", f"<!doctype html><meta charset=utf-8><title>{esc(title)}</title><style>{style}</style>" + "".join(body))
+    style = (
+        "body{font-family:sans-serif;max-width:1250px;margin:auto}img{max-width:100%}.warn{color:#a00}th{text-align:left;padding-right:1em}"
+    )
+    html_path = write_text_atomic(
+        out / "report.html", f"<!doctype html><meta charset=utf-8><title>{esc(title)}</title><style>{style}</style>" + "".join(body)
+    )
     write_json_atomic(out / "stats.json", {"warnings": warnings, **{k: _jsonable(v) for k, v in s.items()}})
     write_text_atomic(out / "stats_config.toml", to_toml("stats", cfg))
     return {"markdown": str(md_path), "html": str(html_path), "warnings": warnings, "plots": [str(out / f) for f in files.values()]}

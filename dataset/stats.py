@@ -93,17 +93,25 @@ def collect(dataset: Dataset, cfg: StatsConfig) -> dict:
         s["camera_distance_m"] = _column(conn, "SELECT distance_m FROM cameras")
         s["camera_azimuth_deg"] = np.degrees(_column(conn, "SELECT azimuth_rad FROM cameras"))
         s["camera_height_m"] = _column(conn, "SELECT z FROM cameras")
-        s["camera_xy"] = np.array([[r[0], r[1]] for r in conn.execute("SELECT x, y FROM cameras WHERE x IS NOT NULL")], float).reshape(-1, 2)
+        s["camera_xy"] = np.array([[r[0], r[1]] for r in conn.execute("SELECT x, y FROM cameras WHERE x IS NOT NULL")], float).reshape(
+            -1, 2
+        )
         s["light_power_w"] = _column(conn, "SELECT power_w FROM lights")
-        s["light_colors"] = np.array([list(r) for r in conn.execute("SELECT color_r, color_g, color_b FROM lights WHERE color_r IS NOT NULL")], float).reshape(-1, 3)
+        s["light_colors"] = np.array(
+            [list(r) for r in conn.execute("SELECT color_r, color_g, color_b FROM lights WHERE color_r IS NOT NULL")], float
+        ).reshape(-1, 3)
         s["light_types"] = Counter(r[0] or "unknown" for r in conn.execute("SELECT type FROM lights"))
         s["lights_per_scene"] = _column(conn, "SELECT (SELECT count(*) FROM lights l WHERE l.scene_id = s.scene_id) FROM scenes s")
         s["carrier_kinds"] = Counter(r[0] or "unknown" for r in conn.execute("SELECT kind FROM carriers"))
-        s["carrier_colors"] = np.array([list(r) for r in conn.execute("SELECT color_r, color_g, color_b FROM carriers WHERE color_r IS NOT NULL")], float).reshape(-1, 3)
+        s["carrier_colors"] = np.array(
+            [list(r) for r in conn.execute("SELECT color_r, color_g, color_b FROM carriers WHERE color_r IS NOT NULL")], float
+        ).reshape(-1, 3)
         s["packaging_kinds"] = Counter(r[0] or "unknown" for r in conn.execute("SELECT kind FROM packaging WHERE coalesce(count, 1) > 0"))
         s["packaging_per_scene"] = _column(conn, "SELECT n_packaging FROM scenes")
         s["objects_per_scene"] = _column(conn, "SELECT n_objects FROM scenes")
-        s["instances_per_object"] = Counter(r[0] for r in conn.execute("SELECT object_id FROM instances WHERE category = 'object' AND object_id IS NOT NULL"))
+        s["instances_per_object"] = Counter(
+            r[0] for r in conn.execute("SELECT object_id FROM instances WHERE category = 'object' AND object_id IS NOT NULL")
+        )
         s["visible_fraction"] = _column(conn, "SELECT visible_fraction FROM instances WHERE category = 'object'")
         rows = conn.execute("SELECT object_id, grasp_id, quality, reachable, reason, approach_tilt_rad, angle_rad FROM grasps").fetchall()
     finally:
@@ -113,7 +121,9 @@ def collect(dataset: Dataset, cfg: StatsConfig) -> dict:
     s["quality_all"] = np.array([r["quality"] for r in rows if r["quality"] is not None], float)
     s["quality_reachable"] = np.array([r["quality"] for r in rows if r["reachable"] and r["quality"] is not None], float)
     s["reasons"] = Counter(r["reason"] or "reachable" for r in rows)
-    s["approach_tilt_deg"] = np.degrees(np.array([r["approach_tilt_rad"] for r in rows if r["reachable"] and r["approach_tilt_rad"] is not None], float))
+    s["approach_tilt_deg"] = np.degrees(
+        np.array([r["approach_tilt_rad"] for r in rows if r["reachable"] and r["approach_tilt_rad"] is not None], float)
+    )
     s["rect_angle_deg"] = np.degrees(np.array([r["angle_rad"] for r in rows if r["reachable"] and r["angle_rad"] is not None], float))
     s["grasps_per_object"] = Counter(r["object_id"] or "unknown" for r in rows)
     s["reachable_per_object"] = Counter(r["object_id"] or "unknown" for r in rows if r["reachable"])
@@ -150,7 +160,9 @@ def warnings_for(s: dict, cfg: StatsConfig) -> list[str]:
             share = n / total_reach
             inst_share = inst.get(oid, 0) / total_inst if total_inst else 0.0
             if len(inst) > 1 and share > cfg.object_dominance:
-                out.append(f"object '{oid}' holds {share:.0%} of the reachable grasps (threshold {cfg.object_dominance:.0%}); a model will learn mostly its grasps")
+                out.append(
+                    f"object '{oid}' holds {share:.0%} of the reachable grasps (threshold {cfg.object_dominance:.0%}); a model will learn mostly its grasps"
+                )
             elif inst_share and share > cfg.overrepresentation * inst_share:
                 out.append(f"object '{oid}' holds {share:.0%} of the reachable grasps but only {inst_share:.0%} of the object instances")
         for oid in sorted(inst):
@@ -161,14 +173,18 @@ def warnings_for(s: dict, cfg: StatsConfig) -> list[str]:
     if s.get("geometry_known_reachable"):
         share = s["parallel_reachable"] / s["geometry_known_reachable"]
         if share > cfg.parallel_face_share:
-            out.append(f"{share:.0%} of the reachable grasps close on parallel faces (threshold {cfg.parallel_face_share:.0%}): the data favour parallel-face grasps; add objects with curved or slanted sides")
+            out.append(
+                f"{share:.0%} of the reachable grasps close on parallel faces (threshold {cfg.parallel_face_share:.0%}): the data favour parallel-face grasps; add objects with curved or slanted sides"
+            )
     shapes = s.get("reachable_per_shape")
     if shapes and total_reach:
         shape, n = shapes.most_common(1)[0]
         if n / total_reach > cfg.object_dominance:
             out.append(f"shape class '{shape}' holds {n / total_reach:.0%} of the reachable grasps ({len(shapes)} shape class(es) in all)")
     if s["n_grasps"] and s["n_reachable"] / s["n_grasps"] < 0.05:
-        out.append(f"only {s['n_reachable'] / s['n_grasps']:.1%} of the grasps are reachable; most common reason: {s['reasons'].most_common(1)[0][0]}")
+        out.append(
+            f"only {s['n_reachable'] / s['n_grasps']:.1%} of the grasps are reachable; most common reason: {s['reasons'].most_common(1)[0][0]}"
+        )
     for note in (
         _spread_note(s["camera_tilt_deg"], "camera tilt", "deg", 5.0),
         _spread_note(s["camera_distance_m"], "camera distance", "m", 0.05),

@@ -26,14 +26,22 @@ RESERVED_GENERATE_OPTIONS = ("--out", "--start", "--scenes", "--shard")
 
 def _cluster_args(p: argparse.ArgumentParser, gpus: bool) -> None:
     g = p.add_argument_group("cluster")
-    g.add_argument("--address", default="local", help="local (default: a Ray started for this run), auto (the cluster this "
-                   "machine belongs to: ray start, Ray Jobs, KubeRay) or HOST:PORT / ray://HOST:PORT")
+    g.add_argument(
+        "--address",
+        default="local",
+        help="local (default: a Ray started for this run), auto (the cluster this "
+        "machine belongs to: ray start, Ray Jobs, KubeRay) or HOST:PORT / ray://HOST:PORT",
+    )
     g.add_argument("--num-cpus", type=int, default=None, help="local only: logical CPUs of the local Ray (default: all cores)")
     if gpus:
         g.add_argument("--num-gpus", type=int, default=None, help="local only: logical GPUs of the local Ray (default: detected)")
     g.add_argument("--retries", type=int, default=3, help="times Ray reruns a task whose worker died or was killed (default 3)")
-    g.add_argument("--isolate-network", action="store_true", help="Linux: run in a network namespace with only the loopback "
-                   "interface, so a local Ray cannot be reached from outside (unshare --user --net)")
+    g.add_argument(
+        "--isolate-network",
+        action="store_true",
+        help="Linux: run in a network namespace with only the loopback "
+        "interface, so a local Ray cannot be reached from outside (unshare --user --net)",
+    )
     g.add_argument("--no-progress", action="store_true", help="plain lines instead of a progress bar")
     g.add_argument("--summary-json", type=Path, default=None, help="write the run's summary (tasks, seconds, devices) here")
 
@@ -53,8 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--cache", default=None, help="convex decomposition cache (default LIBRARY/cache/convex)")
     sim.add_argument("--force", action="store_true", help="redo objects that are already complete")
     sim.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override one config value")
-    sim.add_argument("--candidates-per-task", type=int, default=None, help="candidates of one object per trials task "
-                     "(default 24; rounded down to a multiple of 6)")
+    sim.add_argument(
+        "--candidates-per-task",
+        type=int,
+        default=None,
+        help="candidates of one object per trials task (default 24; rounded down to a multiple of 6)",
+    )
     _cluster_args(sim, gpus=False)
 
     sc = run.add_parser("scenes", help="scene generation: ranges of scene indices as tasks, each in fresh bpy processes")
@@ -64,8 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--scenes-per-task", type=int, default=8, help="scenes in one task's range (default 8)")
     sc.add_argument("--recycle-after", type=int, default=None, help="a fresh process after this many scenes (default: one per task)")
     sc.add_argument("--gpus-per-task", type=float, default=0, help="GPUs a task asks Ray for; the render uses those (default 0: CPU)")
-    sc.add_argument("--blender", default=None, help="a Blender executable: run blender -b -P headless/generate.py (default: "
-                    "this Python with the bpy module)")
+    sc.add_argument(
+        "--blender",
+        default=None,
+        help="a Blender executable: run blender -b -P headless/generate.py (default: this Python with the bpy module)",
+    )
     sc.add_argument("--task-timeout", type=float, default=None, help="seconds one process may run before it is killed and retried")
     _cluster_args(sc, gpus=True)
 
@@ -82,15 +97,17 @@ def _split_generate_args(argv: list[str]) -> tuple[list[str], list[str]]:
     """Farm options before ``--``, generate.py options after it."""
     if "--" in argv:
         i = argv.index("--")
-        return argv[:i], argv[i + 1:]
+        return argv[:i], argv[i + 1 :]
     return argv, []
 
 
 def _check_generate_args(extra: list[str]) -> None:
     for item in extra:
         if item.split("=")[0] in RESERVED_GENERATE_OPTIONS:
-            raise FarmError(f"{item} after --: the farm sets --out, --start and --scenes of each range itself; give --out, "
-                            "--start and --scenes before --, and no --shard (the tasks are the shards)")
+            raise FarmError(
+                f"{item} after --: the farm sets --out, --start and --scenes of each range itself; give --out, "
+                "--start and --scenes before --, and no --shard (the tasks are the shards)"
+            )
 
 
 def _generate_value(extra: list[str], option: str) -> str | None:
@@ -133,12 +150,29 @@ def _run_sim(args) -> int:
         progress.note(f"[farm] Ray: {cluster_summary(ray)}; {len(jobs)} object(s) -> {root}")
         root.mkdir(parents=True, exist_ok=True)
         write_sim_config(root, cfg, args.seed, workers)
-        summary = run_sim(ray, jobs, cfg, root, seed=args.seed, cache_dir=args.cache, force=args.force,
-                          candidates_per_task=per_task, retries=args.retries, progress=progress)
+        summary = run_sim(
+            ray,
+            jobs,
+            cfg,
+            root,
+            seed=args.seed,
+            cache_dir=args.cache,
+            force=args.force,
+            candidates_per_task=per_task,
+            retries=args.retries,
+            progress=progress,
+        )
         progress.close()
-    out = {"library": str(root), "written": summary["done"], "skipped": summary["skipped"], "failed": summary["failed"],
-           "tasks": summary["tasks"], "seconds": round(summary["seconds"], 3),
-           "task_seconds": round(summary["task_seconds"], 3), "workers": workers}
+    out = {
+        "library": str(root),
+        "written": summary["done"],
+        "skipped": summary["skipped"],
+        "failed": summary["failed"],
+        "tasks": summary["tasks"],
+        "seconds": round(summary["seconds"], 3),
+        "task_seconds": round(summary["task_seconds"], 3),
+        "workers": workers,
+    }
     print(json.dumps(out, indent=1))
     if args.summary_json:
         args.summary_json.write_text(json.dumps(out, indent=1), encoding="utf-8")
@@ -165,8 +199,9 @@ def _run_scenes(args, extra: list[str]) -> int:
     with connect(ClusterOptions(args.address, args.num_cpus, args.num_gpus)) as ray:
         progress = TaskProgress("scenes", plain=args.no_progress)
         progress.note(f"[farm] Ray: {cluster_summary(ray)}; scenes {args.start}..{args.start + args.scenes - 1} -> {out}")
-        summary = run_scenes(ray, job, args.start, args.start + args.scenes, args.scenes_per_task, args.gpus_per_task,
-                             args.retries, progress)
+        summary = run_scenes(
+            ray, job, args.start, args.start + args.scenes, args.scenes_per_task, args.gpus_per_task, args.retries, progress
+        )
         progress.close()
     made = sum(1 for _ in summary["tasks"])
     print(f"{made} range(s) rendered, {summary['skipped_ranges']} already complete, in {summary['seconds']:.1f} s -> {out}")
@@ -186,8 +221,13 @@ def _chunk(args, extra: list[str]) -> int:
     recycle = args.recycle_after or (end - first)
     if recycle < 1:
         raise FarmError(f"--recycle-after {recycle}: must be at least 1")
-    job = SceneJob(str(Path(args.out).expanduser().resolve()), tuple(extra + ["--no-progress"]), blender=args.blender,
-                   python=args.python, recycle_after=recycle)
+    job = SceneJob(
+        str(Path(args.out).expanduser().resolve()),
+        tuple(extra + ["--no-progress"]),
+        blender=args.blender,
+        python=args.python,
+        recycle_after=recycle,
+    )
     result = render_range(job, first, end)
     print(json.dumps(result))
     return 1 if result["failed_scenes"] else 0
@@ -200,11 +240,13 @@ def _isolated(argv: list[str]) -> int:
     from .netns import wrap
     from .subproc import child_env
 
-    proc = subprocess.run(wrap([sys.executable, "-m", "bingrasp.farm", *argv]), env=child_env({"BINGRASP_FARM_ISOLATED": "1"}),
-                          check=False)
+    proc = subprocess.run(wrap([sys.executable, "-m", "bingrasp.farm", *argv]), env=child_env({"BINGRASP_FARM_ISOLATED": "1"}), check=False)
     if proc.returncode not in (0, 1, 2):
-        print(f"note: --isolate-network: the namespace run ended with {proc.returncode}; where unprivileged user namespaces "
-              "are off (sysctl kernel.unprivileged_userns_clone=0), leave the option out", file=sys.stderr)
+        print(
+            f"note: --isolate-network: the namespace run ended with {proc.returncode}; where unprivileged user namespaces "
+            "are off (sysctl kernel.unprivileged_userns_clone=0), leave the option out",
+            file=sys.stderr,
+        )
     return proc.returncode
 
 

@@ -30,8 +30,10 @@ class ClusterOptions:
 
     def validate(self) -> None:
         if self.address not in ("local", "auto") and not ADDRESS_RE.match(self.address):
-            raise FarmError(f"--address {self.address!r}: use local (a Ray for this run), auto (the cluster of this machine) "
-                            "or HOST:PORT / ray://HOST:PORT")
+            raise FarmError(
+                f"--address {self.address!r}: use local (a Ray for this run), auto (the cluster of this machine) "
+                "or HOST:PORT / ray://HOST:PORT"
+            )
         for name, value in (("--num-cpus", self.num_cpus), ("--num-gpus", self.num_gpus)):
             if value is not None and value < 0:
                 raise FarmError(f"{name} {value}: must be >= 0")
@@ -61,8 +63,14 @@ def connect(options: ClusterOptions):
         env_before = os.environ.get("RAY_USAGE_STATS_ENABLED")
         os.environ["RAY_USAGE_STATS_ENABLED"] = "0"  # read by ray.init; restored below
         try:
-            ray.init(num_cpus=options.num_cpus, num_gpus=options.num_gpus, include_dashboard=False,
-                     _node_ip_address="127.0.0.1", log_to_driver=False, logging_level="WARNING")
+            ray.init(
+                num_cpus=options.num_cpus,
+                num_gpus=options.num_gpus,
+                include_dashboard=False,
+                _node_ip_address="127.0.0.1",
+                log_to_driver=False,
+                logging_level="WARNING",
+            )
         finally:
             if env_before is None:
                 os.environ.pop("RAY_USAGE_STATS_ENABLED", None)
@@ -72,8 +80,9 @@ def connect(options: ClusterOptions):
         try:
             ray.init(address=options.address, log_to_driver=False, logging_level="WARNING")
         except (ConnectionError, RuntimeError) as err:
-            raise FarmError(f"--address {options.address}: cannot connect to Ray ({err}); start the cluster "
-                            "(ray start --head) or use --address local") from None
+            raise FarmError(
+                f"--address {options.address}: cannot connect to Ray ({err}); start the cluster (ray start --head) or use --address local"
+            ) from None
     try:
         yield ray
     finally:

@@ -28,8 +28,10 @@ def wrap(argv: list[str]) -> list[str]:
     if unshare is None or not sys.platform.startswith("linux"):
         from .errors import FarmError
 
-        raise FarmError("--isolate-network needs Linux and util-linux's unshare; leave the option out "
-                        "(a local Ray then listens on this machine's interfaces)")
+        raise FarmError(
+            "--isolate-network needs Linux and util-linux's unshare; leave the option out "
+            "(a local Ray then listens on this machine's interfaces)"
+        )
     return [unshare, "--user", "--map-root-user", "--net", "--", sys.executable, "-m", "bingrasp.farm.netns", "--", *argv]
 
 
@@ -55,8 +57,11 @@ def main(argv: list[str] | None = None) -> int:
         print("usage: python -m bingrasp.farm.netns -- COMMAND [ARGS...]", file=sys.stderr)
         return 2
     if interfaces() != ["lo"]:  # checked before touching lo: never change the host's own network
-        print(f"error: this process sees the interfaces {interfaces()}, expected only lo: run it through wrap() "
-              "(unshare --user --map-root-user --net)", file=sys.stderr)
+        print(
+            f"error: this process sees the interfaces {interfaces()}, expected only lo: run it through wrap() "
+            "(unshare --user --map-root-user --net)",
+            file=sys.stderr,
+        )
         return 2
     loopback_up()
     os.execvp(argv[0], argv)

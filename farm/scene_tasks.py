@@ -86,11 +86,17 @@ def render_range(job: SceneJob, first: int, end: int, gpu_ids: list | None = Non
         if result.returncode == 1:
             failed.append(format_range(a, b))
         elif result.returncode != 0:
-            raise FarmError(f"scenes {format_range(a, b)}: {' '.join(argv[:3])} ... exited with {result.returncode}:\n"
-                            f"{result.output_tail[-2000:]}")
-    return {"range": format_range(first, end), "failed_scenes": failed, "processes": processes,
-            "seconds": round(time.perf_counter() - started, 3), "gpu_ids": [int(g) for g in gpu_ids or []],
-            "env_devices": extra_env.get("CUDA_VISIBLE_DEVICES")}
+            raise FarmError(
+                f"scenes {format_range(a, b)}: {' '.join(argv[:3])} ... exited with {result.returncode}:\n{result.output_tail[-2000:]}"
+            )
+    return {
+        "range": format_range(first, end),
+        "failed_scenes": failed,
+        "processes": processes,
+        "seconds": round(time.perf_counter() - started, 3),
+        "gpu_ids": [int(g) for g in gpu_ids or []],
+        "env_devices": extra_env.get("CUDA_VISIBLE_DEVICES"),
+    }
 
 
 def render_range_remote(job: SceneJob, first: int, end: int, use_gpus: bool, gpu_config: bool = False) -> dict:
@@ -103,8 +109,16 @@ def render_range_remote(job: SceneJob, first: int, end: int, use_gpus: bool, gpu
     return result
 
 
-def run_scenes(ray, job: SceneJob, first: int, end: int, scenes_per_task: int = 8, gpus_per_task: float = 0,
-               retries: int = 3, progress: TaskProgress | None = None) -> dict:
+def run_scenes(
+    ray,
+    job: SceneJob,
+    first: int,
+    end: int,
+    scenes_per_task: int = 8,
+    gpus_per_task: float = 0,
+    retries: int = 3,
+    progress: TaskProgress | None = None,
+) -> dict:
     """Render ``[first, end)`` into ``job.out`` on the connected Ray; returns a summary.
 
     {"tasks": [result of each range], "skipped_ranges": n, "failed_scenes": [...], "finish": exit code, "seconds"}
@@ -117,8 +131,7 @@ def run_scenes(ray, job: SceneJob, first: int, end: int, scenes_per_task: int = 
     progress = progress or TaskProgress("scenes", plain=True)
     todo = missing_ranges(job.out, first, end, scenes_per_task)
     skipped = len(split_range(first, end, scenes_per_task)) - len(todo)
-    remote = ray.remote(num_cpus=1, num_gpus=gpus_per_task, max_retries=retries,
-                        retry_exceptions=[TaskKilled])(render_range_remote)
+    remote = ray.remote(num_cpus=1, num_gpus=gpus_per_task, max_retries=retries, retry_exceptions=[TaskKilled])(render_range_remote)
     pending = {remote.remote(job, a, b, gpus_per_task > 0): (a, b) for a, b in todo}
     progress.add(len(pending) + 1)
     results, errors = [], []
@@ -142,5 +155,10 @@ def run_scenes(ray, job: SceneJob, first: int, end: int, scenes_per_task: int = 
     final = ray.get(finish_remote.remote(closing, first, end, False, gpus_per_task > 0))
     progress.finished("finish (index, dataset.json)")
     failed = sorted({r for res in results for r in res["failed_scenes"]} | set(final["failed_scenes"]))
-    return {"tasks": sorted(results, key=lambda r: int(r["range"].split("-")[0])), "skipped_ranges": skipped,
-            "failed_scenes": failed, "finish": final, "seconds": round(time.perf_counter() - started, 3)}
+    return {
+        "tasks": sorted(results, key=lambda r: int(r["range"].split("-")[0])),
+        "skipped_ranges": skipped,
+        "failed_scenes": failed,
+        "finish": final,
+        "seconds": round(time.perf_counter() - started, 3),
+    }

@@ -43,7 +43,7 @@ def trials_remote(tasks: list) -> tuple[list, float]:
 
 def batches(items: list, size: int) -> list[list]:
     """``items`` cut into lists of at most ``size``."""
-    return [items[i:i + size] for i in range(0, len(items), size)]
+    return [items[i : i + size] for i in range(0, len(items), size)]
 
 
 def _reason(err: Exception) -> str:
@@ -56,9 +56,18 @@ def write_sim_config(root: Path, cfg, seed: int, workers: int) -> None:
     write_json_atomic(root / "sim_config.json", {**cfg.to_dict(), "seed": seed, "workers": workers})
 
 
-def run_sim(ray, jobs: list[ObjectJob], cfg, root: str | Path, seed: int = 0, cache_dir: str | Path | None = None,
-            force: bool = False, candidates_per_task: int = DEFAULT_CANDIDATES_PER_TASK, retries: int = 3,
-            progress: TaskProgress | None = None) -> dict:
+def run_sim(
+    ray,
+    jobs: list[ObjectJob],
+    cfg,
+    root: str | Path,
+    seed: int = 0,
+    cache_dir: str | Path | None = None,
+    force: bool = False,
+    candidates_per_task: int = DEFAULT_CANDIDATES_PER_TASK,
+    retries: int = 3,
+    progress: TaskProgress | None = None,
+) -> dict:
     """Simulate ``jobs`` into ``root`` on the connected Ray.
 
     Returns {"done", "skipped", "failed", "tasks", "seconds" (wall, s), "task_seconds" (the tasks' own compute, s)}.

@@ -41,8 +41,7 @@ def run_command(argv: list[str], env: dict | None = None, timeout_s: float | Non
     """Run ``argv``; raise TaskKilled when a signal ended it (or ``timeout_s`` seconds passed)."""
     started = time.perf_counter()
     kwargs = {"preexec_fn": _die_with_parent} if sys.platform.startswith("linux") else {}
-    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            errors="replace", **kwargs)
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace", **kwargs)
     try:
         output, _ = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:

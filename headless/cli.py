@@ -9,10 +9,10 @@ import time
 import traceback
 from pathlib import Path
 
-from ..scene.builtin_library import ensure_builtin_library
 from ..common.config_fields import ConfigError
-from ..scene.config import RENDER_PRESETS, SCENE_PRESETS, load_config
 from ..common.library import LibraryError
+from ..scene.builtin_library import ensure_builtin_library
+from ..scene.config import RENDER_PRESETS, SCENE_PRESETS, load_config
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -42,17 +42,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="run seed (default 0); scene i gets its own stream from it")
     p.add_argument("--shard", type=parse_shard, default=(0, 1), help="I/K: make every K-th scene starting at I (default 0/1)")
     p.add_argument("--preset", choices=sorted(RENDER_PRESETS), help="render preset (quick, final, eevee, preview, labels)")
-    p.add_argument("--scene-preset", choices=sorted(SCENE_PRESETS), help="scene preset under --config and --set (shallow: Euro containers "
-                   "100-160 mm high, as in the picking benchmark)")
+    p.add_argument(
+        "--scene-preset",
+        choices=sorted(SCENE_PRESETS),
+        help="scene preset under --config and --set (shallow: Euro containers 100-160 mm high, as in the picking benchmark)",
+    )
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
     p.add_argument("--force", action="store_true", help="redo scenes that are already complete")
-    p.add_argument("--reset", choices=("factory_once", "factory", "purge"), default="factory_once",
-                   help="how Blender is cleared: factory_once (default: empty factory settings at the start, then only what bingrasp "
-                        "made is removed between scenes, ~4 ms), factory (before every scene, ~45 ms) or purge (never a factory reset: "
-                        "keeps what the opened .blend holds)")
+    p.add_argument(
+        "--reset",
+        choices=("factory_once", "factory", "purge"),
+        default="factory_once",
+        help="how Blender is cleared: factory_once (default: empty factory settings at the start, then only what bingrasp "
+        "made is removed between scenes, ~4 ms), factory (before every scene, ~45 ms) or purge (never a factory reset: "
+        "keeps what the opened .blend holds)",
+    )
     p.add_argument("--no-progress", action="store_true", help="plain log lines instead of a progress bar")
-    p.add_argument("--strict", action="store_true", help="refuse to render when a library object cannot be read "
-                   "(by default it is skipped, named in the summary and in dataset.json's skipped_objects)")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="refuse to render when a library object cannot be read "
+        "(by default it is skipped, named in the summary and in dataset.json's skipped_objects)",
+    )
     return p
 
 
@@ -124,8 +135,16 @@ def main(argv=None) -> int:
     from ..addon.generator import SceneRejected, generate_scene, prepare_run  # imports bpy
 
     try:
-        ctx = prepare_run(config, library, out, args.seed, scene_count=args.start + args.scenes, reset_mode=args.reset, strict=args.strict,
-                          warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+        ctx = prepare_run(
+            config,
+            library,
+            out,
+            args.seed,
+            scene_count=args.start + args.scenes,
+            reset_mode=args.reset,
+            strict=args.strict,
+            warn=lambda text: print(f"warning: {text}", file=sys.stderr),
+        )
     except (LibraryError, ConfigError, OSError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -156,16 +175,22 @@ def main(argv=None) -> int:
         made += 1
         t = result.timings
         total = sum(t.values())
-        progress.update(result.scene_id, f"{total:.1f}s/scene (compose {t['compose']:.2f} physics {t['physics']:.2f} depth {t['depth_masks']:.2f} "
-                                         f"reach {t['reachability']:.2f} render {t['render']:.2f} write {t['write']:.2f}) "
-                                         f"grasps {result.n_reachable}/{result.n_grasps} reachable, RSS {resident_mb():.0f} MB")
+        progress.update(
+            result.scene_id,
+            f"{total:.1f}s/scene (compose {t['compose']:.2f} physics {t['physics']:.2f} depth {t['depth_masks']:.2f} "
+            f"reach {t['reachability']:.2f} render {t['render']:.2f} write {t['write']:.2f}) "
+            f"grasps {result.n_reachable}/{result.n_grasps} reachable, RSS {resident_mb():.0f} MB",
+        )
     progress.close()
     elapsed = time.perf_counter() - start
     print(f"{made} scene(s) written, {skipped} already complete, {len(failed)} failed in {elapsed:.1f} s -> {out}")
     if ctx.skipped_objects:
-        print(f"warning: {len(ctx.skipped_objects)} library object(s) skipped, not in any scene: "
-              f"{', '.join(o['object_id'] for o in ctx.skipped_objects)} (reasons above and in {out / 'dataset.json'} skipped_objects); "
-              "fix or resimulate them and render again; --strict makes this an error", file=sys.stderr)
+        print(
+            f"warning: {len(ctx.skipped_objects)} library object(s) skipped, not in any scene: "
+            f"{', '.join(o['object_id'] for o in ctx.skipped_objects)} (reasons above and in {out / 'dataset.json'} skipped_objects); "
+            "fix or resimulate them and render again; --strict makes this an error",
+            file=sys.stderr,
+        )
     if failed:
         print(f"failed scenes: {', '.join(map(str, failed))}; rerun the same command to retry them", file=sys.stderr)
         return 1

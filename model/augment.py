@@ -19,11 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..common.rects import as_rects, wrap_half_pi
 from ..scene.sensor_models import SENSOR_NAMES, apply_sensor, sensor_model, sensors_for_depth
 from .data import Scene
 from .depth_io import Normaliser, fill_holes
 from .maps import rasterise
-from .rect import as_rects, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ def warp_rects(rects, A: np.ndarray) -> np.ndarray:
     r[:, :2] = r[:, :2] @ L.T + A[:, 2]
     d = np.stack([np.cos(r[:, 2]), np.sin(r[:, 2])], axis=1) @ L.T
     scale = np.sqrt(abs(np.linalg.det(L)))
-    r[:, 2] = wrap_angle(np.arctan2(d[:, 1], d[:, 0]))
+    r[:, 2] = wrap_half_pi(np.arctan2(d[:, 1], d[:, 0]))
     r[:, 3:5] *= scale
     return r
 
@@ -113,8 +113,9 @@ def _cv_matrix(A: np.ndarray) -> np.ndarray:
     return B
 
 
-def sensor_effects(rng: np.random.Generator, depth: np.ndarray, cfg: AugmentConfig, focal_px: float | None = None,
-                   principal=None) -> np.ndarray:
+def sensor_effects(
+    rng: np.random.Generator, depth: np.ndarray, cfg: AugmentConfig, focal_px: float | None = None, principal=None
+) -> np.ndarray:
     """Depth as a sensor reads it (holes are 0): the sensor model of ``cfg.sensor`` at the crop's ``focal_px`` and
     principal point (or, for "none", generic noise and lost edge pixels), then elliptical holes."""
     import cv2
@@ -152,8 +153,15 @@ def _prepared(scene: Scene, normaliser: Normaliser):
     return cache[key]
 
 
-def make_sample(scene: Scene, rng: np.random.Generator, cfg: AugmentConfig, normaliser: Normaliser, width_scale: float,
-                heldout_instances=(), augment: bool = True) -> Sample:
+def make_sample(
+    scene: Scene,
+    rng: np.random.Generator,
+    cfg: AugmentConfig,
+    normaliser: Normaliser,
+    width_scale: float,
+    heldout_instances=(),
+    augment: bool = True,
+) -> Sample:
     """One training (or, with ``augment=False``, validation) sample from ``scene``."""
     import cv2
 

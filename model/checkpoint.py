@@ -40,10 +40,14 @@ def load_state(path: str | Path, map_location="cpu") -> dict:
     try:
         state = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as err:  # torch raises several types for a bad file; its advice to unpickle must not reach the user
-        raise ValueError(f"{path}: not a bingrasp checkpoint ({_reason(err)}); bingrasp reads only weights it wrote itself "
-                         "(`python -m bingrasp.model train`), never arbitrary pickled objects; train a model or pass its folder") from None
+        raise ValueError(
+            f"{path}: not a bingrasp checkpoint ({_reason(err)}); bingrasp reads only weights it wrote itself "
+            "(`python -m bingrasp.model train`), never arbitrary pickled objects; train a model or pass its folder"
+        ) from None
     if not isinstance(state, dict):
-        raise ValueError(f"{path}: not a bingrasp checkpoint (holds a {type(state).__name__}, not a dict of tensors); train a model or pass its folder")
+        raise ValueError(
+            f"{path}: not a bingrasp checkpoint (holds a {type(state).__name__}, not a dict of tensors); train a model or pass its folder"
+        )
     return state
 
 
@@ -77,13 +81,17 @@ def read_sidecar(path: str | Path) -> tuple[Path, dict]:
     except FileNotFoundError:
         raise FileNotFoundError(f"{sidecar}: no model sidecar; pass a folder written by `python -m bingrasp.model train`") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(f"{sidecar}: corrupt JSON ({err}); it is written last by `python -m bingrasp.model train`: train again "
-                         "(or --resume) to rewrite it") from None
+        raise ValueError(
+            f"{sidecar}: corrupt JSON ({err}); it is written last by `python -m bingrasp.model train`: train again "
+            "(or --resume) to rewrite it"
+        ) from None
     except IsADirectoryError:
         raise ValueError(f"{sidecar}: is a folder, not the model description file; remove it and train again") from None
     if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
-        raise ValueError(f"{sidecar}: not a bingrasp GG-CNN model description (format tag {meta.get('format') if isinstance(meta, dict) else None!r}, "
-                         f"expected {MODEL_FORMAT!r}); pass a folder written by `python -m bingrasp.model train`")
+        raise ValueError(
+            f"{sidecar}: not a bingrasp GG-CNN model description (format tag {meta.get('format') if isinstance(meta, dict) else None!r}, "
+            f"expected {MODEL_FORMAT!r}); pass a folder written by `python -m bingrasp.model train`"
+        )
     if not isinstance(meta.get("network"), str):
         raise ValueError(f"{sidecar}: field network: {meta.get('network')!r} is not a network name; train again to rewrite the file")
     weights = path if path.suffix == ".pt" else sidecar.parent / meta.get("weights", WEIGHTS)

@@ -11,7 +11,7 @@ import logging
 import sys
 from pathlib import Path
 
-from .config import ConfigError, PRESETS, add_config_arguments, load_config, overrides_from_args
+from .config import PRESETS, ConfigError, add_config_arguments, load_config, overrides_from_args
 
 BACKEND_CHOICES = ("eager", "channels_last", "bf16", "torchscript", "onnx")
 
@@ -31,7 +31,9 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--no-progress", action="store_true", help="no progress bars")
     add_config_arguments(t)
 
-    e = sub.add_parser("evaluate", help="rectangle-metric accuracy of a trained model", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    e = sub.add_parser(
+        "evaluate", help="rectangle-metric accuracy of a trained model", formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     e.add_argument("model", type=Path, help="model folder (or model.pt / model.json)")
     e.add_argument("dataset", type=Path, nargs="?", help="dataset (default: the one the model was trained on)")
     e.add_argument("--split", default="val", choices=["val", "train", "all"], help="scenes for the image-wise figure")
@@ -47,30 +49,47 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--no-progress", action="store_true")
 
     r = sub.add_parser("predict", help="top-k grasps on depth images", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    r.add_argument("depth", type=Path, nargs="+", help="depth images, (H, W) or (H, W, 1): 16-bit .png (mm), .npy (float m or integer mm), "
-                                                       ".exr, .tif/.tiff")
+    r.add_argument(
+        "depth",
+        type=Path,
+        nargs="+",
+        help="depth images, (H, W) or (H, W, 1): 16-bit .png (mm), .npy (float m or integer mm), .exr, .tif/.tiff",
+    )
     r.add_argument("--model", type=Path, required=True)
     r.add_argument("--out", type=Path, default=Path("predictions"))
     r.add_argument("--top-k", type=int, default=5)
     r.add_argument("--png-scale", type=float, default=0.001, help="metres per count of integer images (0.001 = mm)")
-    r.add_argument("--intrinsics", help="'fx,fy,cx,cy[,width,height]' or a JSON with K (a scene annotation works): the image is brought to "
-                                        "the training pixel density and grasps get camera-frame poses")
+    r.add_argument(
+        "--intrinsics",
+        help="'fx,fy,cx,cy[,width,height]' or a JSON with K (a scene annotation works): the image is brought to "
+        "the training pixel density and grasps get camera-frame poses",
+    )
     r.add_argument("--workspace", help="pixel box 'x0,y0,x1,y1' or a mask file (.png/.npy, non-zero inside): grasps only there")
     r.add_argument("--flips", action="store_true", help="average the heads over the image and its three mirror images")
     r.add_argument("--depth-offset", type=float, default=0.0, help="metres added to the surface depth for the grasp origin")
-    r.add_argument("--backend", default=None, choices=BACKEND_CHOICES, help="default: bf16 where the hardware does bf16 natively, else channels_last (fp32)")
+    r.add_argument(
+        "--backend",
+        default=None,
+        choices=BACKEND_CHOICES,
+        help="default: bf16 where the hardware does bf16 natively, else channels_last (fp32)",
+    )
     r.add_argument("--device", default="auto", help="auto: a CUDA GPU when there is one, else the CPU")
     r.add_argument("--threads", type=int, default=0)
     r.add_argument("--no-overlay", action="store_true")
     r.add_argument("--no-progress", action="store_true")
 
-    x = sub.add_parser("export", help="export a model to TorchScript (frozen) and/or ONNX", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    x = sub.add_parser(
+        "export", help="export a model to TorchScript (frozen) and/or ONNX", formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     x.add_argument("model", type=Path)
     x.add_argument("--format", choices=["torchscript", "onnx", "both"], default="both")
     x.add_argument("--size", type=int, nargs=2, default=[300, 300], metavar=("H", "W"), help="example input size")
 
-    s = sub.add_parser("synth", help="write a small synthetic dataset (boxes and cylinders on a plane, seen from above; "
-                                     "the top_down_plane preset of scene/synthetic.py)")
+    s = sub.add_parser(
+        "synth",
+        help="write a small synthetic dataset (boxes and cylinders on a plane, seen from above; "
+        "the top_down_plane preset of scene/synthetic.py)",
+    )
     s.add_argument("out", type=Path)
     s.add_argument("--scenes", type=int, default=12)
     s.add_argument("--width", type=int, default=640)
@@ -92,9 +111,13 @@ def _train(args) -> int:
     k = cfg.top_k
     pct = lambda v: "n/a" if v is None else f"{100 * v:.1f} %"  # noqa: E731
     print(f"model: {report['out']} (best epoch {best['epoch'] + 1}{', already trained' if report['skipped'] else ''})")
-    print(f"validation IoU accuracy, image-wise ({best['val_images']} val scenes): top-1 {pct(best['val_top1'])}, top-{k} {pct(best['val_topk'])}")
-    print(f"validation IoU accuracy, held-out objects {report['heldout_objects']} ({best['heldout_images']} instances): "
-          f"top-1 {pct(best['heldout_top1'])}, top-{k} {pct(best['heldout_topk'])}")
+    print(
+        f"validation IoU accuracy, image-wise ({best['val_images']} val scenes): top-1 {pct(best['val_top1'])}, top-{k} {pct(best['val_topk'])}"
+    )
+    print(
+        f"validation IoU accuracy, held-out objects {report['heldout_objects']} ({best['heldout_images']} instances): "
+        f"top-1 {pct(best['heldout_top1'])}, top-{k} {pct(best['heldout_topk'])}"
+    )
     return 0
 
 
@@ -115,18 +138,25 @@ def _evaluate(args) -> int:
     split = read_split(folder)
     dataset = args.dataset or Path(meta["dataset"])
     tc = meta.get("train", {})
-    filt = GraspFilter(reachable_only=tc.get("reachable_only", True) and not args.all_grasps,
-                       min_quality=tc.get("min_quality", 0.0) if args.min_quality is None else args.min_quality,
-                       quality_target=tc.get("quality_target", "one"), objects=tuple(tc.get("objects", ())),
-                       positives=tc.get("positives", "reachable"), max_approach_deg=tc.get("max_approach_deg", 45.0),
-                       exec_depth_m=tc.get("exec_depth_m", 0.025))
+    filt = GraspFilter(
+        reachable_only=tc.get("reachable_only", True) and not args.all_grasps,
+        min_quality=tc.get("min_quality", 0.0) if args.min_quality is None else args.min_quality,
+        quality_target=tc.get("quality_target", "one"),
+        objects=tuple(tc.get("objects", ())),
+        positives=tc.get("positives", "reachable"),
+        max_approach_deg=tc.get("max_approach_deg", 45.0),
+        exec_depth_m=tc.get("exec_depth_m", 0.025),
+    )
     infos = list_scenes(dataset)
     ids = {s.scene_id for s in infos}
     wanted = {"val": split["val_scenes"], "train": split["train_scenes"], "all": sorted(ids)}[args.split]
     chosen = [s for s in wanted if s in ids]
     if len(chosen) < len(wanted):
-        print(f"warning: {len(wanted) - len(chosen)} of the {len(wanted)} {args.split} scenes of the split are not in {dataset}; "
-              "evaluating another dataset? use --split all", file=sys.stderr)
+        print(
+            f"warning: {len(wanted) - len(chosen)} of the {len(wanted)} {args.split} scenes of the split are not in {dataset}; "
+            "evaluating another dataset? use --split all",
+            file=sys.stderr,
+        )
     heldout = split["heldout_objects"]
     held_scenes = sorted(s.scene_id for s in infos if set(s.objects) & set(heldout))
     cache = SceneCache(infos, filt)
@@ -139,11 +169,25 @@ def _evaluate(args) -> int:
     for i, backend in enumerate(backends):
         predictor = Predictor(model, backend=backend, device=args.device, input_scale=meta.get("input_scale", 1.0))
         common = dict(normaliser=norm, width_scale=meta["width_scale_px"], post=post, progress=not args.no_progress)
-        res = evaluate_scenes(predictor, cache, chosen, overlay_dir=out / "overlays" if i == 0 else None, max_overlays=args.overlays, **common)
+        res = evaluate_scenes(
+            predictor, cache, chosen, overlay_dir=out / "overlays" if i == 0 else None, max_overlays=args.overlays, **common
+        )
         held = evaluate_scenes(predictor, cache, held_scenes, heldout_objects=heldout, image_wise=False, **common)
         res.object_wise, res.rows = held.object_wise, res.rows + held.rows
-        s = write_report(out if i == 0 else out / f"backend_{backend}", res, {"model": str(args.model), "dataset": str(dataset), "split": args.split,
-                         "backend": backend, "top_k": args.top_k, "heldout_objects": heldout, "scenes": len(chosen)}, ks=(1, args.top_k))
+        s = write_report(
+            out if i == 0 else out / f"backend_{backend}",
+            res,
+            {
+                "model": str(args.model),
+                "dataset": str(dataset),
+                "split": args.split,
+                "backend": backend,
+                "top_k": args.top_k,
+                "heldout_objects": heldout,
+                "scenes": len(chosen),
+            },
+            ks=(1, args.top_k),
+        )
         summaries[backend] = s
         print(f"[{backend}] {args.split} scenes: {len(chosen)}, held-out objects: {heldout or 'none'}")
         print(format_summary(s, args.top_k))
@@ -165,9 +209,21 @@ def _predict(args) -> int:
         K = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
     except ValueError as exc:
         raise SystemExit(f"--intrinsics: {exc}") from None
-    results = predict_files(args.model, args.depth, args.out, backend=args.backend, device=args.device, top_k=args.top_k, png_scale_m=args.png_scale,
-                            intrinsics=K, depth_offset_m=args.depth_offset, workspace=args.workspace, overlay=not args.no_overlay,
-                            progress=not args.no_progress, flips=FLIPS if args.flips else ((),))
+    results = predict_files(
+        args.model,
+        args.depth,
+        args.out,
+        backend=args.backend,
+        device=args.device,
+        top_k=args.top_k,
+        png_scale_m=args.png_scale,
+        intrinsics=K,
+        depth_offset_m=args.depth_offset,
+        workspace=args.workspace,
+        overlay=not args.no_overlay,
+        progress=not args.no_progress,
+        flips=FLIPS if args.flips else ((),),
+    )
     failed = 0
     for r in results:
         if "error" in r:
@@ -177,8 +233,14 @@ def _predict(args) -> int:
         for note in r.get("notes", []):
             print(f"{r['image']}: {note}")
         best = r["grasps"][0] if r["grasps"] else None
-        line = "no grasp above threshold" if best is None else (f"best q={best['quality']:.2f} at ({best['center_px'][0]:.1f}, {best['center_px'][1]:.1f}) px, "
-                                                               f"angle {best['angle_rad']:+.2f} rad, width {best['width_px']:.1f} px")
+        line = (
+            "no grasp above threshold"
+            if best is None
+            else (
+                f"best q={best['quality']:.2f} at ({best['center_px'][0]:.1f}, {best['center_px'][1]:.1f}) px, "
+                f"angle {best['angle_rad']:+.2f} rad, width {best['width_px']:.1f} px"
+            )
+        )
         print(f"{r['image']}: {len(r['grasps'])} grasps; {line}")
     print(f"wrote {len(results) - failed} prediction file(s) to {args.out}" + (f"; {failed} refused (see above)" if failed else ""))
     return 1 if failed else 0

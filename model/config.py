@@ -13,10 +13,10 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from .data import POSITIVES, QUALITY_TARGETS
-from ..scene.sensor_models import SENSOR_NAMES
-from .depth_io import NORMALISATIONS
 from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
+from ..scene.sensor_models import SENSOR_NAMES
+from .data import POSITIVES, QUALITY_TARGETS
+from .depth_io import NORMALISATIONS
 
 NETWORK_NAMES = ("ggcnn", "ggcnn2", "ggcnn_context")
 PRECISIONS = ("auto", "bf16", "fp32")
@@ -43,9 +43,18 @@ class TrainConfig:
     quality_target: str = field(default="one", metadata={"help": f"quality painted into the map: {', '.join(QUALITY_TARGETS)}"})
     min_quality: float = field(default=0.0, metadata={"help": "drop annotated grasps with a lower quality"})
     reachable_only: bool = field(default=True, metadata={"help": "only grasps passing --positives teach (false: every annotated grasp)"})
-    positives: str = field(default="reachable", metadata={"help": f"which grasps are positives: {', '.join(POSITIVES)} (see model/data.py)"})
-    max_approach_deg: float = field(default=45.0, metadata={"help": "positives 'top_down' and 'executable': largest approach angle to the optical axis (deg)"})
-    exec_depth_m: float = field(default=0.025, metadata={"help": "positives 'executable': pad centre below the surface seen at the grasp centre (m), as the picking benchmark's --grasp-depth"})
+    positives: str = field(
+        default="reachable", metadata={"help": f"which grasps are positives: {', '.join(POSITIVES)} (see model/data.py)"}
+    )
+    max_approach_deg: float = field(
+        default=45.0, metadata={"help": "positives 'top_down' and 'executable': largest approach angle to the optical axis (deg)"}
+    )
+    exec_depth_m: float = field(
+        default=0.025,
+        metadata={
+            "help": "positives 'executable': pad centre below the surface seen at the grasp centre (m), as the picking benchmark's --grasp-depth"
+        },
+    )
     objects: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated object ids to use (default all)"})
     scenes: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated scene ids to use (default all)"})
     # input
@@ -53,8 +62,13 @@ class TrainConfig:
     metric_offset_m: float = field(default=0.0, metadata={"help": "metres subtracted in 'metric' normalisation"})
     width_scale_px: float = field(default=150.0, metadata={"help": "width head = opening / this (pixels)"})
     crop_size: int = field(default=300, metadata={"help": "training crop (network pixels, multiple of 12)"})
-    input_scale: float = field(default=1.0, metadata={"help": "network pixels per image pixel, in (0, 1]: 0.5 shows the network the image at half "
-                                                              "resolution, so its receptive field covers twice as much of the scene"})
+    input_scale: float = field(
+        default=1.0,
+        metadata={
+            "help": "network pixels per image pixel, in (0, 1]: 0.5 shows the network the image at half "
+            "resolution, so its receptive field covers twice as much of the scene"
+        },
+    )
     # augmentation (training only)
     rotation_deg: float = field(default=180.0, metadata={"help": "random rotation within +-this"})
     zoom_min: float = field(default=0.8, metadata={"help": "smallest random magnification"})
@@ -64,12 +78,22 @@ class TrainConfig:
     holes_max: int = field(default=6, metadata={"help": "most elliptical dropouts per crop"})
     edge_dropout: float = field(default=0.3, metadata={"help": "probability of losing a depth-edge pixel"})
     positive_weight: float = field(default=1.0, metadata={"help": "loss weight of grasp pixels vs. the rest (1: GG-CNN's plain MSE)"})
-    sensor: str = field(default="mix", metadata={"help": "sensor model on each crop's exact depth (scene/sensor_models.py): mix (a random sensor per "
-                                                         "crop among those whose range holds it), none (only the generic noise, holes and "
-                                                         f"edge dropout), or one of {', '.join(SENSOR_NAMES)}"})
+    sensor: str = field(
+        default="mix",
+        metadata={
+            "help": "sensor model on each crop's exact depth (scene/sensor_models.py): mix (a random sensor per "
+            "crop among those whose range holds it), none (only the generic noise, holes and "
+            f"edge dropout), or one of {', '.join(SENSOR_NAMES)}"
+        },
+    )
     # compute
-    precision: str = field(default="auto", metadata={"help": "training arithmetic: auto (bf16 where the CPU or GPU does bf16 natively: AMX, "
-                                                              "AVX-512 BF16, CUDA; else fp32 channels-last), bf16 (autocast, channels-last) or fp32"})
+    precision: str = field(
+        default="auto",
+        metadata={
+            "help": "training arithmetic: auto (bf16 where the CPU or GPU does bf16 natively: AMX, "
+            "AVX-512 BF16, CUDA; else fp32 channels-last), bf16 (autocast, channels-last) or fp32"
+        },
+    )
     device: str = field(default="auto", metadata={"help": "auto (a CUDA GPU if present), cpu, cuda, cuda:N"})
     threads: int = field(default=0, metadata={"help": "CPU threads (0: all usable cores)"})
     eval_backend: str = field(default="channels_last", metadata={"help": "inference backend for validation accuracy"})
@@ -82,20 +106,48 @@ class TrainConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` for the first bad value."""
-        choices = {"network": NETWORK_NAMES, "quality_target": QUALITY_TARGETS, "normalisation": NORMALISATIONS, "positives": POSITIVES,
-                   "precision": PRECISIONS, "sensor": SENSOR_CHOICES, "lr_schedule": ("cosine", "constant"),
-                   "eval_backend": ("eager", "channels_last", "bf16", "torchscript", "onnx")}
+        choices = {
+            "network": NETWORK_NAMES,
+            "quality_target": QUALITY_TARGETS,
+            "normalisation": NORMALISATIONS,
+            "positives": POSITIVES,
+            "precision": PRECISIONS,
+            "sensor": SENSOR_CHOICES,
+            "lr_schedule": ("cosine", "constant"),
+            "eval_backend": ("eager", "channels_last", "bf16", "torchscript", "onnx"),
+        }
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"train.{name} = {getattr(self, name)!r}: choose one of {', '.join(allowed)}")
-        positive = ("epochs", "samples_per_epoch", "batch_size", "lr", "width_scale_px", "top_k", "zoom_min", "zoom_max", "max_approach_deg")
+        positive = (
+            "epochs",
+            "samples_per_epoch",
+            "batch_size",
+            "lr",
+            "width_scale_px",
+            "top_k",
+            "zoom_min",
+            "zoom_max",
+            "max_approach_deg",
+        )
         for name in positive:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ConfigError(f"train.{name} = {v!r}: must be > 0")
         if not 0 <= self.exec_depth_m <= 0.2:
             raise ConfigError(f"train.exec_depth_m = {self.exec_depth_m!r}: must be in [0, 0.2] m")
-        for name in ("weight_decay", "time_limit_s", "metric_offset_m", "noise_std_m", "noise_quadratic", "holes_max", "threads", "val_samples", "rotation_deg", "positive_weight"):
+        for name in (
+            "weight_decay",
+            "time_limit_s",
+            "metric_offset_m",
+            "noise_std_m",
+            "noise_quadratic",
+            "holes_max",
+            "threads",
+            "val_samples",
+            "rotation_deg",
+            "positive_weight",
+        ):
             if getattr(self, name) < 0:
                 raise ConfigError(f"train.{name} = {getattr(self, name)!r}: must be >= 0")
         for name in ("val_fraction", "heldout_fraction"):
@@ -135,9 +187,19 @@ PRESETS = {
     # 6 epochs take about a minute and a half, well inside the time limit, so the result does not depend on the load);
     # quality target "quality": the library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the
     # better one paints the angle
-    "quick": {"epochs": 6, "samples_per_epoch": 640, "batch_size": 8, "val_samples": 32, "time_limit_s": 240.0, "lr": 3e-3,
-              "positive_weight": 5.0, "positives": "executable", "normalisation": "median", "crop_size": 144,
-              "quality_target": "quality"},
+    "quick": {
+        "epochs": 6,
+        "samples_per_epoch": 640,
+        "batch_size": 8,
+        "val_samples": 32,
+        "time_limit_s": 240.0,
+        "lr": 3e-3,
+        "positive_weight": 5.0,
+        "positives": "executable",
+        "normalisation": "median",
+        "crop_size": 144,
+        "quality_target": "quality",
+    },
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant"},
 }

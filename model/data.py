@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..common.dataset_layout import DatasetError, load_annotation, load_depth, scene_dirs, scene_file
+from ..common.rects import from_annotation
 from ..scene import labels
 from ..scene.hand_room import TopDownExecution, executable_top_down
-from ..common.rects import from_annotation
 
 log = logging.getLogger(__name__)
 
@@ -145,7 +145,9 @@ def read_instance_mask(folder: Path, annotation: dict) -> np.ndarray:
     mask = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     cam = annotation["camera"]
     if mask is None or mask.ndim != 2 or mask.shape != (cam["height"], cam["width"]):
-        raise DatasetError(f"{path}: not a {cam['height']}x{cam['width']} single-channel instance image; rerun the generator for this scene")
+        raise DatasetError(
+            f"{path}: not a {cam['height']}x{cam['width']} single-channel instance image; rerun the generator for this scene"
+        )
     return mask
 
 
@@ -156,7 +158,9 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
     try:
         depth = load_depth(folder, doc)
         K = np.asarray(doc["camera"]["K"], dtype=float)
-        inst_obj = {int(i["instance_id"]): i.get("object_id") or f"{i.get('category', 'object')}_{i['instance_id']}" for i in doc["instances"]}
+        inst_obj = {
+            int(i["instance_id"]): i.get("object_id") or f"{i.get('category', 'object')}_{i['instance_id']}" for i in doc["instances"]
+        }
         rows, targets, objs, insts = [], [], [], []
         h, w = depth.shape
         use_stored = grasp_filter.positives == "executable" and grasp_filter.stored_executable(doc)
@@ -177,7 +181,9 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
     except (KeyError, TypeError, ValueError) as err:
         if isinstance(err, DatasetError):
             raise
-        raise DatasetError(f"{folder / 'annotation.json'}: malformed ({type(err).__name__}: {err}); validate it against schemas/scene_annotation.schema.json") from None
+        raise DatasetError(
+            f"{folder / 'annotation.json'}: malformed ({type(err).__name__}: {err}); validate it against schemas/scene_annotation.schema.json"
+        ) from None
     distractor_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "distractor")
     masking = bool(distractor_ids) and grasp_filter.distractors == "negative"
     mask = read_instance_mask(folder, doc) if with_mask or masking else None
@@ -186,10 +192,17 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         rows, targets, objs, insts = ([x for x, k in zip(seq, keep) if k] for seq in (rows, targets, objs, insts))
     mask = mask if with_mask else None
     return Scene(
-        scene_id=doc["scene_id"], folder=folder, depth=depth, K=K,
-        rects=np.array(rows, dtype=float).reshape(-1, 5), targets=np.array(targets, dtype=float),
-        object_ids=np.array(objs, dtype=object), instance_ids=np.array(insts, dtype=int),
-        instance_objects=inst_obj, instance_mask=mask, distractor_ids=distractor_ids,
+        scene_id=doc["scene_id"],
+        folder=folder,
+        depth=depth,
+        K=K,
+        rects=np.array(rows, dtype=float).reshape(-1, 5),
+        targets=np.array(targets, dtype=float),
+        object_ids=np.array(objs, dtype=object),
+        instance_ids=np.array(insts, dtype=int),
+        instance_objects=inst_obj,
+        instance_mask=mask,
+        distractor_ids=distractor_ids,
     )
 
 
@@ -225,7 +238,9 @@ def list_scenes(dataset: str | Path, scenes: tuple[str, ...] = ()) -> list[Scene
             continue
         if wanted and doc["scene_id"] not in wanted:
             continue
-        objs = sorted({i.get("object_id") for i in doc.get("instances", []) if i.get("category", "object") == "object" and i.get("object_id")})
+        objs = sorted(
+            {i.get("object_id") for i in doc.get("instances", []) if i.get("category", "object") == "object" and i.get("object_id")}
+        )
         out.append(SceneInfo(doc["scene_id"], folder, tuple(objs)))
     if wanted - {s.scene_id for s in out}:
         raise DatasetError(f"{dataset}: scenes not found: {sorted(wanted - {s.scene_id for s in out})}")

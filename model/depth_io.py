@@ -63,8 +63,10 @@ def read_depth(path: str | Path, png_scale_m: float = 0.001) -> np.ndarray:
         try:
             depth = np.load(path, allow_pickle=False)
         except (ValueError, EOFError, OSError) as err:
-            raise DepthError(f"{path}: not a plain numpy array ({type(err).__name__}: {err}); save the depth with np.save "
-                             "as float metres or integer millimetres") from None
+            raise DepthError(
+                f"{path}: not a plain numpy array ({type(err).__name__}: {err}); save the depth with np.save "
+                "as float metres or integer millimetres"
+            ) from None
         if depth.dtype == bool or not (np.issubdtype(depth.dtype, np.integer) or np.issubdtype(depth.dtype, np.floating)):
             raise DepthError(f"{path}: array of {depth.dtype}, not depth; save float metres or integer millimetres")
         if np.issubdtype(depth.dtype, np.integer):
@@ -114,8 +116,11 @@ def check_plausible(depth: np.ndarray, path: str | Path = "depth", plausible_m: 
     ok = finite & (d >= lo) & (d <= hi)
     if not ok.any():
         med = float(np.median(d[finite]))
-        hint = (" (millimetres stored as float? give metres, a 16-bit PNG or an integer .npy of mm)" if med > hi
-                else " (a scale of 0.001 applied twice? give metres)")
+        hint = (
+            " (millimetres stored as float? give metres, a 16-bit PNG or an integer .npy of mm)"
+            if med > hi
+            else " (a scale of 0.001 applied twice? give metres)"
+        )
         raise DepthError(f"{path}: depth median {med:.4g} m is outside any sensor's range ({lo}-{hi} m){hint}")
     return np.where(ok, d, 0).astype(np.float32)
 

@@ -41,8 +41,17 @@ def resolve_device(device: str = "auto") -> torch.device:
 
 
 # oneDNN ISA caps (ONEDNN_MAX_CPU_ISA) that keep native bf16 instructions
-_BF16_ISAS = {"AVX512_CORE_BF16", "AVX512_CORE_FP16", "AVX10_1_512", "AVX512_CORE_AMX", "AVX10_1_512_AMX", "AVX512_CORE_AMX_FP16",
-              "AVX10_1_512_AMX_FP16", "DEFAULT", "ALL"}
+_BF16_ISAS = {
+    "AVX512_CORE_BF16",
+    "AVX512_CORE_FP16",
+    "AVX10_1_512",
+    "AVX512_CORE_AMX",
+    "AVX10_1_512_AMX",
+    "AVX512_CORE_AMX_FP16",
+    "AVX10_1_512_AMX_FP16",
+    "DEFAULT",
+    "ALL",
+}
 
 
 def native_bf16(device: str | torch.device = "cpu") -> bool:
@@ -110,8 +119,14 @@ class Predictor:
     image pixels, so callers see the same heads either way.
     """
 
-    def __init__(self, model: torch.nn.Module, backend: str = "channels_last", device: str | torch.device = "cpu", example_hw: tuple[int, int] = (300, 300),
-                 input_scale: float = 1.0):
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        backend: str = "channels_last",
+        device: str | torch.device = "cpu",
+        example_hw: tuple[int, int] = (300, 300),
+        input_scale: float = 1.0,
+    ):
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
         if not 0 < input_scale <= 1:
@@ -189,9 +204,16 @@ def export_onnx(model: torch.nn.Module, example_hw: tuple[int, int] = (300, 300)
     cpu_model = copy.deepcopy(model).to("cpu").float().eval()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        torch.onnx.export(cpu_model, (torch.zeros(1, 1, h, w),), buf, dynamo=False, input_names=["depth"],
-                          output_names=["quality", "cos", "sin", "width"], opset_version=17,
-                          dynamic_axes={"depth": {0: "batch", 2: "height", 3: "width"}})
+        torch.onnx.export(
+            cpu_model,
+            (torch.zeros(1, 1, h, w),),
+            buf,
+            dynamo=False,
+            input_names=["depth"],
+            output_names=["quality", "cos", "sin", "width"],
+            opset_version=17,
+            dynamic_axes={"depth": {0: "batch", 2: "height", 3: "width"}},
+        )
     return buf.getvalue()
 
 

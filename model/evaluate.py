@@ -49,10 +49,22 @@ def _grown(mask: np.ndarray, margin: int) -> np.ndarray:
     return cv2.dilate(mask.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
 
 
-def evaluate_scenes(predict, cache: SceneCache, scene_ids, *, normaliser: Normaliser, width_scale: float,
-                    heldout_objects=(), post: PostprocessConfig = PostprocessConfig(), metric: MetricConfig = MetricConfig(),
-                    image_wise: bool = True, object_margin_px: int = 5, overlay_dir: Path | None = None, max_overlays: int = 0,
-                    progress: bool = False) -> EvalResult:
+def evaluate_scenes(
+    predict,
+    cache: SceneCache,
+    scene_ids,
+    *,
+    normaliser: Normaliser,
+    width_scale: float,
+    heldout_objects=(),
+    post: PostprocessConfig = PostprocessConfig(),
+    metric: MetricConfig = MetricConfig(),
+    image_wise: bool = True,
+    object_margin_px: int = 5,
+    overlay_dir: Path | None = None,
+    max_overlays: int = 0,
+    progress: bool = False,
+) -> EvalResult:
     """Evaluate ``predict`` (normalised depth (H, W) -> heads (1, 4, H, W)) on ``scene_ids``."""
     result = EvalResult()
     ids = list(scene_ids)
@@ -93,17 +105,38 @@ def evaluate_scenes(predict, cache: SceneCache, scene_ids, *, normaliser: Normal
 
 
 def _row(kind: str, sid: str, object_id: str, res: ImageResult, qual) -> dict:
-    return {"kind": kind, "key": res.key, "scene_id": sid, "object_id": object_id, "ground_truth": res.n_ground_truth,
-            "predicted": res.n_predicted, "top1": int(res.success_at(1)), "topk": int(any(res.matched)),
-            "first_match_rank": res.first_match_rank or "", "best_iou_angle_ok": round(res.best_iou, 4),
-            "best_quality": round(float(qual[0]), 4) if len(qual) else ""}
+    return {
+        "kind": kind,
+        "key": res.key,
+        "scene_id": sid,
+        "object_id": object_id,
+        "ground_truth": res.n_ground_truth,
+        "predicted": res.n_predicted,
+        "top1": int(res.success_at(1)),
+        "topk": int(any(res.matched)),
+        "first_match_rank": res.first_match_rank or "",
+        "best_iou_angle_ok": round(res.best_iou, 4),
+        "best_quality": round(float(qual[0]), 4) if len(qual) else "",
+    }
 
 
 def write_report(folder: str | Path, result: EvalResult, meta: dict, ks=(1, 5)) -> dict:
     """Write ``per_image.csv`` and ``summary.json`` into ``folder``; returns the summary."""
     folder = Path(folder)
     buf = io.StringIO()
-    names = ["kind", "key", "scene_id", "object_id", "ground_truth", "predicted", "top1", "topk", "first_match_rank", "best_iou_angle_ok", "best_quality"]
+    names = [
+        "kind",
+        "key",
+        "scene_id",
+        "object_id",
+        "ground_truth",
+        "predicted",
+        "top1",
+        "topk",
+        "first_match_rank",
+        "best_iou_angle_ok",
+        "best_quality",
+    ]
     writer = csv.DictWriter(buf, fieldnames=names)
     writer.writeheader()
     writer.writerows(result.rows)

@@ -51,18 +51,26 @@ class GGCNN2(nn.Module):
     def __init__(self, input_channels: int = 1):
         super().__init__()
         self.features = nn.Sequential(
-            nn.Conv2d(input_channels, 16, kernel_size=11, stride=1, padding=5), nn.ReLU(inplace=True),
-            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2), nn.ReLU(inplace=True),
+            nn.Conv2d(input_channels, 16, kernel_size=11, stride=1, padding=5),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2),
+            nn.ReLU(inplace=True),
             nn.MaxPool2d(kernel_size=2, stride=2),
-            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2), nn.ReLU(inplace=True),
-            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2), nn.ReLU(inplace=True),
+            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(16, 16, kernel_size=5, stride=1, padding=2),
+            nn.ReLU(inplace=True),
             nn.MaxPool2d(kernel_size=2, stride=2),
-            nn.Conv2d(16, 32, kernel_size=5, dilation=2, stride=1, padding=4), nn.ReLU(inplace=True),
-            nn.Conv2d(32, 32, kernel_size=5, dilation=4, stride=1, padding=8), nn.ReLU(inplace=True),
+            nn.Conv2d(16, 32, kernel_size=5, dilation=2, stride=1, padding=4),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(32, 32, kernel_size=5, dilation=4, stride=1, padding=8),
+            nn.ReLU(inplace=True),
             nn.UpsamplingBilinear2d(scale_factor=2),
-            nn.Conv2d(32, 16, kernel_size=3, padding=1), nn.ReLU(inplace=True),
+            nn.Conv2d(32, 16, kernel_size=3, padding=1),
+            nn.ReLU(inplace=True),
             nn.UpsamplingBilinear2d(scale_factor=2),
-            nn.Conv2d(16, 16, kernel_size=3, padding=1), nn.ReLU(inplace=True),
+            nn.Conv2d(16, 16, kernel_size=3, padding=1),
+            nn.ReLU(inplace=True),
         )
         self.pos_output = nn.Conv2d(16, 1, kernel_size=1)
         self.cos_output = nn.Conv2d(16, 1, kernel_size=1)

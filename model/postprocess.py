@@ -108,7 +108,9 @@ def decode(q_raw, cos_raw, sin_raw, width_raw, width_scale: float, config: Postp
     return DecodedMaps(quality=q, angle=wrap_half_pi(angle).astype(np.float32), width=np.maximum(width, 0).astype(np.float32))
 
 
-def grasps_from_maps(maps: DecodedMaps, config: PostprocessConfig = PostprocessConfig(), mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def grasps_from_maps(
+    maps: DecodedMaps, config: PostprocessConfig = PostprocessConfig(), mask: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(rects (n, 5), qualities (n,)) of the top-k peaks, best first; ``mask`` limits where peaks may be."""
     q = maps.quality if mask is None else np.where(mask, maps.quality, -np.inf)
     peaks = find_peaks(q, config.min_distance, config.threshold, config.top_k)

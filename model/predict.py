@@ -22,10 +22,10 @@ import numpy as np
 
 from ..common.atomic import write_json_atomic
 from ..common.camera import Intrinsics, pixel_length_to_m, top_down_grasp_pose
-from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, stored_as_counts, working_distance
+from ..common.rects import to_annotation
 from ..scene.hand_room import pixel_depth
+from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, stored_as_counts, working_distance
 from .postprocess import DecodedMaps, PostprocessConfig, decode, grasps_from_maps
-from .rect import to_annotation
 
 log = logging.getLogger(__name__)
 
@@ -64,8 +64,9 @@ def flip_averaged_heads(predictor, x: np.ndarray, flips=FLIPS) -> np.ndarray:
     return total / len(flips)
 
 
-def predict_depth(predictor, depth: np.ndarray, meta: dict, post: PostprocessConfig, K: Intrinsics | None = None, depth_offset_m: float = 0.0,
-                  flips=((),)):
+def predict_depth(
+    predictor, depth: np.ndarray, meta: dict, post: PostprocessConfig, K: Intrinsics | None = None, depth_offset_m: float = 0.0, flips=((),)
+):
     """(grasp dicts best first, decoded maps) for one depth image in metres; ``flips``: mirrored copies to average (:data:`FLIPS`)."""
     norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
     heads = flip_averaged_heads(predictor, norm(depth), flips)
@@ -109,7 +110,9 @@ def parse_workspace(text: str | None, shape: tuple[int, int]) -> np.ndarray | No
         if m.ndim == 3:
             m = m[..., 0]
         if m.shape != (h, w):
-            raise ValueError(f"workspace mask {path}: {m.shape[1]}x{m.shape[0]} px, the depth image is {w}x{h}; give a mask of the same size")
+            raise ValueError(
+                f"workspace mask {path}: {m.shape[1]}x{m.shape[0]} px, the depth image is {w}x{h}; give a mask of the same size"
+            )
         mask = m != 0
     else:
         try:
@@ -126,25 +129,47 @@ def parse_workspace(text: str | None, shape: tuple[int, int]) -> np.ndarray | No
     return mask
 
 
-def density_scale(meta: dict, depth: np.ndarray, K: Intrinsics | None, workspace: np.ndarray | None = None) -> tuple[float, float, list[str]]:
+def density_scale(
+    meta: dict, depth: np.ndarray, K: Intrinsics | None, workspace: np.ndarray | None = None
+) -> tuple[float, float, list[str]]:
     """(sx, sy, notes): the resize that gives the image the training images' pixels per metre at the working distance."""
     pd = meta.get("pixel_density") or {}
     if K is None:
-        return 1.0, 1.0, ["no intrinsics: the image is used at its own pixel density (objects may look larger or smaller than in "
-                          "training, which lowers accuracy) and grasps have pixel coordinates only, no camera-frame pose; "
-                          "pass --intrinsics fx,fy,cx,cy or a JSON file with K"]
+        return (
+            1.0,
+            1.0,
+            [
+                "no intrinsics: the image is used at its own pixel density (objects may look larger or smaller than in "
+                "training, which lowers accuracy) and grasps have pixel coordinates only, no camera-frame pose; "
+                "pass --intrinsics fx,fy,cx,cy or a JSON file with K"
+            ],
+        )
     if not pd.get("px_per_m"):
-        return 1.0, 1.0, ["model.json has no pixel_density (trained by an older bingrasp): the image is used at its own pixel "
-                          "density; retrain to store it"]
+        return (
+            1.0,
+            1.0,
+            [
+                "model.json has no pixel_density (trained by an older bingrasp): the image is used at its own pixel "
+                "density; retrain to store it"
+            ],
+        )
     z = working_distance(depth, workspace)
     sx, sy = pd["px_per_m"] * z / K.fx, pd["px_per_m"] * z / K.fy
     lo, hi = SCALE_LIMITS
     if not (lo <= sx <= hi and lo <= sy <= hi):
-        raise ValueError(f"matching the training pixel density ({pd['px_per_m']:.0f} px/m) needs a resize by {sx:.3g} x {sy:.3g} "
-                         f"(focal {K.fx:.1f} px, working distance {z:.3f} m): outside {lo}-{hi}; check the intrinsics (pixels, not mm) "
-                         "and the depth unit (metres)")
-    return sx, sy, [f"resized by {sx:.3f} x {sy:.3f} to the training pixel density ({pd['px_per_m']:.0f} px/m; this image "
-                    f"{K.fx / z:.0f} px/m at its working distance {z:.3f} m)"]
+        raise ValueError(
+            f"matching the training pixel density ({pd['px_per_m']:.0f} px/m) needs a resize by {sx:.3g} x {sy:.3g} "
+            f"(focal {K.fx:.1f} px, working distance {z:.3f} m): outside {lo}-{hi}; check the intrinsics (pixels, not mm) "
+            "and the depth unit (metres)"
+        )
+    return (
+        sx,
+        sy,
+        [
+            f"resized by {sx:.3f} x {sy:.3f} to the training pixel density ({pd['px_per_m']:.0f} px/m; this image "
+            f"{K.fx / z:.0f} px/m at its working distance {z:.3f} m)"
+        ],
+    )
 
 
 def _resize(a: np.ndarray, size_wh: tuple[int, int], shrink: bool) -> np.ndarray:
@@ -153,8 +178,17 @@ def _resize(a: np.ndarray, size_wh: tuple[int, int], shrink: bool) -> np.ndarray
     return cv2.resize(np.asarray(a, np.float32), size_wh, interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
 
 
-def predict_image(predictor, depth: np.ndarray, meta: dict, post: PostprocessConfig, K: Intrinsics | None = None,
-                  workspace: np.ndarray | None = None, depth_offset_m: float = 0.0, flips=((),), match_density: bool = True) -> dict:
+def predict_image(
+    predictor,
+    depth: np.ndarray,
+    meta: dict,
+    post: PostprocessConfig,
+    K: Intrinsics | None = None,
+    workspace: np.ndarray | None = None,
+    depth_offset_m: float = 0.0,
+    flips=((),),
+    match_density: bool = True,
+) -> dict:
     """Grasps on one real depth image (metres, 0 = no reading), best first.
 
     Returns a dict: ``grasps`` (each with rank, quality in [0, 1], the rectangle in the image's pixels and, with ``K``, the
@@ -164,8 +198,10 @@ def predict_image(predictor, depth: np.ndarray, meta: dict, post: PostprocessCon
     depth = np.asarray(depth, np.float32)
     h, w = depth.shape
     if K is not None and K.has_size and (K.width, K.height) != (w, h):
-        raise ValueError(f"the intrinsics are for {K.width}x{K.height} px, the depth image is {w}x{h}; give the depth camera's own "
-                         "intrinsics (or scale them with the image)")
+        raise ValueError(
+            f"the intrinsics are for {K.width}x{K.height} px, the depth image is {w}x{h}; give the depth camera's own "
+            "intrinsics (or scale them with the image)"
+        )
     if workspace is not None and workspace.shape != (h, w):
         raise ValueError(f"workspace mask {workspace.shape[1]}x{workspace.shape[0]} px, the depth image {w}x{h}")
     valid = depth > 0
@@ -203,8 +239,15 @@ def predict_image(predictor, depth: np.ndarray, meta: dict, post: PostprocessCon
         grasps.append(g)
     quality = np.clip(_resize(maps.quality, (w, h), False), 0.0, 1.0) if (ws, hs) != (w, h) else maps.quality
     quality = np.where(allowed_full, quality, 0.0).astype(np.float32)
-    return {"grasps": grasps, "rects": rects, "quality": quality, "allowed": allowed_full, "scale": (float(ws / w), float(hs / h)),
-            "network_input_px": (ws, hs), "notes": notes}
+    return {
+        "grasps": grasps,
+        "rects": rects,
+        "quality": quality,
+        "allowed": allowed_full,
+        "scale": (float(ws / w), float(hs / h)),
+        "network_input_px": (ws, hs),
+        "notes": notes,
+    }
 
 
 def _write_overlay(path: Path, image: np.ndarray) -> None:
@@ -232,9 +275,22 @@ def load_predictor(model_path, backend: str | None = None, device: str = "auto",
     return Predictor(model, backend=backend, device=device, input_scale=meta.get("input_scale", 1.0)), meta, post
 
 
-def predict_files(model_path, paths, out: str | Path, *, backend: str | None = None, device: str = "auto", top_k: int = 5,
-                  png_scale_m: float = 0.001, intrinsics: Intrinsics | None = None, depth_offset_m: float = 0.0,
-                  workspace: str | None = None, overlay: bool = True, progress: bool = True, flips=((),)) -> list[dict]:
+def predict_files(
+    model_path,
+    paths,
+    out: str | Path,
+    *,
+    backend: str | None = None,
+    device: str = "auto",
+    top_k: int = 5,
+    png_scale_m: float = 0.001,
+    intrinsics: Intrinsics | None = None,
+    depth_offset_m: float = 0.0,
+    workspace: str | None = None,
+    overlay: bool = True,
+    progress: bool = True,
+    flips=((),),
+) -> list[dict]:
     """Predict on each depth file; writes ``<stem>.grasps.json`` (and ``<stem>.overlay.png``) into ``out``.
 
     A file that cannot be used gives ``{"image", "error"}`` (the message names the file and the fix) and the rest go on.
@@ -265,10 +321,20 @@ def predict_files(model_path, paths, out: str | Path, *, backend: str | None = N
             log.error("%s", msg)
             results.append({"image": str(path), "error": msg})
             continue
-        doc = {"format": "bingrasp.ggcnn_predictions", "version": "1.1", "image": str(path), "model": str(model_path),
-               "network": meta["network"], "backend": predictor.backend, "normalisation": meta["normalisation"],
-               "intrinsics": dataclasses.asdict(intrinsics) if intrinsics else None, "workspace": workspace,
-               "scale": list(res["scale"]), "notes": res["notes"], "grasps": res["grasps"]}
+        doc = {
+            "format": "bingrasp.ggcnn_predictions",
+            "version": "1.1",
+            "image": str(path),
+            "model": str(model_path),
+            "network": meta["network"],
+            "backend": predictor.backend,
+            "normalisation": meta["normalisation"],
+            "intrinsics": dataclasses.asdict(intrinsics) if intrinsics else None,
+            "workspace": workspace,
+            "scale": list(res["scale"]),
+            "notes": res["notes"],
+            "grasps": res["grasps"],
+        }
         write_json_atomic(out / f"{path.stem}.grasps.json", doc)
         if overlay:
             _write_overlay(out / f"{path.stem}.overlay.png", grasp_overlay(depth, res["rects"], None, None, res["quality"]))

@@ -34,10 +34,15 @@ def make_split(scenes: list[SceneInfo], val_fraction: float, heldout_fraction: f
     else:
         n_held = 0
     return {
-        "format": "bingrasp.ggcnn_split", "version": "1.0", "seed": int(seed),
-        "val_fraction": val_fraction, "heldout_fraction": heldout_fraction,
-        "train_scenes": sorted(order[n_val:]), "val_scenes": sorted(order[:n_val]),
-        "train_objects": sorted(obj_order[n_held:]), "heldout_objects": sorted(obj_order[:n_held]),
+        "format": "bingrasp.ggcnn_split",
+        "version": "1.0",
+        "seed": int(seed),
+        "val_fraction": val_fraction,
+        "heldout_fraction": heldout_fraction,
+        "train_scenes": sorted(order[n_val:]),
+        "val_scenes": sorted(order[:n_val]),
+        "train_objects": sorted(obj_order[n_held:]),
+        "heldout_objects": sorted(obj_order[:n_held]),
     }
 
 

@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..common.version import __version__
 from ..common.atomic import write_json_atomic
 from ..common.dataset_layout import DatasetError
 from ..common.seeding import derive_int_seed, derive_rng
+from ..common.version import __version__
 from .augment import AugmentConfig, make_sample
 from .checkpoint import LAST, SIDECAR, WEIGHTS, load_state, save_model, save_state
 from .config import ConfigError, TrainConfig
@@ -44,15 +44,32 @@ RUN_KEYS_FREE = {"epochs", "time_limit_s", "device", "threads", "eval_backend", 
 
 
 def augment_config(cfg: TrainConfig) -> AugmentConfig:
-    return AugmentConfig(crop_size=cfg.crop_size, rotation_rad=math.radians(cfg.rotation_deg), zoom_min=cfg.zoom_min, zoom_max=cfg.zoom_max,
-                         noise_std_m=cfg.noise_std_m, noise_quadratic=cfg.noise_quadratic, holes_max=cfg.holes_max, edge_dropout=cfg.edge_dropout,
-                         positive_weight=cfg.positive_weight, input_scale=cfg.input_scale, sensor=cfg.sensor)
+    return AugmentConfig(
+        crop_size=cfg.crop_size,
+        rotation_rad=math.radians(cfg.rotation_deg),
+        zoom_min=cfg.zoom_min,
+        zoom_max=cfg.zoom_max,
+        noise_std_m=cfg.noise_std_m,
+        noise_quadratic=cfg.noise_quadratic,
+        holes_max=cfg.holes_max,
+        edge_dropout=cfg.edge_dropout,
+        positive_weight=cfg.positive_weight,
+        input_scale=cfg.input_scale,
+        sensor=cfg.sensor,
+    )
 
 
 def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
-    return GraspFilter(reachable_only=cfg.reachable_only, min_quality=cfg.min_quality, quality_target=cfg.quality_target,
-                       objects=cfg.objects, exclude_objects=tuple(exclude), positives=cfg.positives, max_approach_deg=cfg.max_approach_deg,
-                       exec_depth_m=cfg.exec_depth_m)
+    return GraspFilter(
+        reachable_only=cfg.reachable_only,
+        min_quality=cfg.min_quality,
+        quality_target=cfg.quality_target,
+        objects=cfg.objects,
+        exclude_objects=tuple(exclude),
+        positives=cfg.positives,
+        max_approach_deg=cfg.max_approach_deg,
+        exec_depth_m=cfg.exec_depth_m,
+    )
 
 
 def _check_same_run(out: Path, cfg: TrainConfig) -> None:
@@ -60,8 +77,10 @@ def _check_same_run(out: Path, cfg: TrainConfig) -> None:
     now = cfg.to_dict()
     diff = sorted(k for k in now if k not in RUN_KEYS_FREE and saved.get(k) != now[k])
     if diff:
-        raise ConfigError(f"{out}: holds a run with other settings ({', '.join(f'{k}: {saved.get(k)!r} -> {now[k]!r}' for k in diff)}); "
-                          "use another --out, or --restart to replace it")
+        raise ConfigError(
+            f"{out}: holds a run with other settings ({', '.join(f'{k}: {saved.get(k)!r} -> {now[k]!r}' for k in diff)}); "
+            "use another --out, or --restart to replace it"
+        )
 
 
 def _batch(samples) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -90,7 +109,11 @@ class Trainer:
         self.device = resolve_device(cfg.device)
         self.precision = resolve_precision(cfg.precision, self.device)
         infos = list_scenes(self.dataset, cfg.scenes)
-        self.split = read_split(self.out) if (self.out / SPLIT_NAME).is_file() else make_split(infos, cfg.val_fraction, cfg.heldout_fraction, cfg.seed)
+        self.split = (
+            read_split(self.out)
+            if (self.out / SPLIT_NAME).is_file()
+            else make_split(infos, cfg.val_fraction, cfg.heldout_fraction, cfg.seed)
+        )
         by_id = {s.scene_id: s for s in infos}
         missing = [s for s in self.split["train_scenes"] + self.split["val_scenes"] if s not in by_id]
         if missing:
@@ -145,8 +168,13 @@ class Trainer:
                 ppm.append(fs / zs)
         if not ppm:
             return None
-        return {"focal_px": float(np.mean(f)), "working_distance_m": float(np.mean(z)), "px_per_m": float(np.mean(ppm)),
-                "scenes": len(ppm), "definition": "focal length / median valid depth of each training image, averaged"}
+        return {
+            "focal_px": float(np.mean(f)),
+            "working_distance_m": float(np.mean(z)),
+            "px_per_m": float(np.mean(ppm)),
+            "scenes": len(ppm),
+            "definition": "focal length / median valid depth of each training image, averaged",
+        }
 
     def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
         out = []
@@ -198,23 +226,42 @@ class Trainer:
         val = evaluate_scenes(predictor, self.eval_cache, self.split["val_scenes"], **common)
         held = evaluate_scenes(predictor, self.eval_cache, self.heldout_scenes, heldout_objects=self.heldout, image_wise=False, **common)
         nan_none = lambda v: None if v != v else v  # noqa: E731
-        return {"val_top1": nan_none(accuracy(val.image_wise, 1)), "val_topk": nan_none(accuracy(val.image_wise, k)),
-                "heldout_top1": nan_none(accuracy(held.object_wise, 1)), "heldout_topk": nan_none(accuracy(held.object_wise, k)),
-                "val_images": len(val.image_wise), "heldout_images": len(held.object_wise)}
+        return {
+            "val_top1": nan_none(accuracy(val.image_wise, 1)),
+            "val_topk": nan_none(accuracy(val.image_wise, k)),
+            "heldout_top1": nan_none(accuracy(held.object_wise, 1)),
+            "heldout_topk": nan_none(accuracy(held.object_wise, k)),
+            "val_images": len(val.image_wise),
+            "heldout_images": len(held.object_wise),
+        }
 
     def _meta(self, epoch: int, metrics: dict) -> dict:
-        return {"network": self.cfg.network, "input_channels": 1, "parameters": count_parameters(self.model),
-                "normalisation": {"mode": self.cfg.normalisation, "offset_m": self.cfg.metric_offset_m},
-                "width_scale_px": self.cfg.width_scale_px, "pixel_density": self.pixel_density, "crop_size": self.cfg.crop_size, "input_scale": self.cfg.input_scale,
-                "postprocess": dataclasses.asdict(self.post), "epoch": epoch, "metrics": metrics, "dataset": str(self.dataset),
-                "split": SPLIT_NAME, "train": self.cfg.to_dict(), "versions": {"bingrasp": __version__, "torch": torch.__version__}}
+        return {
+            "network": self.cfg.network,
+            "input_channels": 1,
+            "parameters": count_parameters(self.model),
+            "normalisation": {"mode": self.cfg.normalisation, "offset_m": self.cfg.metric_offset_m},
+            "width_scale_px": self.cfg.width_scale_px,
+            "pixel_density": self.pixel_density,
+            "crop_size": self.cfg.crop_size,
+            "input_scale": self.cfg.input_scale,
+            "postprocess": dataclasses.asdict(self.post),
+            "epoch": epoch,
+            "metrics": metrics,
+            "dataset": str(self.dataset),
+            "split": SPLIT_NAME,
+            "train": self.cfg.to_dict(),
+            "versions": {"bingrasp": __version__, "torch": torch.__version__},
+        }
 
     def run(self, resume: bool = False) -> dict:
         """Train to ``epochs`` (or the time limit); returns the best epoch's record."""
         cfg, out = self.cfg, self.out
         out.mkdir(parents=True, exist_ok=True)
         write_split(out, self.split)
-        write_json_atomic(out / "config.json", {"format": "bingrasp.ggcnn_train_config", "dataset": str(self.dataset), "train": cfg.to_dict()})
+        write_json_atomic(
+            out / "config.json", {"format": "bingrasp.ggcnn_train_config", "dataset": str(self.dataset), "train": cfg.to_dict()}
+        )
         start, best, history, finished = 0, None, [], False
         if (out / LAST).is_file():
             state = load_state(out / LAST, map_location=self.device)
@@ -224,7 +271,11 @@ class Trainer:
             if isinstance(self.scheduler, torch.optim.lr_scheduler.CosineAnnealingLR):
                 self.scheduler.T_max = cfg.epochs  # --resume with more epochs stretches the schedule
             start, finished = int(state["epoch"]) + 1, bool(state.get("finished", False))
-            history = [h for h in json.loads((out / "history.json").read_text()) if h["epoch"] < start] if (out / "history.json").is_file() else []
+            history = (
+                [h for h in json.loads((out / "history.json").read_text()) if h["epoch"] < start]
+                if (out / "history.json").is_file()
+                else []
+            )
             best = max(history, key=_score, default=None)
             if start >= cfg.epochs or (finished and not resume):
                 log.info("%s: training already complete (epoch %d); pass --resume with more --epochs to continue", out, start)
@@ -232,11 +283,15 @@ class Trainer:
             log.info("%s: resuming at epoch %d", out, start)
         rng_val = derive_rng(cfg.seed, "val")
         val_ids = self.split["val_scenes"]
-        val_samples = self._samples(rng_val, cfg.val_samples, val_ids, self.eval_cache, augment=False) if val_ids and cfg.val_samples else []
+        val_samples = (
+            self._samples(rng_val, cfg.val_samples, val_ids, self.eval_cache, augment=False) if val_ids and cfg.val_samples else []
+        )
         val_batches = [_batch(val_samples[i : i + cfg.batch_size]) for i in range(0, len(val_samples), cfg.batch_size)]
-        print(f"GG-CNN training: network {cfg.network} ({count_parameters(self.model):,} parameters), {len(self.split['train_scenes'])} train / "
-              f"{len(val_ids)} val scenes, held-out objects {list(self.heldout) or 'none'}, device {self.device}, {self.threads} threads, {self.precision}"
-              f"{' (auto)' if cfg.precision == 'auto' else ''}, sensor model {cfg.sensor}")
+        print(
+            f"GG-CNN training: network {cfg.network} ({count_parameters(self.model):,} parameters), {len(self.split['train_scenes'])} train / "
+            f"{len(val_ids)} val scenes, held-out objects {list(self.heldout) or 'none'}, device {self.device}, {self.threads} threads, {self.precision}"
+            f"{' (auto)' if cfg.precision == 'auto' else ''}, sensor model {cfg.sensor}"
+        )
         t0 = time.perf_counter()
         steps = max(cfg.samples_per_epoch // cfg.batch_size, 1)
         for epoch in range(start, cfg.epochs):
@@ -263,17 +318,31 @@ class Trainer:
                     break
             train_s = time.perf_counter() - t_epoch
             self.scheduler.step()
-            record = {"epoch": epoch, "train_loss": float(np.mean(losses)), "val_loss": self._val_loss(val_batches),
-                      "lr": self.optimizer.param_groups[0]["lr"], "train_images_per_s": seen / max(train_s, 1e-9), **self._accuracy(),
-                      "elapsed_s": time.perf_counter() - t0}
+            record = {
+                "epoch": epoch,
+                "train_loss": float(np.mean(losses)),
+                "val_loss": self._val_loss(val_batches),
+                "lr": self.optimizer.param_groups[0]["lr"],
+                "train_images_per_s": seen / max(train_s, 1e-9),
+                **self._accuracy(),
+                "elapsed_s": time.perf_counter() - t0,
+            }
             history.append(record)
             if best is None or _score(record) > _score(best):
                 best = record
                 save_model(out, self.model, self._meta(epoch, record))
             stop = bool(cfg.time_limit_s and time.perf_counter() - t0 > cfg.time_limit_s)
             finished = stop or epoch + 1 >= cfg.epochs
-            save_state(out / LAST, {"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
-                                    "scheduler": self.scheduler.state_dict(), "epoch": epoch, "finished": finished})
+            save_state(
+                out / LAST,
+                {
+                    "model": self.model.state_dict(),
+                    "optimizer": self.optimizer.state_dict(),
+                    "scheduler": self.scheduler.state_dict(),
+                    "epoch": epoch,
+                    "finished": finished,
+                },
+            )
             write_json_atomic(out / "history.json", history)
             plot_history(history, out / "curves.png")
             print(_epoch_line(record, cfg.top_k))
@@ -300,8 +369,10 @@ def _fmt(v) -> str:
 
 def _epoch_line(r: dict, k: int) -> str:
     val = "n/a" if r["val_loss"] is None else f"{r['val_loss']:.4f}"
-    return (f"epoch {r['epoch'] + 1:3d}: loss {r['train_loss']:.4f} val {val} | IoU acc. val top-1 {_fmt(r['val_top1'])} % top-{k} {_fmt(r['val_topk'])} % "
-            f"| held-out objects top-1 {_fmt(r['heldout_top1'])} % | {r['train_images_per_s']:.1f} img/s")
+    return (
+        f"epoch {r['epoch'] + 1:3d}: loss {r['train_loss']:.4f} val {val} | IoU acc. val top-1 {_fmt(r['val_top1'])} % top-{k} {_fmt(r['val_topk'])} % "
+        f"| held-out objects top-1 {_fmt(r['heldout_top1'])} % | {r['train_images_per_s']:.1f} img/s"
+    )
 
 
 def train(dataset, out, cfg: TrainConfig, resume: bool = False, restart: bool = False, progress: bool = True) -> dict:

@@ -103,13 +103,17 @@ def scene_bins(args):
     from ..sim.picking.plan_bins import DEFAULT_SCENE_PRESET, load_scene_config
     from ..sim.picking.plan_view import SceneBins
 
-    path = args.scene_config or (Path(args.dataset) / "config.toml" if args.dataset and (Path(args.dataset) / "config.toml").is_file() else None)
+    path = args.scene_config or (
+        Path(args.dataset) / "config.toml" if args.dataset and (Path(args.dataset) / "config.toml").is_file() else None
+    )
     try:
         config = load_scene_config(path)
     except ConfigError as exc:
         raise SystemExit(f"--bins scene: {exc}") from None
     if config.carrier.source != "procedural":
-        raise SystemExit(f"--bins scene: {path}: only the procedural carrier is built in PyBullet; use --bins classic or [carrier] source = 'procedural'")
+        raise SystemExit(
+            f"--bins scene: {path}: only the procedural carrier is built in PyBullet; use --bins classic or [carrier] source = 'procedural'"
+        )
     return SceneBins(config, source=str(path) if path else f"scene preset {DEFAULT_SCENE_PRESET}")
 
 
@@ -146,10 +150,19 @@ def bench(args) -> int:
                     results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
                     results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
                     results[(pname, mode)]["seconds_per_round"] = (time.monotonic() - group_start) / args.rounds
-    meta = {"seed": args.seed, "rounds": args.rounds, "objects_per_round": args.objects, "modes": args.modes,
-            "checkpoint": str(args.checkpoint) if args.checkpoint else None, "ggcnn_flips": args.ggcnn_flips, "depth_noise_m": args.depth_noise,
-            "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}, "seconds": time.monotonic() - start,
-            "bins": args.bins, "scene_bins": bins.describe() if bins is not None else None}
+    meta = {
+        "seed": args.seed,
+        "rounds": args.rounds,
+        "objects_per_round": args.objects,
+        "modes": args.modes,
+        "checkpoint": str(args.checkpoint) if args.checkpoint else None,
+        "ggcnn_flips": args.ggcnn_flips,
+        "depth_noise_m": args.depth_noise,
+        "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")},
+        "seconds": time.monotonic() - start,
+        "bins": args.bins,
+        "scene_bins": bins.describe() if bins is not None else None,
+    }
     meta["seconds_per_round"] = meta["seconds"] / total
     paired = paired_table(results, derive_rng(args.seed, "bootstrap", "paired"))
     write_results(out, results, meta, paired)
@@ -168,8 +181,12 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bench", help="run the closed-loop picking benchmark")
     b.add_argument("--checkpoint", help="GG-CNN checkpoint (model.pt from python -m bingrasp.model train)")
-    b.add_argument("--planners", nargs="+", default=["ggcnn" + CLEARANCE, "random", "highest"],
-                   help=f"ggcnn, random, highest; '{CLEARANCE}' adds the hand clearance check (default: %(default)s)")
+    b.add_argument(
+        "--planners",
+        nargs="+",
+        default=["ggcnn" + CLEARANCE, "random", "highest"],
+        help=f"ggcnn, random, highest; '{CLEARANCE}' adds the hand clearance check (default: %(default)s)",
+    )
     b.add_argument("--modes", nargs="+", default=["pile", "packed"], choices=["pile", "packed"])
     b.add_argument("--rounds", type=int, default=10)
     b.add_argument("--objects", type=int, default=5, help="objects per round")
@@ -178,14 +195,29 @@ def main(argv=None) -> int:
     b.add_argument("--intrinsics", help="fx,fy,cx,cy,width,height (pixels) instead of --dataset")
     b.add_argument("--depth-noise", type=float, default=0.0, help="std of depth noise in metres (0: ideal sensor)")
     b.add_argument("--dropout", type=float, default=0.0, help="share of depth pixels lost (0..1)")
-    b.add_argument("--grasp-depth", type=float, default=0.025, help="grasp centre below the seen surface (m); +clearance planners go only as deep as the fingers fit (default: %(default)s)")
-    b.add_argument("--ggcnn-flips", action=argparse.BooleanOptionalAction, default=True,
-                   help="average the GG-CNN's heads over the depth image and its three mirror images (test-time augmentation; default: on)")
-    b.add_argument("--bins", choices=["scene", "classic"], default="scene",
-                   help="scene: carriers and layouts drawn by the scene sampler, as the training bins are; classic: the benchmark's own "
-                        "560 x 360 x 120 mm carrier, heap and packed rows (reproduces earlier figures) (default: %(default)s)")
-    b.add_argument("--scene-config", help="scene config TOML the scene bins are drawn from (default: the --dataset's config.toml, "
-                                          "else the shallow scene preset)")
+    b.add_argument(
+        "--grasp-depth",
+        type=float,
+        default=0.025,
+        help="grasp centre below the seen surface (m); +clearance planners go only as deep as the fingers fit (default: %(default)s)",
+    )
+    b.add_argument(
+        "--ggcnn-flips",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="average the GG-CNN's heads over the depth image and its three mirror images (test-time augmentation; default: on)",
+    )
+    b.add_argument(
+        "--bins",
+        choices=["scene", "classic"],
+        default="scene",
+        help="scene: carriers and layouts drawn by the scene sampler, as the training bins are; classic: the benchmark's own "
+        "560 x 360 x 120 mm carrier, heap and packed rows (reproduces earlier figures) (default: %(default)s)",
+    )
+    b.add_argument(
+        "--scene-config",
+        help="scene config TOML the scene bins are drawn from (default: the --dataset's config.toml, else the shallow scene preset)",
+    )
     b.add_argument("--out", default="outputs/picking")
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.objects < 1:

@@ -94,8 +94,8 @@ def baseline_pairs(planners) -> list:
     nets = [n for n in names if n.startswith("ggcnn")]
     pairs = []
     for net in nets:
-        suffix = net[len("ggcnn"):]
-        pairs += [(net, b) for b in names if not b.startswith("ggcnn") and b[len(b.split("+")[0]):] == suffix]
+        suffix = net[len("ggcnn") :]
+        pairs += [(net, b) for b in names if not b.startswith("ggcnn") and b[len(b.split("+")[0]) :] == suffix]
     return pairs
 
 
@@ -103,8 +103,11 @@ def paired_table(results: dict, rng: np.random.Generator) -> str:
     """Markdown: for each network planner, mode and like-for-like baseline, the paired differences."""
     planners = [p for p, _ in results]
     modes = list(dict.fromkeys(m for _, m in results))
-    lines = ["| planner | baseline | mode | success difference, points (95 % CI) | cleared difference, points (95 % CI) | ahead on both |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| planner | baseline | mode | success difference, points (95 % CI) | cleared difference, points (95 % CI) | ahead on both |",
+        "|---|---|---|---|---|---|",
+    ]
+
     def cell(f: Figure) -> str:
         return "n/a" if not np.isfinite(f.value) else f"{f.value:+.1f} ({f.low:+.1f} to {f.high:+.1f})"
 
@@ -125,6 +128,7 @@ def paired_table(results: dict, rng: np.random.Generator) -> str:
 def markdown_table(results: dict) -> str:
     """``results[(planner, mode)] = summarise(...)`` as a Markdown table, published figures beside."""
     lines = ["| planner | mode | success % (95 % CI) | cleared % (95 % CI) | rounds | attempts |", "|---|---|---|---|---|---|"]
+
     def cell(f: Figure) -> str:
         return "no attempts" if not np.isfinite(f.value) else f"{f.value:.1f} ({f.low:.1f}-{f.high:.1f})"
 

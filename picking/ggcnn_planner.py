@@ -26,8 +26,15 @@ class GGCNNPlanner:
 
     name = "ggcnn"
 
-    def __init__(self, checkpoint: str | Path, backend: str = "channels_last", top_k: int = 10, threshold: float | None = None,
-                 margin_m: float | None = 0.01, flips: bool = True):
+    def __init__(
+        self,
+        checkpoint: str | Path,
+        backend: str = "channels_last",
+        top_k: int = 10,
+        threshold: float | None = None,
+        margin_m: float | None = 0.01,
+        flips: bool = True,
+    ):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor
         from ..model.postprocess import PostprocessConfig

@@ -50,7 +50,13 @@ class RandomForegroundPlanner:
             return []
         picks = rng.choice(rows.size, size=min(self.proposals, rows.size), replace=False)
         return [
-            PixelGrasp(float(cols[i]) + 0.5, float(rows[i]) + 0.5, float(rng.uniform(-np.pi / 2, np.pi / 2)), default_width_px(depth[rows[i], cols[i]], K, self.width_m), 1.0 / (1 + k))
+            PixelGrasp(
+                float(cols[i]) + 0.5,
+                float(rows[i]) + 0.5,
+                float(rng.uniform(-np.pi / 2, np.pi / 2)),
+                default_width_px(depth[rows[i], cols[i]], K, self.width_m),
+                1.0 / (1 + k),
+            )
             for k, i in enumerate(picks)
         ]
 

@@ -22,19 +22,30 @@ def write_results(out: Path, results: dict, meta: dict, paired: str = "") -> Pat
     table (figures.paired_table), written after the figures when given."""
     rows = []
     for (planner, mode), s in sorted(results.items()):
-        rows.append({
-            "planner": planner, "mode": mode, "rounds": s["rounds"], "attempts": s["attempts"],
-            "success_pct": _finite(s["success"].value), "success_ci": [_finite(s["success"].low), _finite(s["success"].high)],
-            "cleared_pct": _finite(s["cleared"].value), "cleared_ci": [_finite(s["cleared"].low), _finite(s["cleared"].high)],
-            "outcomes": s.get("outcomes", {}), "seconds_per_round": s.get("seconds_per_round"),
-            "per_round": [[r.placed, r.attempts, r.successes, r.removed] for r in s.get("per_round", [])],
-        })
+        rows.append(
+            {
+                "planner": planner,
+                "mode": mode,
+                "rounds": s["rounds"],
+                "attempts": s["attempts"],
+                "success_pct": _finite(s["success"].value),
+                "success_ci": [_finite(s["success"].low), _finite(s["success"].high)],
+                "cleared_pct": _finite(s["cleared"].value),
+                "cleared_ci": [_finite(s["cleared"].low), _finite(s["cleared"].high)],
+                "outcomes": s.get("outcomes", {}),
+                "seconds_per_round": s.get("seconds_per_round"),
+                "per_round": [[r.placed, r.attempts, r.successes, r.removed] for r in s.get("per_round", [])],
+            }
+        )
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})
     table = markdown_table(results)
     text = "# Closed-loop picking benchmark\n\n" + bins_line(meta) + table + "\nIntervals: 95 % bootstrap over rounds.\n"
     if paired:
-        text += ("\n## The network against the baselines, scene by scene\n\n" + paired
-                 + "\nEvery planner faces the same scenes, so the differences are bootstrapped over rounds in pairs.\n")
+        text += (
+            "\n## The network against the baselines, scene by scene\n\n"
+            + paired
+            + "\nEvery planner faces the same scenes, so the differences are bootstrapped over rounds in pairs.\n"
+        )
     outcomes = outcome_table(results)
     if outcomes:
         text += "\n## What happened to the attempts, and why rounds ended\n\n" + outcomes
@@ -95,8 +106,12 @@ def _crop_to_carrier(depth: np.ndarray, margin_px: int = 6) -> tuple:
     if not raised.any():
         raised = valid
     rows, cols = np.nonzero(raised)
-    return (max(rows.min() - margin_px, 0), min(rows.max() + 1 + margin_px, h),
-            max(cols.min() - margin_px, 0), min(cols.max() + 1 + margin_px, w))
+    return (
+        max(rows.min() - margin_px, 0),
+        min(rows.max() + 1 + margin_px, h),
+        max(cols.min() - margin_px, 0),
+        min(cols.max() + 1 + margin_px, w),
+    )
 
 
 def attempts_picture(path: Path, attempts: list, K: np.ndarray, max_panels: int = 8) -> Path | None:

@@ -41,8 +41,25 @@ def _matrix(T) -> list:
     return [[float(x) for x in row] for row in np.asarray(T)]
 
 
-def build_annotation(*, scene_index, scene_id, run_seed, scene_seed, versions, library, camera, class_names, carrier, packaging,
-                     lights, render, instances, stats, grasps, extra=None) -> dict:
+def build_annotation(
+    *,
+    scene_index,
+    scene_id,
+    run_seed,
+    scene_seed,
+    versions,
+    library,
+    camera,
+    class_names,
+    carrier,
+    packaging,
+    lights,
+    render,
+    instances,
+    stats,
+    grasps,
+    extra=None,
+) -> dict:
     """The annotation document. ``instances``: InstanceSpec (settled); ``grasps``: list of per-grasp dicts from :func:`grasp_records`."""
     T_cam_world = frames.invert(camera.T_world_cam)
     inst_docs = []

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.version import __version__
 from ..common.atomic import write_json_atomic, write_text_atomic
+from ..common.version import __version__
 from . import shapes
 
 BUILTIN_VERSION = "1"
@@ -87,9 +87,11 @@ def _cylinder_grasps(radius, height, pad_depth=0.019):
         for frac in (-0.5, 0.0, 0.5):
             origin = radial * max(radius - pad_depth, 0.0) + np.array([0, 0, frac * height / 2])
             # contacts where the closing line through origin meets the surface
-            half_chord = np.sqrt(max(radius ** 2 - np.dot(origin[:2], origin[:2]), 0.0))
+            half_chord = np.sqrt(max(radius**2 - np.dot(origin[:2], origin[:2]), 0.0))
             contacts = [origin - closing * half_chord, origin + closing * half_chord]
-            out.append((_frame(-radial, closing, origin), 2 * half_chord, contacts, [-closing, closing], _quality(2 * half_chord, abs(frac) * 0.5)))
+            out.append(
+                (_frame(-radial, closing, origin), 2 * half_chord, contacts, [-closing, closing], _quality(2 * half_chord, abs(frac) * 0.5))
+            )
     return out
 
 
@@ -120,10 +122,24 @@ def _object_doc(object_id, name, kind, params, mesh_rel, sha):
         "version": "1.0",
         "object_id": object_id,
         "name": name,
-        "generator": {"name": "bingrasp.scene.builtin_library", "bingrasp": __version__, "builtin_version": BUILTIN_VERSION, "simulated": False,
-                      "note": "analytic antipodal grasps; quality from a formula, NOT simulated"},
-        "mesh": {"path": mesh_rel, "source": f"builtin:{kind}", "sha256": sha, "unit": "m", "scale_to_m": 1.0,
-                 "extents_m": [float(e) for e in extents], "volume_m3": volume, "watertight": True, "repairs": []},
+        "generator": {
+            "name": "bingrasp.scene.builtin_library",
+            "bingrasp": __version__,
+            "builtin_version": BUILTIN_VERSION,
+            "simulated": False,
+            "note": "analytic antipodal grasps; quality from a formula, NOT simulated",
+        },
+        "mesh": {
+            "path": mesh_rel,
+            "source": f"builtin:{kind}",
+            "sha256": sha,
+            "unit": "m",
+            "scale_to_m": 1.0,
+            "extents_m": [float(e) for e in extents],
+            "volume_m3": volume,
+            "watertight": True,
+            "repairs": [],
+        },
         "gripper": {"name": "franka_panda", "stroke_m": STROKE_M, "finger_width_m": 0.02, "finger_depth_m": 0.018},
         "skeleton": {"method": "analytic_centre", "points": [[0.0, 0.0, 0.0]], "centres": [[0.0, 0.0, 0.0]]},
         "parameters": {},
@@ -140,7 +156,9 @@ def ensure_builtin_library(root: str | Path) -> Path:
     if index_path.is_file():
         try:
             index = json.loads(index_path.read_text(encoding="utf-8"))
-            if index.get("generator", {}).get("builtin_version") == BUILTIN_VERSION and all((root / o["file"]).is_file() for o in index["objects"]):
+            if index.get("generator", {}).get("builtin_version") == BUILTIN_VERSION and all(
+                (root / o["file"]).is_file() for o in index["objects"]
+            ):
                 return root
         except (json.JSONDecodeError, KeyError, TypeError):
             pass
@@ -154,9 +172,23 @@ def ensure_builtin_library(root: str | Path) -> Path:
         doc = _object_doc(object_id, name, kind, params, mesh_rel, sha)
         write_json_atomic(root / "objects" / f"{object_id}.json", doc)
         quality = [g["quality"] for g in doc["grasps"]]
-        entries.append({"object_id": object_id, "name": name, "file": f"objects/{object_id}.json", "num_grasps": len(quality),
-                        "mean_quality": float(np.mean(quality)) if quality else None, "mesh_sha256": sha})
-    write_json_atomic(index_path, {"format": "bingrasp.grasp_library_index", "version": "1.0",
-                                   "generator": {"name": "bingrasp.scene.builtin_library", "builtin_version": BUILTIN_VERSION, "simulated": False},
-                                   "objects": entries})
+        entries.append(
+            {
+                "object_id": object_id,
+                "name": name,
+                "file": f"objects/{object_id}.json",
+                "num_grasps": len(quality),
+                "mean_quality": float(np.mean(quality)) if quality else None,
+                "mesh_sha256": sha,
+            }
+        )
+    write_json_atomic(
+        index_path,
+        {
+            "format": "bingrasp.grasp_library_index",
+            "version": "1.0",
+            "generator": {"name": "bingrasp.scene.builtin_library", "builtin_version": BUILTIN_VERSION, "simulated": False},
+            "objects": entries,
+        },
+    )
     return root

@@ -82,8 +82,21 @@ def sample_carrier(cfg: CarrierConfig, rng: np.random.Generator, mesh_bounds=Non
     if cfg.source == "mesh":
         lo, hi = (np.asarray(b, dtype=float) for b in mesh_bounds)
         size = hi - lo
-        return CarrierSpec("mesh", float(size[0]), float(size[1]), float(size[2]), cfg.mesh_wall_m, cfg.mesh_floor_m, 0.0, 0.0, 0.0, color, roughness, cfg.mesh_path,
-                           color_index)
+        return CarrierSpec(
+            "mesh",
+            float(size[0]),
+            float(size[1]),
+            float(size[2]),
+            cfg.mesh_wall_m,
+            cfg.mesh_floor_m,
+            0.0,
+            0.0,
+            0.0,
+            color,
+            roughness,
+            cfg.mesh_path,
+            color_index,
+        )
     length, width = cfg.footprints_m[rng.integers(len(cfg.footprints_m))]
     tray = bool(rng.random() < cfg.tray_probability)
     return CarrierSpec(

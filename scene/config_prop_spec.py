@@ -108,9 +108,23 @@ def field_spec(f: dataclasses.Field, section: str = "") -> PropSpec:
         extra = {"subtype": "FILE_PATH"} if f.name.endswith("_path") else {}
         return PropSpec(f.name, kind, "STRING", section, default, dict(args, default=str(default), **extra))
     if kind == "choice":
-        return PropSpec(f.name, kind, "ENUM", section, default, dict(args, items=_enum_items(meta["options"]), default=EMPTY_CHOICE if default == "" else default))
+        return PropSpec(
+            f.name,
+            kind,
+            "ENUM",
+            section,
+            default,
+            dict(args, items=_enum_items(meta["options"]), default=EMPTY_CHOICE if default == "" else default),
+        )
     if kind == "choices":
-        return PropSpec(f.name, kind, "ENUM_FLAG", section, default, dict(args, items=_enum_items(meta["options"]), default=set(default), options={"ENUM_FLAG"}))
+        return PropSpec(
+            f.name,
+            kind,
+            "ENUM_FLAG",
+            section,
+            default,
+            dict(args, items=_enum_items(meta["options"]), default=set(default), options={"ENUM_FLAG"}),
+        )
     if kind in ("interval", "int_interval"):
         is_int = kind == "int_interval"
         args.update(_limits(meta), size=2, default=tuple(int(x) if is_int else float(x) for x in default))

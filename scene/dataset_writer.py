@@ -19,10 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common import dataset_index
+from ..common import dataset_index, png
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.dataset_layout import ANNOTATION_NAME, DATASET_META, INDEX_NAME, SCENES_DIR, scene_id
-from ..common import png
 
 CONFIG_NAME = "config.toml"
 
@@ -70,7 +69,8 @@ class DatasetStore:
                 if key in old and old[key] != meta.get(key):
                     raise DatasetStoreError(
                         f"{self.root}: holds a dataset with another {key.replace('_sha256', '')} ({old[key]!r} vs {meta.get(key)!r}); "
-                        "use a new --out folder, or the same seed, config and library to continue it")
+                        "use a new --out folder, or the same seed, config and library to continue it"
+                    )
             meta = {**old, **meta, "scene_count": max(int(old.get("scene_count", 0)), int(meta.get("scene_count", 0)))}
         write_text_atomic(self.root / CONFIG_NAME, config_toml)
         write_json_atomic(path, meta)
@@ -141,6 +141,8 @@ class DatasetStore:
                 added += 1
             return added
         except sqlite3.DatabaseError as err:
-            raise DatasetStoreError(f"{self.root / INDEX_NAME}: {err}; delete it and run `python -m bingrasp.dataset index {self.root}`") from None
+            raise DatasetStoreError(
+                f"{self.root / INDEX_NAME}: {err}; delete it and run `python -m bingrasp.dataset index {self.root}`"
+            ) from None
         finally:
             conn.close()

@@ -51,10 +51,16 @@ class HandShape:
     palm_y_m: float = 0.204
 
     @classmethod
-    def from_gripper(cls, spec) -> "HandShape":
-        return cls(stroke_m=spec.stroke_m, finger_width_m=spec.finger_width_m,
-                   finger_thickness_m=spec.pad_thickness_m + spec.finger_recess_m, pad_half_length_m=spec.pad_length_m / 2,
-                   finger_above_m=spec.finger_length_m - spec.pad_length_m / 2, palm_x_m=spec.palm_size_m[0], palm_y_m=spec.palm_size_m[1])
+    def from_gripper(cls, spec) -> HandShape:
+        return cls(
+            stroke_m=spec.stroke_m,
+            finger_width_m=spec.finger_width_m,
+            finger_thickness_m=spec.pad_thickness_m + spec.finger_recess_m,
+            pad_half_length_m=spec.pad_length_m / 2,
+            finger_above_m=spec.finger_length_m - spec.pad_length_m / 2,
+            palm_x_m=spec.palm_size_m[0],
+            palm_y_m=spec.palm_size_m[1],
+        )
 
 
 @dataclass(frozen=True)
@@ -93,8 +99,19 @@ def _local_points(depth, K, u, v, radius_px):
     return X, Y, z
 
 
-def deepest_free(depth, K, u, v, angle_rad, opening_m, hand: HandShape, centre_depth_m: float, margin_m: float = 0.004,
-                 clearance_m: float = 0.002, points=None) -> float:
+def deepest_free(
+    depth,
+    K,
+    u,
+    v,
+    angle_rad,
+    opening_m,
+    hand: HandShape,
+    centre_depth_m: float,
+    margin_m: float = 0.004,
+    clearance_m: float = 0.002,
+    points=None,
+) -> float:
     """Largest pad-centre camera depth (m) at which no part of the hand touches a seen surface (inf: nothing below).
 
     The hand comes down parallel to the optical axis through the point of pixel (u, v) at ``centre_depth_m``.
@@ -137,8 +154,19 @@ def rotations(config: ClearanceConfig) -> list:
     return out[:-1] if abs(out[-1]) >= np.pi / 2 - 1e-9 and len(out) > 1 else out  # +90 and -90 are the same jaw
 
 
-def refine(depth, K, u, v, angle_rad, surface_depth_m, target_depth_m, openings_m, hand: HandShape,
-           config: ClearanceConfig = ClearanceConfig(), max_rotation_rad: float | None = None) -> Placement | None:
+def refine(
+    depth,
+    K,
+    u,
+    v,
+    angle_rad,
+    surface_depth_m,
+    target_depth_m,
+    openings_m,
+    hand: HandShape,
+    config: ClearanceConfig = ClearanceConfig(),
+    max_rotation_rad: float | None = None,
+) -> Placement | None:
     """The executable variant of a planned grasp nearest to the plan, or None.
 
     ``target_depth_m``: the planned pad-centre depth; the pads go as deep as the hand stays
@@ -178,8 +206,9 @@ class TopDownExecution:
         return min(hand.stroke_m, max(width_m + self.opening_margin_m, self.min_opening_m))
 
 
-def executable_top_down(depth, K, u, v, angle_rad, width_px, hand: HandShape = HandShape(),
-                        execution: TopDownExecution = TopDownExecution()) -> bool:
+def executable_top_down(
+    depth, K, u, v, angle_rad, width_px, hand: HandShape = HandShape(), execution: TopDownExecution = TopDownExecution()
+) -> bool:
     """Does the hand, coming straight down the optical axis through pixel (u, v) with its closing axis at
     ``angle_rad`` (image, +u towards +v), reach pad depth surface + ``grasp_depth_m`` without touching a
     seen surface? ``width_px``: the planned opening in pixels at the surface depth."""

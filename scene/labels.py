@@ -38,12 +38,17 @@ def is_top_down(grasp: dict, max_approach_deg: float = DEFAULT_MAX_APPROACH_DEG)
 
 def rule(max_approach_deg: float = DEFAULT_MAX_APPROACH_DEG, execution: TopDownExecution = TopDownExecution()) -> dict:
     """The parameters of the label, as written into ``annotation["labels"]["executable"]``."""
-    return {"max_approach_deg": float(max_approach_deg), "grasp_depth_m": float(execution.grasp_depth_m), "hand": "panda",
-            "executor": "top-down along the optical axis"}
+    return {
+        "max_approach_deg": float(max_approach_deg),
+        "grasp_depth_m": float(execution.grasp_depth_m),
+        "hand": "panda",
+        "executor": "top-down along the optical axis",
+    }
 
 
-def grasp_is_executable(grasp: dict, depth: np.ndarray, K, max_approach_deg: float = DEFAULT_MAX_APPROACH_DEG,
-                        execution: TopDownExecution = TopDownExecution()) -> bool:
+def grasp_is_executable(
+    grasp: dict, depth: np.ndarray, K, max_approach_deg: float = DEFAULT_MAX_APPROACH_DEG, execution: TopDownExecution = TopDownExecution()
+) -> bool:
     """The label of one annotation grasp (``rect`` in pixels) in the scene's z-depth image (m, float32 as stored)."""
     if not is_top_down(grasp, max_approach_deg):
         return False
@@ -55,8 +60,9 @@ def grasp_is_executable(grasp: dict, depth: np.ndarray, K, max_approach_deg: flo
     return executable_top_down(depth, K, cu, cv, float(rect["angle_rad"]), float(rect["width_px"]), execution=execution)
 
 
-def label_executable(grasps: list, depth: np.ndarray, K, max_approach_deg: float = DEFAULT_MAX_APPROACH_DEG,
-                     execution: TopDownExecution = TopDownExecution()) -> dict:
+def label_executable(
+    grasps: list, depth: np.ndarray, K, max_approach_deg: float = DEFAULT_MAX_APPROACH_DEG, execution: TopDownExecution = TopDownExecution()
+) -> dict:
     """Set ``executable`` on every grasp record (in place); returns the rule for the annotation's ``labels``."""
     depth32 = np.asarray(depth, dtype=np.float32)  # the depth training reads back from depth.npy
     K = np.asarray(K, dtype=float)

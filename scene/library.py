@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.library import GraspArrays, GraspLibrary, LibraryError, grasp_arrays
 from ..common import mesh_io
+from ..common.library import GraspArrays, GraspLibrary, LibraryError, grasp_arrays
 from . import shapes
 
 BACKGROUND_CLASS = 0
@@ -56,7 +56,9 @@ PLAIN_MESH_SUFFIXES = (".obj", ".stl", ".ply")
 def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and triangles of a library mesh (OBJ, STL, PLY; other formats need Blender's importers, bl_build)."""
     if path.suffix.lower() not in PLAIN_MESH_SUFFIXES:
-        raise LibraryError(f"{path}: only OBJ, STL and PLY meshes are read without Blender; convert it, or load it with bl_build.import_mesh_file")
+        raise LibraryError(
+            f"{path}: only OBJ, STL and PLY meshes are read without Blender; convert it, or load it with bl_build.import_mesh_file"
+        )
     try:
         mesh = mesh_io.load_mesh(path)
     except mesh_io.MeshError as err:
@@ -64,8 +66,9 @@ def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return mesh.vertices, mesh.faces
 
 
-def load_scene_objects(library: GraspLibrary, object_ids=(), mesh_reader=read_mesh, warn=print,
-                       skipped: list | None = None) -> tuple[list[SceneObject], list[str]]:
+def load_scene_objects(
+    library: GraspLibrary, object_ids=(), mesh_reader=read_mesh, warn=print, skipped: list | None = None
+) -> tuple[list[SceneObject], list[str]]:
     """The library's objects (``object_ids`` or all), and the class names by class id.
 
     Class ids follow the library index order, so they are the same in every scene of
@@ -84,7 +87,9 @@ def load_scene_objects(library: GraspLibrary, object_ids=(), mesh_reader=read_me
     if wanted:
         unknown = wanted - {e.object_id for e in entries}
         if unknown:
-            raise LibraryError(f"[objects] object_ids: {', '.join(sorted(unknown))} not in {library.root}; known: {', '.join(e.object_id for e in entries)}")
+            raise LibraryError(
+                f"[objects] object_ids: {', '.join(sorted(unknown))} not in {library.root}; known: {', '.join(e.object_id for e in entries)}"
+            )
     out = []
     for k, entry in enumerate(entries):
         if wanted and entry.object_id not in wanted:

@@ -58,14 +58,23 @@ class Gripper:
     rays_per_side: int
 
     @classmethod
-    def from_config(cls, cfg: ReachabilityConfig, library_gripper: dict | None = None) -> "Gripper":
+    def from_config(cls, cfg: ReachabilityConfig, library_gripper: dict | None = None) -> Gripper:
         stroke, fwidth, pad = cfg.stroke_m, cfg.finger_width_m, cfg.pad_length_m
         if cfg.use_library_gripper and library_gripper:
             stroke = float(library_gripper.get("stroke_m", stroke))
             fwidth = float(library_gripper.get("finger_width_m", fwidth))
             pad = float(library_gripper.get("finger_depth_m", pad))
-        return cls(stroke, cfg.min_width_m, cfg.opening_margin_m, fwidth, cfg.finger_thickness_m, max(cfg.finger_length_m, pad),
-                   pad, tuple(cfg.palm_size_m[0]), cfg.rays_per_side)
+        return cls(
+            stroke,
+            cfg.min_width_m,
+            cfg.opening_margin_m,
+            fwidth,
+            cfg.finger_thickness_m,
+            max(cfg.finger_length_m, pad),
+            pad,
+            tuple(cfg.palm_size_m[0]),
+            cfg.rays_per_side,
+        )
 
     def opening(self, width):
         return np.minimum(np.asarray(width, dtype=float) + self.opening_margin, self.stroke)
@@ -105,7 +114,11 @@ def ray_groups(gripper: Gripper, width: float, pregrasp: float) -> dict:
         pts.append(_rect_points(fx, (min(inner, outer), max(inner, outer)), n, n))
     pts = np.vstack(pts)
     z0 = back - pregrasp
-    groups["fingers"] = (np.column_stack([pts, np.full(len(pts), z0)]), np.tile([0.0, 0.0, 1.0], (len(pts), 1)), np.full(len(pts), tip - z0))
+    groups["fingers"] = (
+        np.column_stack([pts, np.full(len(pts), z0)]),
+        np.tile([0.0, 0.0, 1.0], (len(pts), 1)),
+        np.full(len(pts), tip - z0),
+    )
     # gap column between the fingers, and closing rays pad to pad
     gap = _rect_points(fx, (-opening / 2 + 2 * eps, opening / 2 - 2 * eps), n, n)
     col = (np.column_stack([gap, np.full(len(gap), z0)]), np.tile([0.0, 0.0, 1.0], (len(gap), 1)), np.full(len(gap), tip - z0))
@@ -119,7 +132,11 @@ def ray_groups(gripper: Gripper, width: float, pregrasp: float) -> dict:
         ny = max(n, int(np.ceil(py / 0.02)) + 1)
         pal = _rect_points((-px / 2, px / 2), (-py / 2, py / 2), nx, ny)
         zp = back - pz - pregrasp
-        groups["palm"] = (np.column_stack([pal, np.full(len(pal), zp)]), np.tile([0.0, 0.0, 1.0], (len(pal), 1)), np.full(len(pal), back - zp))
+        groups["palm"] = (
+            np.column_stack([pal, np.full(len(pal), zp)]),
+            np.tile([0.0, 0.0, 1.0], (len(pal), 1)),
+            np.full(len(pal), back - zp),
+        )
     return groups
 
 
@@ -194,8 +211,9 @@ def _cast_group(cast, T_world_grasp, widths, target_ids, gripper, pregrasp, name
     return result
 
 
-def classify_grasps(T_world_grasp, widths, target_ids, visible_ids, cast, classifier: HitClassifier, gripper: Gripper,
-                    cfg: ReachabilityConfig, camera) -> Verdict:
+def classify_grasps(
+    T_world_grasp, widths, target_ids, visible_ids, cast, classifier: HitClassifier, gripper: Gripper, cfg: ReachabilityConfig, camera
+) -> Verdict:
     """The verdict for each grasp (world poses (N,4,4), widths (N,), target instance ids (N,))."""
     T_world_grasp = np.asarray(T_world_grasp, dtype=float).reshape(-1, 4, 4)
     widths = np.asarray(widths, dtype=float).reshape(-1)

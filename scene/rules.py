@@ -33,7 +33,7 @@ def check_rules(carrier: CarrierSpec, instances: list, cfg: ObjectsConfig, penet
         centre = {i: world[i].mean(axis=0) for i in ids}
         radius = {i: np.linalg.norm(world[i] - centre[i], axis=1).max() for i in ids}
         for k, a in enumerate(ids):
-            for b in ids[k + 1:]:
+            for b in ids[k + 1 :]:
                 if np.linalg.norm(centre[a] - centre[b]) > radius[a] + radius[b]:
                     continue
                 depth = penetration(a, b)

@@ -104,28 +104,54 @@ def sample_instances(config: SceneConfig, objects, carrier, rng, extra_bodies=()
         for _ in range(n):
             bodies.append(
                 InstanceSpec(
-                    instance_id=0, category="object", kind=obj.object_id, object_id=obj.object_id, class_id=obj.class_id,
-                    vertices=obj.vertices, faces=obj.faces, T_world_drop=np.eye(4),
+                    instance_id=0,
+                    category="object",
+                    kind=obj.object_id,
+                    object_id=obj.object_id,
+                    class_id=obj.class_id,
+                    vertices=obj.vertices,
+                    faces=obj.faces,
+                    T_world_drop=np.eye(4),
                     mass_kg=float(rng.uniform(*oc.density_kg_m3) * obj.volume),
-                    friction=float(rng.uniform(*oc.friction)), restitution=float(rng.uniform(*oc.restitution)),
-                    material={"name": f"obj_{obj.object_id}", "base_color": _jitter_color(oc.colors, oc.value_jitter, rng),
-                              "roughness": float(rng.uniform(*oc.roughness)), "metallic": float(rng.uniform(*oc.metallic))},
+                    friction=float(rng.uniform(*oc.friction)),
+                    restitution=float(rng.uniform(*oc.restitution)),
+                    material={
+                        "name": f"obj_{obj.object_id}",
+                        "base_color": _jitter_color(oc.colors, oc.value_jitter, rng),
+                        "roughness": float(rng.uniform(*oc.roughness)),
+                        "metallic": float(rng.uniform(*oc.metallic)),
+                    },
                 )
             )
     n_flips = int(rng.integers(pc.flips_count[0], pc.flips_count[1] + 1)) if "flips" in pc.kinds else 0
     n_crumpled = int(rng.integers(pc.crumpled_count[0], pc.crumpled_count[1] + 1)) if "crumpled" in pc.kinds else 0
-    for kind, n, size_range, colors in (("flips", n_flips, pc.flip_size_m, pc.flips_colors), ("crumpled", n_crumpled, pc.crumpled_size_m, pc.crumpled_colors)):
+    for kind, n, size_range, colors in (
+        ("flips", n_flips, pc.flip_size_m, pc.flips_colors),
+        ("crumpled", n_crumpled, pc.crumpled_size_m, pc.crumpled_colors),
+    ):
         for _ in range(n):
             size = float(rng.uniform(*size_range))
             verts, faces = (shapes.packing_flip if kind == "flips" else shapes.crumpled_paper)(size, rng)
             volume = abs(shapes.signed_volume(verts, faces))
             bodies.append(
                 InstanceSpec(
-                    instance_id=0, category="packaging", kind=kind, object_id=None, class_id=PACKAGING_CLASS,
-                    vertices=verts, faces=faces, T_world_drop=np.eye(4),
-                    mass_kg=float(rng.uniform(*pc.density_kg_m3) * volume), friction=0.6, restitution=0.05,
-                    material={"name": f"packaging_{kind}", "base_color": _jitter_color(colors, (0.9, 1.1), rng),
-                              "roughness": float(rng.uniform(*pc.roughness)), "metallic": 0.0},
+                    instance_id=0,
+                    category="packaging",
+                    kind=kind,
+                    object_id=None,
+                    class_id=PACKAGING_CLASS,
+                    vertices=verts,
+                    faces=faces,
+                    T_world_drop=np.eye(4),
+                    mass_kg=float(rng.uniform(*pc.density_kg_m3) * volume),
+                    friction=0.6,
+                    restitution=0.05,
+                    material={
+                        "name": f"packaging_{kind}",
+                        "base_color": _jitter_color(colors, (0.9, 1.1), rng),
+                        "roughness": float(rng.uniform(*pc.roughness)),
+                        "metallic": 0.0,
+                    },
                 )
             )
     bodies += list(extra_bodies)
@@ -151,8 +177,17 @@ def sample_lights(config: SceneConfig, carrier, rng) -> list:
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, pos
         temperature = float(rng.uniform(*lc.temperature_k))
-        lights.append(LightSpec(kind, T, float(rng.uniform(*lc.power_w)), temperature, blackbody_rgb(temperature),
-                                float(rng.uniform(*lc.size_m)), float(np.radians(rng.uniform(*lc.spot_angle_deg)))))
+        lights.append(
+            LightSpec(
+                kind,
+                T,
+                float(rng.uniform(*lc.power_w)),
+                temperature,
+                blackbody_rgb(temperature),
+                float(rng.uniform(*lc.size_m)),
+                float(np.radians(rng.uniform(*lc.spot_angle_deg))),
+            )
+        )
     return lights
 
 
@@ -162,7 +197,12 @@ def _fits(K, width, height, T_world_cam, points, margin_px) -> bool:
     if np.any(p[:, 2] <= 1e-6):
         return False
     uv = (p @ K.T)[:, :2] / p[:, 2:3]
-    return bool(np.all(uv[:, 0] >= margin_px) and np.all(uv[:, 0] <= width - margin_px) and np.all(uv[:, 1] >= margin_px) and np.all(uv[:, 1] <= height - margin_px))
+    return bool(
+        np.all(uv[:, 0] >= margin_px)
+        and np.all(uv[:, 0] <= width - margin_px)
+        and np.all(uv[:, 1] >= margin_px)
+        and np.all(uv[:, 1] <= height - margin_px)
+    )
 
 
 def camera_pose(target, height, tilt, tilt_dir, yaw) -> np.ndarray:
@@ -183,8 +223,10 @@ def rim_points(carrier, per_side: int = 5) -> np.ndarray:
     """World points along the carrier's outer rim (m): ``per_side`` per edge, corners included."""
     hx, hy = carrier.length / 2, carrier.width / 2
     t = np.linspace(-1.0, 1.0, per_side)
-    xy = np.vstack([np.column_stack([t * hx, np.full(per_side, s * hy)]) for s in (-1, 1)]
-                   + [np.column_stack([np.full(per_side, s * hx), t * hy]) for s in (-1, 1)])
+    xy = np.vstack(
+        [np.column_stack([t * hx, np.full(per_side, s * hy)]) for s in (-1, 1)]
+        + [np.column_stack([np.full(per_side, s * hx), t * hy]) for s in (-1, 1)]
+    )
     return np.column_stack([xy, np.full(len(xy), carrier.rim_z)])
 
 
@@ -224,12 +266,32 @@ def sample_camera(config: SceneConfig, carrier, rng) -> CameraSpec:
             T = camera_pose(target, height, tilt, tilt_dir, yaw)
     preset = None if cc.intrinsics == "custom" else cc.intrinsics
     seen = fraction_in_view(intr.K, intr.width, intr.height, T, rim_points(carrier))
-    return CameraSpec(intr, T, preset, cc.clip_start_m, cc.clip_end_m, tilt, yaw, tilt_azimuth_rad=tilt_dir, height_m=height,
-                      look_at=tuple(float(x) for x in target), look_at_fraction=fraction, fitted=fit, carrier_in_view=seen)
+    return CameraSpec(
+        intr,
+        T,
+        preset,
+        cc.clip_start_m,
+        cc.clip_end_m,
+        tilt,
+        yaw,
+        tilt_azimuth_rad=tilt_dir,
+        height_m=height,
+        look_at=tuple(float(x) for x in target),
+        look_at_fraction=fraction,
+        fitted=fit,
+        carrier_in_view=seen,
+    )
 
 
-def sample_plan(config: SceneConfig, objects, rng: np.random.Generator, attempt: int = 0, carrier_mesh=None, distractor_meshes=(),
-                distractor_class: int | None = None) -> ScenePlan:
+def sample_plan(
+    config: SceneConfig,
+    objects,
+    rng: np.random.Generator,
+    attempt: int = 0,
+    carrier_mesh=None,
+    distractor_meshes=(),
+    distractor_class: int | None = None,
+) -> ScenePlan:
     """One scene attempt: ``objects`` are :class:`SceneObject`; ``carrier_mesh`` (verts, faces) for a mesh carrier;
     ``distractor_meshes``: (name, verts, faces) of ``[distractors] mesh_folder``; ``distractor_class``: their class id
     (default: one past the objects' highest)."""
@@ -242,8 +304,16 @@ def sample_plan(config: SceneConfig, objects, rng: np.random.Generator, attempt:
     else:
         verts, faces = carrier_geometry.carrier_mesh(carrier)
     carrier_inst = InstanceSpec(
-        instance_id=1, category="carrier", kind="carrier", object_id=None, class_id=CARRIER_CLASS,
-        vertices=verts, faces=faces, T_world_drop=np.eye(4), dynamic=False, friction=0.6,
+        instance_id=1,
+        category="carrier",
+        kind="carrier",
+        object_id=None,
+        class_id=CARRIER_CLASS,
+        vertices=verts,
+        faces=faces,
+        T_world_drop=np.eye(4),
+        dynamic=False,
+        friction=0.6,
         material={"name": "carrier_plastic", "base_color": carrier.color, "roughness": carrier.roughness, "metallic": 0.0},
     )
     dc = config.distractors
@@ -262,15 +332,31 @@ def sample_plan(config: SceneConfig, objects, rng: np.random.Generator, attempt:
     placed = surroundings.place_outside(outside, carrier, table, dc.outside_gap_m, rng)
     for k, inst in enumerate(placed):
         inst.instance_id = len(instances) + 2 + k
-    sampled = {"distractors": {"source": dc.source, "class_id": int(distractor_class), "inside": len(inside), "outside_requested": len(outside),
-                               "outside_placed": len(placed)}}
-    return ScenePlan(carrier, carrier_inst, instances, lights, camera, ambient, ground, attempt, table=table, surroundings=placed, sampled=sampled)
+    sampled = {
+        "distractors": {
+            "source": dc.source,
+            "class_id": int(distractor_class),
+            "inside": len(inside),
+            "outside_requested": len(outside),
+            "outside_placed": len(placed),
+        }
+    }
+    return ScenePlan(
+        carrier, carrier_inst, instances, lights, camera, ambient, ground, attempt, table=table, surroundings=placed, sampled=sampled
+    )
 
 
 def plan_metadata(plan: ScenePlan) -> dict:
     """Annotation blocks of what the plan sampled beyond the camera, carrier and lights: the table and the distractors."""
-    items = [{"instance_id": int(i.instance_id), "kind": i.kind, "placement": "inside" if i.dynamic else "outside",
-              "size_m": [float(x) for x in i.vertices.max(axis=0) - i.vertices.min(axis=0)]}
-             for i in plan.all_instances() if i.category == "distractor"]
+    items = [
+        {
+            "instance_id": int(i.instance_id),
+            "kind": i.kind,
+            "placement": "inside" if i.dynamic else "outside",
+            "size_m": [float(x) for x in i.vertices.max(axis=0) - i.vertices.min(axis=0)],
+        }
+        for i in plan.all_instances()
+        if i.category == "distractor"
+    ]
     table = plan.table.to_dict() if plan.table is not None else {"enabled": False}
     return {"table": table, "distractors": dict(plan.sampled.get("distractors", {}), items=items)}

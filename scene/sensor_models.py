@@ -35,8 +35,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SensorModel", "SENSOR_MODELS", "SENSOR_NAMES", "sensor_model", "apply_sensor", "shadow_mask", "incidence_angle",
-           "axial_sigma", "quantise", "lateral_jitter", "flying_pixels", "sensors_for_depth"]
+__all__ = [
+    "SensorModel",
+    "SENSOR_MODELS",
+    "SENSOR_NAMES",
+    "sensor_model",
+    "apply_sensor",
+    "shadow_mask",
+    "incidence_angle",
+    "axial_sigma",
+    "quantise",
+    "lateral_jitter",
+    "flying_pixels",
+    "sensors_for_depth",
+]
 
 
 @dataclass(frozen=True)
@@ -87,27 +99,126 @@ def _fx(width: int, hfov_deg: float) -> float:
     return (width / 2.0) / np.tan(np.radians(hfov_deg) / 2.0)
 
 
-SENSOR_MODELS: dict[str, SensorModel] = {m.name: m for m in (
-    SensorModel("realsense_d415", "stereo", "Intel RealSense D415: active stereo, 55 mm baseline, 1280x720", _fx(1280, 65.0), 0.055, +1,
-                0.45, 4.0, "stereo", (0.08,), 0.5, 32, 0.001, 0.2, 75.0, 88.0,
-                source="D400 data sheet (baseline, min-Z at full resolution), Intel RMS error z^2 s/(f b) with s = 0.08 px, 1/32 px subpixel"),
-    SensorModel("realsense_d435", "stereo", "Intel RealSense D435: active stereo, 50 mm baseline, 848x480", _fx(848, 87.0), 0.050, +1,
-                0.2, 4.0, "stereo", (0.08,), 0.5, 32, 0.001, 0.2, 75.0, 88.0,
-                source="D400 data sheet (baseline, min-Z at 848x480), Intel RMS error z^2 s/(f b) with s = 0.08 px, 1/32 px subpixel"),
-    SensorModel("realsense_l515", "tof", "Intel RealSense L515: LiDAR (ToF), 640x480, 0.25 mm depth unit", _fx(640, 70.0), 0.02, +1,
-                0.25, 9.0, "linear", (0.002, 0.0005), 0.3, 0, 0.00025, 0.5, 75.0, 88.0,
-                source="L515 data sheet: precision 2.5 mm (1 sigma) at 1 m to 6.5 mm at 9 m; emitter offset ~2 cm estimated"),
-    SensorModel("kinect_azure_nfov", "tof", "Azure Kinect NFOV unbinned: ToF, 640x576", _fx(640, 75.0), 0.02, -1,
-                0.5, 3.86, "linear", (0.001, 0.001), 0.3, 0, 0.001, 0.5, 75.0, 88.0,
-                source="Azure Kinect DK hardware spec (NFOV unbinned 0.5-3.86 m); noise ~1-3 mm up to 2 m as measured by "
-                       "Tolgyessy et al. 2021; illuminator offset ~2 cm estimated"),
-    SensorModel("kinect_v1", "structured_light", "Primesense / Kinect v1: structured light, 75 mm baseline, 640x480", _fx(640, 57.8), 0.075, +1,
-                0.5, 4.0, "nguyen2012", (), 0.8, 8, 0.001, 0.1, 70.0, 85.0,
-                source="Nguyen, Izadi, Lovell 2012 (axial and lateral noise); Khoshelham & Elberink 2012 (1/8 px disparity, 75 mm baseline)"),
-    SensorModel("photoneo_phoxi_m", "structured_light", "Photoneo PhoXi 3D Scanner M: structured light, 1032x772", _fx(1032, 48.8), 0.35, +1,
-                0.458, 1.118, "triangulation", (0.0001, 0.65), 0.2, 0, 0.0, 0.05, 65.0, 80.0,
-                source="PhoXi M data sheet: range 458-1118 mm, z noise 0.1 mm at the 650 mm sweet spot; baseline ~350 mm estimated"),
-)}
+SENSOR_MODELS: dict[str, SensorModel] = {
+    m.name: m
+    for m in (
+        SensorModel(
+            "realsense_d415",
+            "stereo",
+            "Intel RealSense D415: active stereo, 55 mm baseline, 1280x720",
+            _fx(1280, 65.0),
+            0.055,
+            +1,
+            0.45,
+            4.0,
+            "stereo",
+            (0.08,),
+            0.5,
+            32,
+            0.001,
+            0.2,
+            75.0,
+            88.0,
+            source="D400 data sheet (baseline, min-Z at full resolution), Intel RMS error z^2 s/(f b) with s = 0.08 px, 1/32 px subpixel",
+        ),
+        SensorModel(
+            "realsense_d435",
+            "stereo",
+            "Intel RealSense D435: active stereo, 50 mm baseline, 848x480",
+            _fx(848, 87.0),
+            0.050,
+            +1,
+            0.2,
+            4.0,
+            "stereo",
+            (0.08,),
+            0.5,
+            32,
+            0.001,
+            0.2,
+            75.0,
+            88.0,
+            source="D400 data sheet (baseline, min-Z at 848x480), Intel RMS error z^2 s/(f b) with s = 0.08 px, 1/32 px subpixel",
+        ),
+        SensorModel(
+            "realsense_l515",
+            "tof",
+            "Intel RealSense L515: LiDAR (ToF), 640x480, 0.25 mm depth unit",
+            _fx(640, 70.0),
+            0.02,
+            +1,
+            0.25,
+            9.0,
+            "linear",
+            (0.002, 0.0005),
+            0.3,
+            0,
+            0.00025,
+            0.5,
+            75.0,
+            88.0,
+            source="L515 data sheet: precision 2.5 mm (1 sigma) at 1 m to 6.5 mm at 9 m; emitter offset ~2 cm estimated",
+        ),
+        SensorModel(
+            "kinect_azure_nfov",
+            "tof",
+            "Azure Kinect NFOV unbinned: ToF, 640x576",
+            _fx(640, 75.0),
+            0.02,
+            -1,
+            0.5,
+            3.86,
+            "linear",
+            (0.001, 0.001),
+            0.3,
+            0,
+            0.001,
+            0.5,
+            75.0,
+            88.0,
+            source="Azure Kinect DK hardware spec (NFOV unbinned 0.5-3.86 m); noise ~1-3 mm up to 2 m as measured by "
+            "Tolgyessy et al. 2021; illuminator offset ~2 cm estimated",
+        ),
+        SensorModel(
+            "kinect_v1",
+            "structured_light",
+            "Primesense / Kinect v1: structured light, 75 mm baseline, 640x480",
+            _fx(640, 57.8),
+            0.075,
+            +1,
+            0.5,
+            4.0,
+            "nguyen2012",
+            (),
+            0.8,
+            8,
+            0.001,
+            0.1,
+            70.0,
+            85.0,
+            source="Nguyen, Izadi, Lovell 2012 (axial and lateral noise); Khoshelham & Elberink 2012 (1/8 px disparity, 75 mm baseline)",
+        ),
+        SensorModel(
+            "photoneo_phoxi_m",
+            "structured_light",
+            "Photoneo PhoXi 3D Scanner M: structured light, 1032x772",
+            _fx(1032, 48.8),
+            0.35,
+            +1,
+            0.458,
+            1.118,
+            "triangulation",
+            (0.0001, 0.65),
+            0.2,
+            0,
+            0.0,
+            0.05,
+            65.0,
+            80.0,
+            source="PhoXi M data sheet: range 458-1118 mm, z noise 0.1 mm at the 650 mm sweet spot; baseline ~350 mm estimated",
+        ),
+    )
+}
 
 _ALIASES = {"primesense": "kinect_v1", "realsense_d435_720p": "realsense_d435", "realsense_l515_xga": "realsense_l515"}
 SENSOR_NAMES = tuple(SENSOR_MODELS)
@@ -261,9 +372,16 @@ def flying_pixels(depth: np.ndarray, p: float, rng: np.random.Generator, thresho
     return np.where(edge, lo + t * (hi - lo), z).astype(np.float32)
 
 
-def apply_sensor(depth: np.ndarray, model: SensorModel | str, rng: np.random.Generator, focal_px: float | None = None,
-                 cx: float | None = None, cy: float | None = None, albedo: np.ndarray | None = None,
-                 specular: np.ndarray | None = None) -> np.ndarray:
+def apply_sensor(
+    depth: np.ndarray,
+    model: SensorModel | str,
+    rng: np.random.Generator,
+    focal_px: float | None = None,
+    cx: float | None = None,
+    cy: float | None = None,
+    albedo: np.ndarray | None = None,
+    specular: np.ndarray | None = None,
+) -> np.ndarray:
     """What sensor ``model`` reports for exact z-depth ``depth`` (H, W) in metres (0 = no reading); float32, 0 where invalid.
 
     ``focal_px``: the focal length of ``depth``'s own pixels (default the sensor's native one); shadows and

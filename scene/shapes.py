@@ -41,16 +41,49 @@ def cylinder(radius: float, height: float, segments: int = 32) -> tuple[np.ndarr
 
 def icosphere(subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """A unit icosphere."""
-    t = (1.0 + 5 ** 0.5) / 2.0
-    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
-    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4), (11, 10, 2), (10, 7, 6), (7, 1, 8),
-         (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    t = (1.0 + 5**0.5) / 2.0
+    v = [
+        (-1, t, 0),
+        (1, t, 0),
+        (-1, -t, 0),
+        (1, -t, 0),
+        (0, -1, t),
+        (0, 1, t),
+        (0, -1, -t),
+        (0, 1, -t),
+        (t, 0, -1),
+        (t, 0, 1),
+        (-t, 0, -1),
+        (-t, 0, 1),
+    ]
+    f = [
+        (0, 11, 5),
+        (0, 5, 1),
+        (0, 1, 7),
+        (0, 7, 10),
+        (0, 10, 11),
+        (1, 5, 9),
+        (5, 11, 4),
+        (11, 10, 2),
+        (10, 7, 6),
+        (7, 1, 8),
+        (3, 9, 4),
+        (3, 4, 2),
+        (3, 2, 6),
+        (3, 6, 8),
+        (3, 8, 9),
+        (4, 9, 5),
+        (2, 4, 11),
+        (6, 2, 10),
+        (8, 6, 7),
+        (9, 8, 1),
+    ]
     verts = [np.array(p, dtype=float) / np.linalg.norm(p) for p in v]
     faces = f
     for _ in range(subdivisions):
         cache = {}
 
-        def mid(a, b):
+        def mid(a, b, cache=cache):
             key = (min(a, b), max(a, b))
             if key not in cache:
                 m = verts[a] + verts[b]
@@ -145,7 +178,7 @@ def frustum(r_bottom: float, r_top: float, height: float, segments: int = 24) ->
     """A closed cone frustum along z (radii in metres), centred at the origin."""
     v, f = cylinder(1.0, height, segments)
     top = v[:, 2] > 0
-    v[:segments * 2, :2] *= np.where(top[:segments * 2], r_top, r_bottom)[:, None]
+    v[: segments * 2, :2] *= np.where(top[: segments * 2], r_top, r_bottom)[:, None]
     return v, f
 
 

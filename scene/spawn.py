@@ -20,8 +20,16 @@ from .carrier_geometry import CarrierSpec
 WALL_CLEARANCE_M = 0.002
 
 
-def pack_release_poses(bodies, carrier: CarrierSpec, rng: np.random.Generator, gap_m=(0.002, 0.008), candidates: int = 12,
-                       cell_m: float = 0.005, box_kinds=(), box_padding: float = 0.0) -> float:
+def pack_release_poses(
+    bodies,
+    carrier: CarrierSpec,
+    rng: np.random.Generator,
+    gap_m=(0.002, 0.008),
+    candidates: int = 12,
+    cell_m: float = 0.005,
+    box_kinds=(),
+    box_padding: float = 0.0,
+) -> float:
     """Move each body of ``bodies`` (InstanceSpec, in order) to a packed release position; returns the top of the pile (m).
 
     ``gap_m``: interval of the free drop below each body's box (m); ``candidates``: random

@@ -44,8 +44,16 @@ class TableSpec:
         return c - half, c + half
 
     def to_dict(self) -> dict:
-        return {"enabled": True, "length_m": self.length, "width_m": self.width, "thickness_m": self.thickness, "height_m": self.height,
-                "centre_xy_m": [float(x) for x in self.centre_xy], "color": list(self.color), "roughness": self.roughness}
+        return {
+            "enabled": True,
+            "length_m": self.length,
+            "width_m": self.width,
+            "thickness_m": self.thickness,
+            "height_m": self.height,
+            "centre_xy_m": [float(x) for x in self.centre_xy],
+            "color": list(self.color),
+            "roughness": self.roughness,
+        }
 
 
 def sample_table(cfg: TableConfig, carrier: CarrierSpec, rng: np.random.Generator) -> TableSpec | None:
@@ -58,8 +66,15 @@ def sample_table(cfg: TableConfig, carrier: CarrierSpec, rng: np.random.Generato
     centre = rng.uniform(-room, room)
     base = np.asarray(cfg.colors[rng.integers(len(cfg.colors))], dtype=float) * rng.uniform(0.9, 1.1)
     color = tuple(float(c) for c in np.clip(base, 0.0, 1.0))
-    return TableSpec(length, width, float(cfg.thickness_m), float(rng.uniform(*cfg.height_m)), (float(centre[0]), float(centre[1])), color,
-                     float(rng.uniform(*cfg.roughness)))
+    return TableSpec(
+        length,
+        width,
+        float(cfg.thickness_m),
+        float(rng.uniform(*cfg.height_m)),
+        (float(centre[0]), float(centre[1])),
+        color,
+        float(rng.uniform(*cfg.roughness)),
+    )
 
 
 def ground_parts(table: TableSpec | None) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -90,7 +105,9 @@ def distractor_shape(shape: str, size: float, rng: np.random.Generator) -> tuple
     if shape == "wedge":
         v, f = shapes.wedge(size, size * a, size * b * 0.6)
     elif shape == "hex_prism":
-        v, f = shapes.cylinder(size * 0.5 * a, size, segments=6) if rng.random() < 0.5 else shapes.cylinder(size * 0.5, size * a, segments=6)
+        v, f = (
+            shapes.cylinder(size * 0.5 * a, size, segments=6) if rng.random() < 0.5 else shapes.cylinder(size * 0.5, size * a, segments=6)
+        )
     elif shape == "frustum":
         v, f = shapes.frustum(size * 0.5 * a, size * 0.5 * a * rng.uniform(0.2, 0.7), size * b)
     elif shape == "l_bracket":
@@ -114,7 +131,9 @@ def load_mesh_folder(folder, scale_to_m: float, reader) -> list[tuple[str, np.nd
     root = Path(folder).expanduser()
     files = sorted(p for p in root.glob("*") if p.suffix.lower() in (".obj", ".stl", ".ply")) if root.is_dir() else []
     if not files:
-        raise ConfigError(f"[distractors] mesh_folder: {root} holds no OBJ, STL or PLY mesh; give a folder of meshes or use source = 'generated'")
+        raise ConfigError(
+            f"[distractors] mesh_folder: {root} holds no OBJ, STL or PLY mesh; give a folder of meshes or use source = 'generated'"
+        )
     out = []
     for path in files:
         v, f = reader(path)
@@ -125,7 +144,12 @@ def load_mesh_folder(folder, scale_to_m: float, reader) -> list[tuple[str, np.nd
 
 def _material(cfg: DistractorsConfig, rng, name: str) -> dict:
     base = np.asarray(cfg.colors[rng.integers(len(cfg.colors))], dtype=float) * rng.uniform(*cfg.value_jitter)
-    return {"name": name, "base_color": tuple(float(c) for c in np.clip(base, 0.0, 1.0)), "roughness": float(rng.uniform(*cfg.roughness)), "metallic": 0.0}
+    return {
+        "name": name,
+        "base_color": tuple(float(c) for c in np.clip(base, 0.0, 1.0)),
+        "roughness": float(rng.uniform(*cfg.roughness)),
+        "metallic": 0.0,
+    }
 
 
 def make_distractors(cfg: DistractorsConfig, class_id: int, rng: np.random.Generator, placement: str, meshes=()) -> list[InstanceSpec]:
@@ -144,9 +168,23 @@ def make_distractors(cfg: DistractorsConfig, class_id: int, rng: np.random.Gener
             v, f = distractor_shape(shape, float(rng.uniform(*size_range)), rng)
             kind = f"distractor_{shape}"
         volume = abs(shapes.signed_volume(v, f)) or float(np.prod(v.max(axis=0) - v.min(axis=0)))
-        out.append(InstanceSpec(instance_id=0, category="distractor", kind=kind, object_id=None, class_id=int(class_id), vertices=v, faces=f,
-                                T_world_drop=np.eye(4), mass_kg=float(rng.uniform(*cfg.density_kg_m3) * volume), friction=float(rng.uniform(0.4, 0.8)),
-                                restitution=0.05, material=_material(cfg, rng, kind), dynamic=placement == "inside"))
+        out.append(
+            InstanceSpec(
+                instance_id=0,
+                category="distractor",
+                kind=kind,
+                object_id=None,
+                class_id=int(class_id),
+                vertices=v,
+                faces=f,
+                T_world_drop=np.eye(4),
+                mass_kg=float(rng.uniform(*cfg.density_kg_m3) * volume),
+                friction=float(rng.uniform(0.4, 0.8)),
+                restitution=0.05,
+                material=_material(cfg, rng, kind),
+                dynamic=placement == "inside",
+            )
+        )
     return out
 
 
@@ -216,7 +254,9 @@ def outside_violations(carrier: CarrierSpec, table: TableSpec | None, instances:
         box = (w[:, :2].min(axis=0), w[:, :2].max(axis=0))
         boxes[inst.instance_id] = box
         if abs(float(w[:, 2].min())) > tolerance_m:
-            broken.append(f"instance {inst.instance_id} ({inst.kind}) does not rest on the table top (lowest point {w[:, 2].min() * 1000:.1f} mm)")
+            broken.append(
+                f"instance {inst.instance_id} ({inst.kind}) does not rest on the table top (lowest point {w[:, 2].min() * 1000:.1f} mm)"
+            )
         if not boxes_apart(box, carrier_box(carrier), -tolerance_m):
             broken.append(f"instance {inst.instance_id} ({inst.kind}) overlaps the carrier's footprint")
         if table is not None:
@@ -225,7 +265,7 @@ def outside_violations(carrier: CarrierSpec, table: TableSpec | None, instances:
                 broken.append(f"instance {inst.instance_id} ({inst.kind}) stands beyond the table's edge")
     ids = sorted(boxes)
     for k, a in enumerate(ids):
-        for b in ids[k + 1:]:
+        for b in ids[k + 1 :]:
             if not boxes_apart(boxes[a], boxes[b], -tolerance_m):
                 broken.append(f"instances {a} and {b} (outside distractors) overlap")
     return broken

@@ -7,9 +7,9 @@ block and random object 000. :func:`builtin_mesh` returns a trimesh in metres.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import trimesh

@@ -149,8 +149,9 @@ def probe_vertices(mesh: trimesh.Trimesh, gripper: GripperSpec, max_vertices: in
     return v if len(v) <= max_vertices else np.asarray(mesh.vertices, dtype=float)
 
 
-def evaluate_poses(mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpec, cfg: CandidatesConfig,
-                   vertices: np.ndarray | None = None) -> list[dict]:
+def evaluate_poses(
+    mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpec, cfg: CandidatesConfig, vertices: np.ndarray | None = None
+) -> list[dict]:
     """Check grasp poses (N, 4, 4) in the object frame; one dict per pose: ``ok`` plus either ``reason``
     or the centred pose, width, opening, contacts and normals."""
     poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
@@ -179,7 +180,7 @@ def evaluate_poses(mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpe
     out = [dict(ok=False, reason="") for _ in range(N)]
     travel = np.zeros((N, 2))
     valid = np.ones(N, bool)
-    for s, (d, pts, nrm, entering, _) in enumerate(side_data):
+    for s, (d, _pts, _nrm, entering, _) in enumerate(side_data):
         inside = np.isfinite(d) & ~entering  # the first surface met is an exit: the ray starts inside
         hit = np.isfinite(d) & (d <= S + 2 * eps) & entering
         for i in np.where(inside.any(axis=1))[0]:
@@ -229,7 +230,10 @@ def evaluate_poses(mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpe
     palm_o = centre[:, None, :] + gu[None, :, None] * X[:, None, :] + gv[None, :, None] * Y[:, None, :] - length_back * Z[:, None, :]
     finger_o = np.concatenate(sweep_o, axis=1)
     finger_len = np.concatenate(sweep_len, axis=1)
-    for origins, limit, reason in ((finger_o, finger_len, "finger_collision"), (palm_o, np.full(palm_o.shape[:2], length_back + palm_z), "palm_collision")):
+    for origins, limit, reason in (
+        (finger_o, finger_len, "finger_collision"),
+        (palm_o, np.full(palm_o.shape[:2], length_back + palm_z), "palm_collision"),
+    ):
         idx = np.where(valid)[0]
         if len(idx) == 0:
             break
@@ -261,14 +265,21 @@ def evaluate_poses(mesh: trimesh.Trimesh, poses: np.ndarray, gripper: GripperSpe
         T[:3, 3] = centre[i]
         axis = Y[i]
         angles = [np.arccos(np.clip(abs(float(np.dot(nv, axis))), 0.0, 1.0)) for nv in normals]
-        out[i] = dict(ok=True, T_obj_grasp=T, width_m=float(width[i]), open_width_m=float(opening[i]),
-                      contact_points=np.array(contacts), contact_normals=np.array(normals),
-                      antipodal_angle_rad=float(max(angles)))
+        out[i] = dict(
+            ok=True,
+            T_obj_grasp=T,
+            width_m=float(width[i]),
+            open_width_m=float(opening[i]),
+            contact_points=np.array(contacts),
+            contact_normals=np.array(normals),
+            antipodal_angle_rad=float(max(angles)),
+        )
     return out
 
 
-def generate_candidates(mesh: trimesh.Trimesh, centres: np.ndarray, gripper: GripperSpec, cfg: CandidatesConfig,
-                        rng: np.random.Generator) -> tuple[list[Candidate], dict]:
+def generate_candidates(
+    mesh: trimesh.Trimesh, centres: np.ndarray, gripper: GripperSpec, cfg: CandidatesConfig, rng: np.random.Generator
+) -> tuple[list[Candidate], dict]:
     """Feasible candidates of all centres and rejection counts.
 
     Two groups: the sphere of approach directions (ids ``cCC-eEE-aAA-rRR``, at most
@@ -276,8 +287,10 @@ def generate_candidates(mesh: trimesh.Trimesh, centres: np.ndarray, gripper: Gri
     ``cCC-sSS-rRR``, at most ``max_stable_candidates``); each group is subsampled
     with ``rng`` above its cap.
     """
-    groups = (("sphere", approach_frames(cfg.n_azimuth, cfg.n_elevation, cfg.n_roll), cfg.max_candidates),
-              ("stable", stable_pose_frames(mesh, cfg), cfg.max_stable_candidates))
+    groups = (
+        ("sphere", approach_frames(cfg.n_azimuth, cfg.n_elevation, cfg.n_roll), cfg.max_candidates),
+        ("stable", stable_pose_frames(mesh, cfg), cfg.max_stable_candidates),
+    )
     keys, poses = [], []
     for group, frames, _ in groups:
         for ci, c in enumerate(np.asarray(centres, dtype=float)):
@@ -324,12 +337,27 @@ def generate_candidates(mesh: trimesh.Trimesh, centres: np.ndarray, gripper: Gri
         depth, res = chosen[idx]
         group, ci, az, el, roll, (i0, i1, ri) = keys[idx]
         grasp_id = f"c{ci:02d}-e{i1:02d}-a{i0:02d}-r{ri:02d}" if group == "sphere" else f"c{ci:02d}-s{i0:02d}-r{ri:02d}"
-        out.append(Candidate(
-            grasp_id=grasp_id, centre_index=ci, azimuth_rad=az, elevation_rad=el,
-            roll_rad=roll, depth_offset_m=depth, T_obj_grasp=res["T_obj_grasp"], width_m=res["width_m"],
-            open_width_m=res["open_width_m"], contact_points=res["contact_points"], contact_normals=res["contact_normals"],
-            antipodal_angle_rad=res["antipodal_angle_rad"],
-        ))
-    stats = {"poses_tried": int(len(poses)), "feasible": len(chosen), "kept": len(out), "kept_stable_pose": kept_by_group["stable"],
-             "rejected": rejected}
+        out.append(
+            Candidate(
+                grasp_id=grasp_id,
+                centre_index=ci,
+                azimuth_rad=az,
+                elevation_rad=el,
+                roll_rad=roll,
+                depth_offset_m=depth,
+                T_obj_grasp=res["T_obj_grasp"],
+                width_m=res["width_m"],
+                open_width_m=res["open_width_m"],
+                contact_points=res["contact_points"],
+                contact_normals=res["contact_normals"],
+                antipodal_angle_rad=res["antipodal_angle_rad"],
+            )
+        )
+    stats = {
+        "poses_tried": int(len(poses)),
+        "feasible": len(chosen),
+        "kept": len(out),
+        "kept_stable_pose": kept_by_group["stable"],
+        "rejected": rejected,
+    }
     return out, stats

@@ -32,7 +32,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m bingrasp.sim", description="Grasp simulation: meshes in, grasp library out.")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate grasps of meshes (or the built-in objects) into a library")
-    run.add_argument("meshes", nargs="*", help="OBJ/STL/PLY/GLB/GLTF/URDF files, builtin:NAME, or procedural:N[@SEED] (N generated objects); none: built-in objects")
+    run.add_argument(
+        "meshes",
+        nargs="*",
+        help="OBJ/STL/PLY/GLB/GLTF/URDF files, builtin:NAME, or procedural:N[@SEED] (N generated objects); none: built-in objects",
+    )
     run.add_argument("--out", required=True, help="library folder")
     run.add_argument("--unit", choices=sorted(UNITS), default=None, help="unit of the input meshes (default m)")
     run.add_argument("--workers", type=int, default=1, help="worker processes for the trials")
@@ -41,8 +45,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--preset", default="full", choices=["quick", "full"], help="quick: 6 built-ins, fewer directions")
     run.add_argument("--cache", default=None, help="convex decomposition cache (default LIBRARY/cache/convex)")
     run.add_argument("--force", action="store_true", help="redo objects that are already complete")
-    run.add_argument("--strict", action="store_true", help="exit 1 when the library holds an object file that cannot be read "
-                     "(by default it is kept, left out of the index and named in a warning)")
+    run.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 1 when the library holds an object file that cannot be read "
+        "(by default it is kept, left out of the index and named in a warning)",
+    )
     run.add_argument("--progress-json", action="store_true", help="JSON lines on stdout instead of progress bars")
     run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override one config value")
     run.set_defaults(usage_error=run.error)
@@ -78,9 +86,11 @@ def _after_run(root: Path, done: list[str], strict: bool | None, json_lines: boo
         reason = item["reason"].removeprefix(f"{path}: ")
         print(f"warning: {path} cannot be read, kept but left out of the index: {reason}", file=sys.stderr)
     if unreadable:
-        text = (f"{len(unreadable)} object file(s) of {root} left out of the index ({', '.join(u['file'] for u in unreadable)}); "
-                "simulate those objects again (a rerun moves the bad file aside to .json.unreadable) or restore them from a backup"
-                + ("; --strict makes this an error" if strict is False else ""))
+        text = (
+            f"{len(unreadable)} object file(s) of {root} left out of the index ({', '.join(u['file'] for u in unreadable)}); "
+            "simulate those objects again (a rerun moves the bad file aside to .json.unreadable) or restore them from a backup"
+            + ("; --strict makes this an error" if strict is False else "")
+        )
         print(f"warning: {text}", file=sys.stderr)
         if json_lines:
             print(json.dumps({"event": "warning", "message": f"warning: {text}", "files": [u["file"] for u in unreadable]}), flush=True)
@@ -148,6 +158,17 @@ def main(argv: list[str] | None = None) -> int:
     summary = run(jobs, cfg, root, workers=args.workers, seed=args.seed, cache_dir=args.cache, progress=progress, force=args.force)
     unreadable, repairs = _after_run(root, summary["done"], args.strict, args.progress_json)
     if not args.progress_json:
-        print(json.dumps({"library": str(root), "written": summary["done"], "skipped": summary["skipped"],
-                          "failed": summary["failed"], "unreadable": [u["file"] for u in unreadable], "repairs": repairs}, indent=1))
+        print(
+            json.dumps(
+                {
+                    "library": str(root),
+                    "written": summary["done"],
+                    "skipped": summary["skipped"],
+                    "failed": summary["failed"],
+                    "unreadable": [u["file"] for u in unreadable],
+                    "repairs": repairs,
+                },
+                indent=1,
+            )
+        )
     return 1 if summary["failed"] or (args.strict and unreadable) else 0

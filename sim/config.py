@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from ..common.toml_files import read_toml
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from .gripper import GripperSpec, gripper_from_config
 from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
+from ..common.toml_files import read_toml
+from .gripper import GripperSpec, gripper_from_config
 
 DISTRIBUTIONS = ("log-uniform", "uniform")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
@@ -118,8 +118,15 @@ PRESETS = {
     # built-in objects only; about half a minute on 2 cores
     "quick": {
         "objects_list": ["cube", "pyramid", "ring", "cylinder", "box", "sphere"],
-        "candidates": {"n_azimuth": 8, "n_elevation": 5, "n_roll": 2, "max_candidates": 60, "depth_offsets_m": (0.0, 0.01),
-                       "stable_rolls": 4, "max_stable_candidates": 24},
+        "candidates": {
+            "n_azimuth": 8,
+            "n_elevation": 5,
+            "n_roll": 2,
+            "max_candidates": 60,
+            "depth_offsets_m": (0.0, 0.01),
+            "stable_rolls": 4,
+            "max_stable_candidates": 24,
+        },
         "trials": {"min_trials": 10, "max_trials": 20},
         "skeleton": {"target_vertices": 800, "max_clusters": 6},
     },
@@ -201,14 +208,22 @@ def _validate(cfg: SimConfig) -> None:
     if o.decompose not in ("coacd", "vhacd", "hull"):
         raise ConfigError(f"[objects] decompose = {o.decompose!r}: expected coacd, vhacd or hull")
     positive = {
-        "[skeleton] target_vertices": s.target_vertices, "[skeleton] iterations": s.iterations,
-        "[skeleton] num_points": s.num_points, "[skeleton] max_clusters": s.max_clusters,
-        "[candidates] n_azimuth": c.n_azimuth, "[candidates] n_elevation": c.n_elevation, "[candidates] n_roll": c.n_roll,
-        "[candidates] max_candidates": c.max_candidates, "[candidates] pad_rays": c.pad_rays,
+        "[skeleton] target_vertices": s.target_vertices,
+        "[skeleton] iterations": s.iterations,
+        "[skeleton] num_points": s.num_points,
+        "[skeleton] max_clusters": s.max_clusters,
+        "[candidates] n_azimuth": c.n_azimuth,
+        "[candidates] n_elevation": c.n_elevation,
+        "[candidates] n_roll": c.n_roll,
+        "[candidates] max_candidates": c.max_candidates,
+        "[candidates] pad_rays": c.pad_rays,
         "[candidates] stable_rolls": c.stable_rolls,
-        "[trials] min_trials": t.min_trials, "[trials] batch": t.batch,
-        "[physics] hz": p.hz, "[physics] shake_rate_hz": p.shake_rate_hz,
-        "[physics] solver_iterations": p.solver_iterations, "[physics] check_every": p.check_every,
+        "[trials] min_trials": t.min_trials,
+        "[trials] batch": t.batch,
+        "[physics] hz": p.hz,
+        "[physics] shake_rate_hz": p.shake_rate_hz,
+        "[physics] solver_iterations": p.solver_iterations,
+        "[physics] check_every": p.check_every,
         "[objects] max_parts": o.max_parts,
     }
     for where, value in positive.items():

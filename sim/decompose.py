@@ -47,8 +47,19 @@ def cache_key(mesh: trimesh.Trimesh, cfg: ObjectsConfig) -> str:
     h = hashlib.sha256()
     h.update(np.round(np.asarray(mesh.vertices, dtype=np.float64), 7).tobytes())
     h.update(np.asarray(mesh.faces, dtype=np.int64).tobytes())
-    h.update(json.dumps([cfg.decompose, cfg.decompose_threshold, cfg.max_parts, cfg.convex_ratio, cfg.decompose_resolution,
-                         cfg.decompose_mcts_iterations, cfg.max_hull_vertices]).encode())
+    h.update(
+        json.dumps(
+            [
+                cfg.decompose,
+                cfg.decompose_threshold,
+                cfg.max_parts,
+                cfg.convex_ratio,
+                cfg.decompose_resolution,
+                cfg.decompose_mcts_iterations,
+                cfg.max_hull_vertices,
+            ]
+        ).encode()
+    )
     return h.hexdigest()[:32]
 
 
@@ -58,9 +69,15 @@ def _coacd_parts(mesh: trimesh.Trimesh, cfg: ObjectsConfig, seed: int) -> list[t
     coacd.set_log_level("error")
     result = coacd.run_coacd(
         coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)),
-        threshold=cfg.decompose_threshold, max_convex_hull=cfg.max_parts, seed=seed, resolution=cfg.decompose_resolution,
-        mcts_iterations=cfg.decompose_mcts_iterations, mcts_nodes=15, preprocess_resolution=40,
-        max_ch_vertex=cfg.max_hull_vertices, decimate=True,
+        threshold=cfg.decompose_threshold,
+        max_convex_hull=cfg.max_parts,
+        seed=seed,
+        resolution=cfg.decompose_resolution,
+        mcts_iterations=cfg.decompose_mcts_iterations,
+        mcts_nodes=15,
+        preprocess_resolution=40,
+        max_ch_vertex=cfg.max_hull_vertices,
+        decimate=True,
     )
     return [trimesh.Trimesh(v, f).convex_hull for v, f in result]
 

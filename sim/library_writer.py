@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from ..common.version import __version__
 from ..common import schemas
 from ..common.atomic import write_bytes_atomic, write_json_atomic
 from ..common.library import INDEX_FORMAT, INDEX_NAME, OBJECT_FORMAT, LibraryError, read_json
+from ..common.version import __version__
 from .meshes import file_sha256
 
 OBJECTS_DIR = "objects"
@@ -66,10 +66,7 @@ def grasp_record(candidate, trials: list[dict], stats: dict, quality: float) -> 
         "T_obj_grasp": _round(candidate.T_obj_grasp, 7),
         "width_m": round(float(candidate.width_m), 6),
         "open_width_m": round(float(candidate.open_width_m), 6),
-        "contacts": [
-            {"point": _round(p), "normal": _round(n, 5)}
-            for p, n in zip(candidate.contact_points, candidate.contact_normals)
-        ],
+        "contacts": [{"point": _round(p), "normal": _round(n, 5)} for p, n in zip(candidate.contact_points, candidate.contact_normals)],
         "antipodal_angle_rad": round(float(candidate.antipodal_angle_rad), 5),
         "trials": trials,
         "stats": stats,
@@ -113,9 +110,11 @@ def id_clashes(root: Path, jobs, source_sha256) -> list[str]:
         if sha is not None and sha == mesh.get("source_sha256"):
             continue
         path = Path(root) / OBJECTS_DIR / f"{job.object_id}.json"
-        out.append(f"{job.source}: object id {job.object_id!r} is already taken in {path} by another mesh ({recorded or 'unknown source'}); "
-                   f"refusing to overwrite its grasps. Rename the file (its name is the id), simulate into another --out folder, "
-                   f"or delete {path} to replace it")
+        out.append(
+            f"{job.source}: object id {job.object_id!r} is already taken in {path} by another mesh ({recorded or 'unknown source'}); "
+            f"refusing to overwrite its grasps. Rename the file (its name is the id), simulate into another --out folder, "
+            f"or delete {path} to replace it"
+        )
     return out
 
 

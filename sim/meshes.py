@@ -73,7 +73,9 @@ def _read(path: Path) -> trimesh.Trimesh:
     try:
         loaded = trimesh.load(str(path), force="mesh", process=False)
     except Exception as err:  # trimesh raises many types for unreadable files
-        raise MeshError(f"{path}: unreadable as {suffix[1:].upper()} ({type(err).__name__}: {err}); export it again as OBJ, STL, PLY or GLB") from None
+        raise MeshError(
+            f"{path}: unreadable as {suffix[1:].upper()} ({type(err).__name__}: {err}); export it again as OBJ, STL, PLY or GLB"
+        ) from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshError(f"{path}: holds no triangle mesh (got {type(loaded).__name__}); export the object's surface as a mesh")
     return loaded
@@ -87,20 +89,26 @@ def unit_hint(max_extent_m: float, scale_to_m: float, cfg: ObjectsConfig, stroke
     declared = next((u for u, s in UNITS.items() if s == scale_to_m), "m")
     if not fits:
         return f"no unit makes it a graspable size (the file's numbers span {raw:g}); check the geometry"
-    return (f"read in {declared!r} it is {max_extent_m * 1000:.3g} mm across; if the file is in "
-            + " or ".join(repr(u) for u in fits) + f", pass --unit {fits[0]}")
+    return (
+        f"read in {declared!r} it is {max_extent_m * 1000:.3g} mm across; if the file is in "
+        + " or ".join(repr(u) for u in fits)
+        + f", pass --unit {fits[0]}"
+    )
 
 
 def _describe_empty(mesh: trimesh.Trimesh, where: str) -> str:
     n_v, n_f = len(mesh.vertices), len(mesh.faces)
     if n_v == 0 and n_f == 0:
-        return (f"{where}: no vertices or faces could be read (is it really {Path(where).suffix[1:].upper() or 'a mesh'}? "
-                "random or binary bytes read as text give nothing); export the object again as OBJ, STL, PLY or GLB")
-    return (f"{where}: only {n_v} vertices and no face, not a solid; export the object's surface as a closed mesh")
+        return (
+            f"{where}: no vertices or faces could be read (is it really {Path(where).suffix[1:].upper() or 'a mesh'}? "
+            "random or binary bytes read as text give nothing); export the object again as OBJ, STL, PLY or GLB"
+        )
+    return f"{where}: only {n_v} vertices and no face, not a solid; export the object's surface as a closed mesh"
 
 
-def validate_and_repair(mesh: trimesh.Trimesh, where: str, cfg: ObjectsConfig, stroke_m: float,
-                        scale_to_m: float = 1.0) -> tuple[trimesh.Trimesh, list]:
+def validate_and_repair(
+    mesh: trimesh.Trimesh, where: str, cfg: ObjectsConfig, stroke_m: float, scale_to_m: float = 1.0
+) -> tuple[trimesh.Trimesh, list]:
     """Check a mesh (metres; ``scale_to_m`` the file unit's, for advice) and apply the safe repairs; returns the mesh and the repairs made."""
     repairs = []
     if len(mesh.faces) == 0 or len(mesh.vertices) < 3:
@@ -121,11 +129,15 @@ def validate_and_repair(mesh: trimesh.Trimesh, where: str, cfg: ObjectsConfig, s
         raise MeshError(f"{where}: every face is degenerate (zero area); the mesh is empty")
     extents = mesh.extents
     if float(np.max(extents)) < cfg.min_size_m:
-        raise MeshError(f"{where}: only {np.max(extents) * 1000:.3g} mm across, smaller than the {cfg.min_size_m * 1000:g} mm minimum; "
-                        + unit_hint(float(np.max(extents)), scale_to_m, cfg, stroke_m))
+        raise MeshError(
+            f"{where}: only {np.max(extents) * 1000:.3g} mm across, smaller than the {cfg.min_size_m * 1000:g} mm minimum; "
+            + unit_hint(float(np.max(extents)), scale_to_m, cfg, stroke_m)
+        )
     if float(np.min(extents)) < cfg.min_size_m * 0.25 or mesh.convex_hull.volume <= 1e-12:
-        raise MeshError(f"{where}: zero volume (extents {np.round(extents, 5).tolist()} m, {len(mesh.faces)} face(s)); a flat or line-like "
-                        "mesh (a single triangle, a plane) cannot be grasped; export the object as a closed solid")
+        raise MeshError(
+            f"{where}: zero volume (extents {np.round(extents, 5).tolist()} m, {len(mesh.faces)} face(s)); a flat or line-like "
+            "mesh (a single triangle, a plane) cannot be grasped; export the object as a closed solid"
+        )
     if float(np.min(extents)) > cfg.max_size_factor * stroke_m:
         raise MeshError(
             f"{where}: far too large for the gripper (smallest extent {np.min(extents):.3f} m, stroke {stroke_m:.3f} m); "

@@ -19,16 +19,15 @@ import numpy as np
 
 from ..common import schemas
 from ..common.seeding import derive_rng
+from . import procedural
 from .builtins import BUILTINS, builtin_mesh
 from .candidates import generate_candidates
 from .config import SimConfig, config_hash
 from .decompose import convex_parts, decomposition_method
 from .gripper import write_urdf
-from .library_writer import (generator_info, grasp_record, read_existing_object, write_index, write_mesh_copy,
-                             write_object)
+from .library_writer import generator_info, grasp_record, read_existing_object, write_index, write_mesh_copy, write_object
 from .meshes import MeshError, ObjectMesh, load_object_mesh, object_from_trimesh
 from .parameters import derive_intervals
-from . import procedural
 from .progress import Progress
 from .skeleton import skeletonize
 from .trials import TrialTask, run_task
@@ -136,13 +135,20 @@ def prepare(job: ObjectJob, obj: ObjectMesh, cfg: SimConfig, root: Path, cache_d
     skel = skeletonize(obj.mesh, cfg.skeleton, cfg.gripper.finger_width_m, derive_rng(seed, "skeleton", job.object_id))
     timings["skeleton_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    candidates, cstats = generate_candidates(obj.mesh, skel.centres, cfg.gripper, cfg.candidates, derive_rng(seed, "candidates", job.object_id))
+    candidates, cstats = generate_candidates(
+        obj.mesh, skel.centres, cfg.gripper, cfg.candidates, derive_rng(seed, "candidates", job.object_id)
+    )
     timings["candidates_s"] = time.perf_counter() - t0
     T_obj_com, inertia, radius = mass_properties(obj)
     intervals = derive_intervals(obj.volume_m3(), cfg.gripper, cfg.trials)
     mesh_rel, mesh_sha = write_mesh_copy(root, job.object_id, obj.mesh)
-    body = ObjectBody(key=f"{job.object_id}:{obj.source_sha256}", part_files=tuple(str(p) for p in parts),
-                      T_obj_com=T_obj_com, inertia_per_kg=inertia, radius_m=radius)
+    body = ObjectBody(
+        key=f"{job.object_id}:{obj.source_sha256}",
+        part_files=tuple(str(p) for p in parts),
+        T_obj_com=T_obj_com,
+        inertia_per_kg=inertia,
+        radius_m=radius,
+    )
     doc = {
         "format": "bingrasp.grasp_library_object",
         "version": schemas.FORMAT_VERSION[schemas.GRASP_LIBRARY_OBJECT],
@@ -150,16 +156,27 @@ def prepare(job: ObjectJob, obj: ObjectMesh, cfg: SimConfig, root: Path, cache_d
         "name": obj.name,
         "generator": generator_info(),
         "mesh": {
-            "path": mesh_rel, "source": obj.source, "sha256": mesh_sha, "source_sha256": obj.source_sha256,
-            "unit": obj.unit, "scale_to_m": obj.scale_to_m, "extents_m": np.round(obj.mesh.extents, 6).tolist(),
-            "volume_m3": round(obj.volume_m3(), 9), "watertight": obj.watertight, "repairs": obj.repairs,
-            "collision_parts": len(parts), "decomposition": decomposition_method(parts),
+            "path": mesh_rel,
+            "source": obj.source,
+            "sha256": mesh_sha,
+            "source_sha256": obj.source_sha256,
+            "unit": obj.unit,
+            "scale_to_m": obj.scale_to_m,
+            "extents_m": np.round(obj.mesh.extents, 6).tolist(),
+            "volume_m3": round(obj.volume_m3(), 9),
+            "watertight": obj.watertight,
+            "repairs": obj.repairs,
+            "collision_parts": len(parts),
+            "decomposition": decomposition_method(parts),
             "T_obj_com": np.round(T_obj_com, 7).tolist(),
         },
         "gripper": cfg.gripper.library_dict(),
         "skeleton": {
-            "method": skel.method, "points": np.round(skel.points, 6).tolist(), "centres": np.round(skel.centres, 6).tolist(),
-            "area_ratio": round(skel.area_ratio, 5), "iterations": skel.iterations,
+            "method": skel.method,
+            "points": np.round(skel.points, 6).tolist(),
+            "centres": np.round(skel.centres, 6).tolist(),
+            "area_ratio": round(skel.area_ratio, 5),
+            "iterations": skel.iterations,
         },
         "parameters": intervals.to_dict(),
         "seed": int(seed),
@@ -167,21 +184,30 @@ def prepare(job: ObjectJob, obj: ObjectMesh, cfg: SimConfig, root: Path, cache_d
         "candidate_search": cstats,
         "timings": timings,
     }
-    task_base = dict(object_id=job.object_id, body=body, intervals=intervals, trials=cfg.trials, physics=cfg.physics,
-                     gripper=cfg.gripper, urdf_path=str(urdf), seed=int(seed))
+    task_base = dict(
+        object_id=job.object_id,
+        body=body,
+        intervals=intervals,
+        trials=cfg.trials,
+        physics=cfg.physics,
+        gripper=cfg.gripper,
+        urdf_path=str(urdf),
+        seed=int(seed),
+    )
     return Prepared(job, doc, candidates, task_base)
 
 
 def tasks_of(prep: Prepared) -> list[TrialTask]:
     items = [(c.grasp_id, c.T_obj_grasp.tolist(), c.open_width_m, c.width_m) for c in prep.candidates]
-    return [TrialTask(candidates=tuple(items[i:i + CHUNK]), **prep.task_base) for i in range(0, len(items), CHUNK)]
+    return [TrialTask(candidates=tuple(items[i : i + CHUNK]), **prep.task_base) for i in range(0, len(items), CHUNK)]
 
 
 def summarise(grasps: list[dict], cfg: SimConfig) -> dict:
     rates = np.array([g["stats"]["success_rate"] for g in grasps]) if grasps else np.zeros(0)
     n_trials = int(sum(g["stats"]["n_trials"] for g in grasps))
     return {
-        "num_candidates": len(grasps), "num_trials": n_trials,
+        "num_candidates": len(grasps),
+        "num_trials": n_trials,
         "mean_success_rate": round(float(rates.mean()), 5) if len(rates) else None,
         "share_below_50": round(float((rates < 0.5).mean()), 5) if len(rates) else None,
         "share_above_90": round(float((rates > 0.9).mean()), 5) if len(rates) else None,
@@ -209,13 +235,17 @@ def is_complete(root: Path, job: ObjectJob, obj: ObjectMesh, cfg: SimConfig, see
     if doc is None:
         return False
     mesh = doc.get("mesh", {})
-    return (doc.get("seed") == seed and mesh.get("source_sha256") == obj.source_sha256
-            and doc.get("summary", {}).get("config_hash") == config_hash(cfg)
-            and (root / mesh.get("path", "missing")).is_file())
+    return (
+        doc.get("seed") == seed
+        and mesh.get("source_sha256") == obj.source_sha256
+        and doc.get("summary", {}).get("config_hash") == config_hash(cfg)
+        and (root / mesh.get("path", "missing")).is_file()
+    )
 
 
-def prepare_job(job: ObjectJob, cfg: SimConfig, root: Path, cache_dir: Path, seed: int, urdf: Path, force: bool = False,
-                on_prepare=None) -> tuple[str, Prepared | str | None]:
+def prepare_job(
+    job: ObjectJob, cfg: SimConfig, root: Path, cache_dir: Path, seed: int, urdf: Path, force: bool = False, on_prepare=None
+) -> tuple[str, Prepared | str | None]:
     """One object up to its trials: ("skipped", None), ("ready", Prepared) or ("failed", reason).
 
     Shared by ``run`` and the Ray tasks of farm/, so both skip, prepare and fail alike.
@@ -228,15 +258,25 @@ def prepare_job(job: ObjectJob, cfg: SimConfig, root: Path, cache_dir: Path, see
             on_prepare()
         prep = prepare(job, obj, cfg, root, cache_dir, seed, urdf)
         if not prep.candidates:
-            raise MeshError(f"{job.source}: no feasible grasp candidate (tried {prep.doc['candidate_search']['poses_tried']} poses: "
-                            f"{prep.doc['candidate_search']['rejected']}); is the object larger than the gripper's stroke?")
+            raise MeshError(
+                f"{job.source}: no feasible grasp candidate (tried {prep.doc['candidate_search']['poses_tried']} poses: "
+                f"{prep.doc['candidate_search']['rejected']}); is the object larger than the gripper's stroke?"
+            )
     except Exception as err:
         return "failed", str(err) if isinstance(err, MeshError) else f"{type(err).__name__}: {err}"
     return "ready", prep
 
 
-def run(jobs: list[ObjectJob], cfg: SimConfig, root: str | Path, workers: int = 1, seed: int = 0,
-        cache_dir: str | Path | None = None, progress: Progress | None = None, force: bool = False) -> dict:
+def run(
+    jobs: list[ObjectJob],
+    cfg: SimConfig,
+    root: str | Path,
+    workers: int = 1,
+    seed: int = 0,
+    cache_dir: str | Path | None = None,
+    progress: Progress | None = None,
+    force: bool = False,
+) -> dict:
     """Simulate ``jobs`` into the library folder ``root``; returns {"done": [...], "skipped": [...], "failed": [...]}."""
     root = Path(root).expanduser().resolve()
     root.mkdir(parents=True, exist_ok=True)
@@ -268,8 +308,16 @@ def run(jobs: list[ObjectJob], cfg: SimConfig, root: str | Path, workers: int = 
     try:
         for index, job in enumerate(jobs):
             t0 = time.perf_counter()
-            state, prep = prepare_job(job, cfg, root, cache_dir, seed, urdf, force,
-                                      on_prepare=lambda: progress.object(job.object_id, index, 0, 0, "prepare"))
+            state, prep = prepare_job(
+                job,
+                cfg,
+                root,
+                cache_dir,
+                seed,
+                urdf,
+                force,
+                on_prepare=lambda job=job, index=index: progress.object(job.object_id, index, 0, 0, "prepare"),
+            )
             if state == "skipped":
                 summary["skipped"].append(job.object_id)
                 progress.object(job.object_id, index, 0, 0, "skipped")

@@ -96,7 +96,15 @@ def _bottle(rng) -> tuple[trimesh.Trimesh, dict]:
     neck_r = r * rng.uniform(0.3, 0.55)
     shoulder = h * rng.uniform(0.65, 0.8)
     neck_top = h * rng.uniform(1.1, 1.3)
-    profile = [(0, 0), (r * 0.95, 0), (r, r * 0.05), (r, shoulder), (neck_r, shoulder + (r - neck_r) * 1.2), (neck_r, neck_top), (0, neck_top)]
+    profile = [
+        (0, 0),
+        (r * 0.95, 0),
+        (r, r * 0.05),
+        (r, shoulder),
+        (neck_r, shoulder + (r - neck_r) * 1.2),
+        (neck_r, neck_top),
+        (0, neck_top),
+    ]
     return _revolve(profile), {"radius_m": r, "height_m": neck_top, "neck_radius_m": neck_r}
 
 
@@ -126,7 +134,10 @@ def _tube(rng) -> tuple[trimesh.Trimesh, dict]:
 def _ring(rng) -> tuple[trimesh.Trimesh, dict]:
     major = rng.uniform(0.02, 0.06)
     minor = major * rng.uniform(0.12, 0.35)
-    return trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=40, minor_sections=16), {"major_m": major, "minor_m": minor}
+    return trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=40, minor_sections=16), {
+        "major_m": major,
+        "minor_m": minor,
+    }
 
 
 def _handle(rng) -> tuple[trimesh.Trimesh, dict]:
@@ -195,8 +206,12 @@ def _rounded_rectangle(length: float, width: float, corner: float, per_corner: i
     if corner <= 1e-4:
         return np.array([[-length / 2, -width / 2], [length / 2, -width / 2], [length / 2, width / 2], [-length / 2, width / 2]])
     pts = []
-    for cx, cy, a0 in ((length / 2 - corner, width / 2 - corner, 0.0), (-length / 2 + corner, width / 2 - corner, np.pi / 2),
-                       (-length / 2 + corner, -width / 2 + corner, np.pi), (length / 2 - corner, -width / 2 + corner, 1.5 * np.pi)):
+    for cx, cy, a0 in (
+        (length / 2 - corner, width / 2 - corner, 0.0),
+        (-length / 2 + corner, width / 2 - corner, np.pi / 2),
+        (-length / 2 + corner, -width / 2 + corner, np.pi),
+        (length / 2 - corner, -width / 2 + corner, 1.5 * np.pi),
+    ):
         a = np.linspace(a0, a0 + np.pi / 2, per_corner)
         pts.append(np.column_stack([cx + corner * np.cos(a), cy + corner * np.sin(a)]))
     return np.vstack(pts)
@@ -250,8 +265,17 @@ def _inside_triangle(p, a, b, c) -> bool:
 
 
 _MAKERS = {
-    "box": _box, "blister": _blister, "bottle": _bottle, "can": _can, "tube": _tube, "ring": _ring, "handle": _handle,
-    "hook": _hook, "curved_plate": _curved_plate, "flat_plate": _flat_plate, "union": _union_of_primitives,
+    "box": _box,
+    "blister": _blister,
+    "bottle": _bottle,
+    "can": _can,
+    "tube": _tube,
+    "ring": _ring,
+    "handle": _handle,
+    "hook": _hook,
+    "curved_plate": _curved_plate,
+    "flat_plate": _flat_plate,
+    "union": _union_of_primitives,
 }
 
 
@@ -303,7 +327,16 @@ def write_object_set(out_dir, count: int, seed: int, families=FAMILIES) -> list:
         if not path.is_file() or path.read_bytes() != data:
             write_bytes_atomic(path, data)
         paths.append(path)
-        manifest.append({"object_id": obj.object_id, "family": obj.family, "file": path.name, "params": obj.params,
-                         "extents_m": [round(float(x), 5) for x in obj.mesh.extents]})
-    write_json_atomic(out / "objects.json", {"generator": "bingrasp.sim.procedural", "seed": int(seed), "count": int(count), "objects": manifest})
+        manifest.append(
+            {
+                "object_id": obj.object_id,
+                "family": obj.family,
+                "file": path.name,
+                "params": obj.params,
+                "extents_m": [round(float(x), 5) for x in obj.mesh.extents],
+            }
+        )
+    write_json_atomic(
+        out / "objects.json", {"generator": "bingrasp.sim.procedural", "seed": int(seed), "count": int(count), "objects": manifest}
+    )
     return paths

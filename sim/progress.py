@@ -40,13 +40,24 @@ class Progress:
         if self.json_lines:
             part = 1.0 if stage in ("written", "skipped") else (done / total if total else 0.0)
             fraction = (index + part) / self.total_objects if self.total_objects else 1.0
-            self._emit({"event": "object", "object": name, "object_index": index, "objects_total": self.total_objects,
-                        "done": done, "total": total, "stage": stage, "fraction": round(fraction, 4)})
+            self._emit(
+                {
+                    "event": "object",
+                    "object": name,
+                    "object_index": index,
+                    "objects_total": self.total_objects,
+                    "done": done,
+                    "total": total,
+                    "stage": stage,
+                    "fraction": round(fraction, 4),
+                }
+            )
             return
         bar = self._bars.get(name)
         if bar is None and stage == "trials":
-            bar = self._bars[name] = tqdm(total=total, desc=name, unit="cand", position=1 + len(self._bars) % 2,
-                                          leave=False, file=sys.stderr, dynamic_ncols=True)
+            bar = self._bars[name] = tqdm(
+                total=total, desc=name, unit="cand", position=1 + len(self._bars) % 2, leave=False, file=sys.stderr, dynamic_ncols=True
+            )
         if bar is not None:
             bar.n = done
             bar.refresh()
@@ -66,7 +77,9 @@ class Progress:
 
     def finished(self, done: int, failed: int, library: str, seconds: float) -> None:
         if self.json_lines:
-            self._emit({"event": "finished", "objects_done": done, "objects_failed": failed, "library": library, "seconds": round(seconds, 2)})
+            self._emit(
+                {"event": "finished", "objects_done": done, "objects_failed": failed, "library": library, "seconds": round(seconds, 2)}
+            )
         else:
             for bar in self._bars.values():
                 bar.close()

@@ -41,9 +41,20 @@ def collect(library: GraspLibrary) -> tuple[dict, list]:
                     cols[k].append(t.get(k, np.nan))
                 cols["success"].append(bool(t["success"]))
             s = g["stats"]
-            rows.append({"object": entry.object_id, "grasp_id": g["grasp_id"], "n_trials": s["n_trials"], "n_success": s["n_success"],
-                         "success_rate": s["success_rate"], "wilson_low": s["wilson_low"], "wilson_high": s["wilson_high"],
-                         "quality": g["quality"], "width_m": g["width_m"], "antipodal_angle_deg": round(np.degrees(g.get("antipodal_angle_rad", np.nan)), 2)})
+            rows.append(
+                {
+                    "object": entry.object_id,
+                    "grasp_id": g["grasp_id"],
+                    "n_trials": s["n_trials"],
+                    "n_success": s["n_success"],
+                    "success_rate": s["success_rate"],
+                    "wilson_low": s["wilson_low"],
+                    "wilson_high": s["wilson_high"],
+                    "quality": g["quality"],
+                    "width_m": g["width_m"],
+                    "antipodal_angle_deg": round(np.degrees(g.get("antipodal_angle_rad", np.nan)), 2),
+                }
+            )
         data = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
         lo, hi = (doc.get("parameters", {}).get("mass_kg") or [np.nan, np.nan])[:2]
         data["mass_rel"] = (data["mass_kg"] - lo) / (hi - lo) if hi > lo else np.full(len(data["mass_kg"]), np.nan)
@@ -124,8 +135,10 @@ def _plot_histogram(rows: list, path: Path) -> None:
 
 
 def summary_lines(trials: dict, rows: list) -> list[str]:
-    lines = ["| object | candidates | trials | mean | <50 % | >90 % | force low/high | mass low/high | friction low/high | slanted/parallel grasps |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| object | candidates | trials | mean | <50 % | >90 % | force low/high | mass low/high | friction low/high | slanted/parallel grasps |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     names = list(trials) + ["overall"]
     for name in names:
         sel = [r for r in rows if name == "overall" or r["object"] == name]
@@ -144,8 +157,10 @@ def summary_lines(trials: dict, rows: list) -> list[str]:
         ang = np.radians([r["antipodal_angle_deg"] for r in sel])
         slanted, parallel = rates[ang > SLANTED_RAD], rates[ang < PARALLEL_RAD]
         sp = f"{slanted.mean():.2f} ({len(slanted)}) / {parallel.mean():.2f} ({len(parallel)})" if len(slanted) and len(parallel) else "-"
-        lines.append(f"| {name} | {len(sel)} | {len(s)} | {rates.mean():.2f} | {np.mean(rates < 0.5):.0%} | {np.mean(rates > 0.9):.0%} | "
-                     f"{f[0]:.2f} / {f[1]:.2f} | {m[0]:.2f} / {m[1]:.2f} | {mu[0]:.2f} / {mu[1]:.2f} | {sp} |")
+        lines.append(
+            f"| {name} | {len(sel)} | {len(s)} | {rates.mean():.2f} | {np.mean(rates < 0.5):.0%} | {np.mean(rates > 0.9):.0%} | "
+            f"{f[0]:.2f} / {f[1]:.2f} | {m[0]:.2f} / {m[1]:.2f} | {mu[0]:.2f} / {mu[1]:.2f} | {sp} |"
+        )
     return lines
 
 
@@ -165,16 +180,29 @@ def write_report(library_path: str | Path, out: str | Path | None = None) -> dic
     if rows:
         _plot_histogram(rows, folder / "candidate_rates.png")
     buf = io.StringIO()
-    fields = ["object", "grasp_id", "n_trials", "n_success", "success_rate", "wilson_low", "wilson_high", "quality", "width_m", "antipodal_angle_deg"]
+    fields = [
+        "object",
+        "grasp_id",
+        "n_trials",
+        "n_success",
+        "success_rate",
+        "wilson_low",
+        "wilson_high",
+        "quality",
+        "width_m",
+        "antipodal_angle_deg",
+    ]
     writer = csv.DictWriter(buf, fieldnames=fields)
     writer.writeheader()
     writer.writerows(rows)
     write_text_atomic(folder / "candidates.csv", buf.getvalue())
     lines = summary_lines(trials, rows)
     text = "\n".join(lines)
-    note = ("\n\nforce/mass/friction low/high: trial success rate in the lowest and highest third of that parameter "
-            "(overall: mass relative to each object's mass interval, since objects differ in size). "
-            f"slanted: largest contact-normal angle to the closing axis above {np.degrees(SLANTED_RAD):.0f} deg; "
-            f"parallel: below {np.degrees(PARALLEL_RAD):.0f} deg (rate, count).\n")
+    note = (
+        "\n\nforce/mass/friction low/high: trial success rate in the lowest and highest third of that parameter "
+        "(overall: mass relative to each object's mass interval, since objects differ in size). "
+        f"slanted: largest contact-normal angle to the closing axis above {np.degrees(SLANTED_RAD):.0f} deg; "
+        f"parallel: below {np.degrees(PARALLEL_RAD):.0f} deg (rate, count).\n"
+    )
     write_text_atomic(folder / "summary.md", f"# Grasp library report: {library.root}\n\n{text}{note}")
     return {"folder": folder, "text": text}

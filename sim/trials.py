@@ -45,8 +45,16 @@ def shake_accel(physics: PhysicsConfig) -> float:
     return physics.shake_amplitude_m * (2 * math.pi * physics.shake_hz) ** 2
 
 
-def run_candidate(world: GraspWorld, T_obj_grasp, open_width: float, width: float, intervals: ParameterIntervals,
-                  cfg: TrialsConfig, rng: np.random.Generator, accel: float) -> tuple[list, dict, float]:
+def run_candidate(
+    world: GraspWorld,
+    T_obj_grasp,
+    open_width: float,
+    width: float,
+    intervals: ParameterIntervals,
+    cfg: TrialsConfig,
+    rng: np.random.Generator,
+    accel: float,
+) -> tuple[list, dict, float]:
     """Trials of one candidate (at least ``min_trials``; more while uncertain): (trials, stats, quality)."""
     T = np.asarray(T_obj_grasp, dtype=float)
     records, outcomes, difficulty = [], [], []
@@ -65,8 +73,15 @@ def run_candidate(world: GraspWorld, T_obj_grasp, open_width: float, width: floa
     k, n = int(sum(outcomes)), len(outcomes)
     low, high = wilson_interval(k, n, cfg.confidence)
     robust = robustness(np.array(outcomes), np.array(difficulty))
-    stats = {"n_trials": n, "n_success": k, "success_rate": round(k / n, 5), "wilson_low": round(low, 5),
-             "wilson_high": round(high, 5), "confidence": cfg.confidence, "robustness": round(robust, 5)}
+    stats = {
+        "n_trials": n,
+        "n_success": k,
+        "success_rate": round(k / n, 5),
+        "wilson_low": round(low, 5),
+        "wilson_high": round(high, 5),
+        "confidence": cfg.confidence,
+        "robustness": round(robust, 5),
+    }
     return records, stats, quality(k, n, robust, cfg.confidence)
 
 

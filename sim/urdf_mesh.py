@@ -28,7 +28,7 @@ def _origin(el) -> np.ndarray:
 
 def _resolve(urdf: Path, filename: str) -> Path:
     if filename.startswith("package://"):
-        rel = filename[len("package://"):]
+        rel = filename[len("package://") :]
         for base in [urdf.parent, *urdf.parents]:
             for candidate in (base / rel, base / rel.split("/", 1)[-1]):
                 if candidate.is_file():

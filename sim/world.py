@@ -137,7 +137,9 @@ class GraspWorld:
         for j in FINGERS:
             c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
         self.hand_cid = c.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 1])
-        self.gear_cid = c.createConstraint(self.hand, FINGERS[0], self.hand, FINGERS[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
+        self.gear_cid = c.createConstraint(
+            self.hand, FINGERS[0], self.hand, FINGERS[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0]
+        )
         self._hz = None
         self._set_rate(physics.hz)
         self.T_hand_grasp = gripper.T_hand_grasp
@@ -164,15 +166,20 @@ class GraspWorld:
             shape = c.createCollisionShape(pybullet.GEOM_MESH, fileName=files[0], flags=self._sat_flag)
         else:
             shape = c.createCollisionShapeArray(
-                shapeTypes=[pybullet.GEOM_MESH] * len(files), fileNames=files, meshScales=[[1, 1, 1]] * len(files),
+                shapeTypes=[pybullet.GEOM_MESH] * len(files),
+                fileNames=files,
+                meshScales=[[1, 1, 1]] * len(files),
                 flags=[self._sat_flag] * len(files),
             )
         if shape < 0:
             raise RuntimeError(f"PyBullet could not load the collision parts {files}")
         com, quat = _pose(body.T_obj_com)
         self.obj = c.createMultiBody(
-            baseMass=0.1, baseCollisionShapeIndex=shape, basePosition=[0, 0, -5],
-            baseInertialFramePosition=com, baseInertialFrameOrientation=quat,
+            baseMass=0.1,
+            baseCollisionShapeIndex=shape,
+            basePosition=[0, 0, -5],
+            baseInertialFramePosition=com,
+            baseInertialFrameOrientation=quat,
         )
         self.body = body
 
@@ -187,8 +194,9 @@ class GraspWorld:
         motor with a force limit pushes only as hard as its convergence allows at 60 Hz
         (measured: 8 of 40 N at the jaw speed), which biases the trials towards drops.
         """
-        pybullet.setJointMotorControlArray(self.hand, FINGERS, pybullet.TORQUE_CONTROL, forces=[-squeeze_n, -squeeze_n],
-                                           physicsClientId=self._cid)
+        pybullet.setJointMotorControlArray(
+            self.hand, FINGERS, pybullet.TORQUE_CONTROL, forces=[-squeeze_n, -squeeze_n], physicsClientId=self._cid
+        )
         pybullet.stepSimulation(physicsClientId=self._cid)
 
     def _set_rate(self, hz: float):
@@ -214,8 +222,7 @@ class GraspWorld:
         """
         here = pybullet.getBasePositionAndOrientation(self.hand, physicsClientId=self._cid)[0]
         lead = [h + (p - h) / CONSTRAINT_ERP for h, p in zip(here, position)]
-        pybullet.changeConstraint(self.hand_cid, lead, orientation, maxForce=self.physics.hand_max_force_n,
-                                  physicsClientId=self._cid)
+        pybullet.changeConstraint(self.hand_cid, lead, orientation, maxForce=self.physics.hand_max_force_n, physicsClientId=self._cid)
 
     def object_in_grasp_frame(self) -> np.ndarray:
         """The object's centre of mass in the current (moving) grasp frame."""
@@ -245,8 +252,13 @@ class GraspWorld:
         c.resetBaseVelocity(self.obj, [0, 0, 0], [0, 0, 0])
         m = params.mass_kg
         c.changeDynamics(
-            self.obj, -1, mass=m, localInertiaDiagonal=[m * v for v in body.inertia_per_kg],
-            lateralFriction=params.lateral_friction, spinningFriction=params.spinning_friction, rollingFriction=0.0,
+            self.obj,
+            -1,
+            mass=m,
+            localInertiaDiagonal=[m * v for v in body.inertia_per_kg],
+            lateralFriction=params.lateral_friction,
+            spinningFriction=params.spinning_friction,
+            rollingFriction=0.0,
         )
         T_world_hand = T_WORLD_GRASP0 @ pose_error_transform(params.pose_error) @ self.T_grasp_hand
         pos, orn = _pose(T_world_hand)
@@ -262,8 +274,13 @@ class GraspWorld:
         close_hz = max(ph.close_hz, ph.hz)
         self._set_rate(close_hz)  # contact onset decides squeeze-outs: finer steps while the jaw closes
         self._set_hand_target(pos, orn)
-        c.setJointMotorControlArray(self.hand, FINGERS, pybullet.VELOCITY_CONTROL,
-                                    targetVelocities=[-self.gripper.finger_speed_m_s] * 2, forces=[params.force_n] * 2)
+        c.setJointMotorControlArray(
+            self.hand,
+            FINGERS,
+            pybullet.VELOCITY_CONTROL,
+            targetVelocities=[-self.gripper.finger_speed_m_s] * 2,
+            forces=[params.force_n] * 2,
+        )
         travel = max(q_open - width_m / 2, 0.0)
         n_move = int(math.ceil((travel / self.gripper.finger_speed_m_s) * close_hz * 1.5)) + 2
         for _ in range(n_move):

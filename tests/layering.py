@@ -11,7 +11,21 @@ import ast
 from dataclasses import dataclass
 from pathlib import Path
 
-BLENDER_MODULES = {"bpy", "bmesh", "mathutils", "gpu", "gpu_extras", "bpy_extras", "bl_ui", "bl_math", "blf", "aud", "idprop", "imbuf", "freestyle"}
+BLENDER_MODULES = {
+    "bpy",
+    "bmesh",
+    "mathutils",
+    "gpu",
+    "gpu_extras",
+    "bpy_extras",
+    "bl_ui",
+    "bl_math",
+    "blf",
+    "aud",
+    "idprop",
+    "imbuf",
+    "freestyle",
+}
 HEAVY = {
     "blender": BLENDER_MODULES,
     "pybullet": {"pybullet", "pybullet_data", "pybullet_utils", "pybullet_envs"},

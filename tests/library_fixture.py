@@ -63,9 +63,21 @@ def write_cube_library(root: Path, qualities=(0.9, 0.5, 0.1)) -> Path:
                 "approach": {"azimuth_rad": 0.0, "elevation_rad": -np.pi / 2, "roll_rad": i * np.pi / 4},
                 "T_obj_grasp": T.tolist(),
                 "width_m": 0.04,
-                "contacts": [{"point": (-0.02 * y).tolist(), "normal": (-y).tolist()}, {"point": (0.02 * y).tolist(), "normal": y.tolist()}],
-                "trials": [{"success": k < round(10 * quality), "force_n": 20.0, "mass_kg": 0.1, "lateral_friction": 0.5} for k in range(10)],
-                "stats": {"n_trials": 10, "n_success": int(round(10 * quality)), "success_rate": round(quality, 1), "wilson_low": 0.0, "wilson_high": 1.0, "confidence": 0.95},
+                "contacts": [
+                    {"point": (-0.02 * y).tolist(), "normal": (-y).tolist()},
+                    {"point": (0.02 * y).tolist(), "normal": y.tolist()},
+                ],
+                "trials": [
+                    {"success": k < round(10 * quality), "force_n": 20.0, "mass_kg": 0.1, "lateral_friction": 0.5} for k in range(10)
+                ],
+                "stats": {
+                    "n_trials": 10,
+                    "n_success": int(round(10 * quality)),
+                    "success_rate": round(quality, 1),
+                    "wilson_low": 0.0,
+                    "wilson_high": 1.0,
+                    "confidence": 0.95,
+                },
                 "quality": quality,
             }
         )
@@ -74,7 +86,15 @@ def write_cube_library(root: Path, qualities=(0.9, 0.5, 0.1)) -> Path:
         "version": "1.0",
         "object_id": "cube_40mm",
         "name": "Cube 40 mm",
-        "mesh": {"path": "meshes/cube_40mm.obj", "sha256": hashlib.sha256(CUBE_OBJ.encode()).hexdigest(), "unit": "m", "scale_to_m": 1.0, "extents_m": [0.04] * 3, "volume_m3": 6.4e-5, "watertight": True},
+        "mesh": {
+            "path": "meshes/cube_40mm.obj",
+            "sha256": hashlib.sha256(CUBE_OBJ.encode()).hexdigest(),
+            "unit": "m",
+            "scale_to_m": 1.0,
+            "extents_m": [0.04] * 3,
+            "volume_m3": 6.4e-5,
+            "watertight": True,
+        },
         "gripper": {"name": "franka_panda", "stroke_m": 0.08},
         "skeleton": {"points": [[0.0, 0.0, 0.0]], "centres": [[0.0, 0.0, 0.0]]},
         "parameters": {"mass_kg": [0.05, 0.2], "force_n": [1.0, 70.0]},
@@ -84,7 +104,15 @@ def write_cube_library(root: Path, qualities=(0.9, 0.5, 0.1)) -> Path:
     index = {
         "format": "bingrasp.grasp_library_index",
         "version": "1.0",
-        "objects": [{"object_id": "cube_40mm", "name": "Cube 40 mm", "file": "objects/cube_40mm.json", "num_grasps": len(grasps), "mean_quality": float(np.mean(qualities))}],
+        "objects": [
+            {
+                "object_id": "cube_40mm",
+                "name": "Cube 40 mm",
+                "file": "objects/cube_40mm.json",
+                "num_grasps": len(grasps),
+                "mean_quality": float(np.mean(qualities)),
+            }
+        ],
     }
     schemas.validate(obj, schemas.GRASP_LIBRARY_OBJECT, "cube_40mm.json")
     schemas.validate(index, schemas.GRASP_LIBRARY_INDEX, "index.json")

@@ -45,7 +45,9 @@ class RoundLog:
         return sum(a.success for a in self.attempts)
 
 
-def run_fresh_round(config, urdf_dir, planner, mode: str, round_index: int, seed: int, objects_per_round: int, bins=None, **kwargs) -> RoundLog:
+def run_fresh_round(
+    config, urdf_dir, planner, mode: str, round_index: int, seed: int, objects_per_round: int, bins=None, **kwargs
+) -> RoundLog:
     """:func:`run_round` in a world of its own: what ran before (other planners, other rounds) cannot
     change the outcome through PyBullet's body ids, contact caches or solver state.
 
@@ -66,14 +68,18 @@ def run_fresh_round(config, urdf_dir, planner, mode: str, round_index: int, seed
         world.close()
 
 
-def run_round(world: PickingWorld, planner, mode: str, round_index: int, seed: int, objects_per_round: int, max_attempts: int = 0, keep_depth: int = 3) -> RoundLog:
+def run_round(
+    world: PickingWorld, planner, mode: str, round_index: int, seed: int, objects_per_round: int, max_attempts: int = 0, keep_depth: int = 3
+) -> RoundLog:
     """One round of ``mode`` ("pile" or "packed") in the classic world; the scene depends only on (seed, mode, round_index)."""
     scene_rng = derive_rng(seed, "picking", mode, round_index)
     world.fill(sample_objects(objects_per_round, scene_rng), mode, scene_rng)
     return pick_round(world, planner, mode, round_index, seed, max_attempts, keep_depth)
 
 
-def pick_round(world: PickingWorld, planner, mode: str, round_index: int, seed: int, max_attempts: int = 0, keep_depth: int = 3) -> RoundLog:
+def pick_round(
+    world: PickingWorld, planner, mode: str, round_index: int, seed: int, max_attempts: int = 0, keep_depth: int = 3
+) -> RoundLog:
     """Empty a filled ``world`` with ``planner``: render, plan, execute the best grasp, until the round ends."""
     log = RoundLog(mode=mode, round_index=round_index, placed=len(world.objects))
     sensor_rng = derive_rng(seed, "picking-sensor", mode, round_index)
@@ -96,7 +102,11 @@ def pick_round(world: PickingWorld, planner, mode: str, round_index: int, seed: 
         T_world_grasp = world.config.T_world_cam @ np.asarray(T_cam_grasp)
         outcome = world.grasp(T_world_grasp, float(width_m))
         success = outcome.success
-        log.attempts.append(Attempt(depth if len(log.attempts) < keep_depth else None, np.asarray(T_cam_grasp), float(width_m), success, outcome.reason, outcome))
+        log.attempts.append(
+            Attempt(
+                depth if len(log.attempts) < keep_depth else None, np.asarray(T_cam_grasp), float(width_m), success, outcome.reason, outcome
+            )
+        )
         if success:
             log.removed += 1
             failures_in_row = 0

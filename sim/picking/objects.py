@@ -33,7 +33,9 @@ def random_urdf_test_split() -> list:
     return [str(p) for p in paths if p.is_file()]
 
 
-def sample_objects(count: int, rng: np.random.Generator, primitive_share: float = 0.3, size_range_m=(0.03, 0.06), mass_range_kg=(0.05, 0.3)) -> list:
+def sample_objects(
+    count: int, rng: np.random.Generator, primitive_share: float = 0.3, size_range_m=(0.03, 0.06), mass_range_kg=(0.05, 0.3)
+) -> list:
     """``count`` held-out object specs: random_urdfs test split and primitives."""
     urdfs = random_urdf_test_split()
     specs = []
@@ -45,7 +47,9 @@ def sample_objects(count: int, rng: np.random.Generator, primitive_share: float 
                 specs.append(ObjectSpec(name=f"box_{k}", primitive="box", size_m=size, mass_kg=mass))
             else:
                 radius = float(rng.uniform(size_range_m[0] / 2, size_range_m[1] / 2))
-                specs.append(ObjectSpec(name=f"cylinder_{k}", primitive="cylinder", size_m=(radius, float(rng.uniform(*size_range_m))), mass_kg=mass))
+                specs.append(
+                    ObjectSpec(name=f"cylinder_{k}", primitive="cylinder", size_m=(radius, float(rng.uniform(*size_range_m))), mass_kg=mass)
+                )
         else:
             path = urdfs[int(rng.integers(len(urdfs)))]
             specs.append(ObjectSpec(name=Path(path).stem, urdf=path, mass_kg=mass))

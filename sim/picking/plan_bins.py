@@ -70,8 +70,9 @@ def bench_scene_config(base: SceneConfig, mode: str, count: int, palm_length_m: 
         raise ValueError("scene bins: only the procedural carrier is built in PyBullet ([carrier] source = 'procedural')")
     spawn, orientation = MODE_SPAWN[mode]
     changes = {
-        "objects": dataclasses.replace(base.objects, object_ids=(), count_per_object=(1, 1), counts={}, total_count=(count, count),
-                                       orientation=orientation),
+        "objects": dataclasses.replace(
+            base.objects, object_ids=(), count_per_object=(1, 1), counts={}, total_count=(count, count), orientation=orientation
+        ),
         "physics": dataclasses.replace(base.physics, spawn=spawn),
         "packaging": dataclasses.replace(base.packaging, flips_count=(0, 0), crumpled_count=(0, 0)),
     }
@@ -123,8 +124,18 @@ def scene_objects(specs: list) -> list:
     objects = []
     for k, spec in enumerate(specs):
         vertices, faces = object_mesh(spec)
-        objects.append(SceneObject(object_id=f"heldout_{k}", name=spec.name, class_id=FIRST_OBJECT_CLASS + k, vertices=vertices, faces=faces,
-                                   grasps=None, mesh_sha256="", gripper={}))
+        objects.append(
+            SceneObject(
+                object_id=f"heldout_{k}",
+                name=spec.name,
+                class_id=FIRST_OBJECT_CLASS + k,
+                vertices=vertices,
+                faces=faces,
+                grasps=None,
+                mesh_sha256="",
+                gripper={},
+            )
+        )
     return objects
 
 
@@ -169,14 +180,17 @@ def carrier_inner_m(carrier: CarrierSpec) -> tuple:
     return (float(length), float(width), float(carrier.rim_z - carrier.floor_z))
 
 
-def top_down_height(carrier: CarrierSpec, start_height_m: float, K: np.ndarray, width: int, height: int, margin_px: int = 4,
-                    max_steps: int = 60) -> float:
+def top_down_height(
+    carrier: CarrierSpec, start_height_m: float, K: np.ndarray, width: int, height: int, margin_px: int = 4, max_steps: int = 60
+) -> float:
     """Height above the carrier floor (m) of a straight-down camera over the carrier centre that sees the whole outer rim.
 
     Starts at ``start_height_m`` (the plan's camera height) and rises by 5 % steps, as the
     sampler fits its cameras, until the rim's corners project ``margin_px`` inside the image.
     """
-    corners_pick = np.array([[sx * carrier.length / 2, sy * carrier.width / 2, carrier.rim_z - carrier.floor_z] for sx in (-1, 1) for sy in (-1, 1)])
+    corners_pick = np.array(
+        [[sx * carrier.length / 2, sy * carrier.width / 2, carrier.rim_z - carrier.floor_z] for sx in (-1, 1) for sy in (-1, 1)]
+    )
     h = max(float(start_height_m), carrier.rim_z - carrier.floor_z + 0.05)
     for _ in range(max_steps):
         T_pick_cam = make_transform(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, h])

@@ -73,19 +73,30 @@ class PlanWorld(PickingWorld):
         c, spec = self.client, self.carrier_spec
         boxes = [(size, self.T_pick_scene @ T_scene_box) for size, T_scene_box in carrier_geometry.collision_boxes(spec, self.proxy_m)]
         poses = [_pose(T) for _, T in boxes]
-        shapes = c.createCollisionShapeArray(shapeTypes=[pybullet.GEOM_BOX] * len(boxes), halfExtents=[(np.asarray(s) / 2).tolist() for s, _ in boxes],
-                                             collisionFramePositions=[p for p, _ in poses], collisionFrameOrientations=[q for _, q in poses])
+        shapes = c.createCollisionShapeArray(
+            shapeTypes=[pybullet.GEOM_BOX] * len(boxes),
+            halfExtents=[(np.asarray(s) / 2).tolist() for s, _ in boxes],
+            collisionFramePositions=[p for p, _ in poses],
+            collisionFrameOrientations=[q for _, q in poses],
+        )
         vertices, faces = carrier_geometry.carrier_mesh(spec)
         vertices_pick = transform_points(self.T_pick_scene, vertices)
-        visual = c.createVisualShape(pybullet.GEOM_MESH, vertices=vertices_pick.tolist(), indices=np.asarray(faces).reshape(-1).tolist(),
-                                     rgbaColor=[*spec.color, 1.0])
+        visual = c.createVisualShape(
+            pybullet.GEOM_MESH,
+            vertices=vertices_pick.tolist(),
+            indices=np.asarray(faces).reshape(-1).tolist(),
+            rgbaColor=[*spec.color, 1.0],
+        )
         self.carrier = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shapes, baseVisualShapeIndex=visual)
         c.changeDynamics(self.carrier, -1, lateralFriction=self.config.lateral_friction)
         ground_top_z = float(self.T_pick_scene[2, 3])  # the plane z_scene = 0 in the pick frame
         half = [GROUND_HALF_M, GROUND_HALF_M, 0.05]
-        self.ground = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half),
-                                        baseVisualShapeIndex=c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half),
-                                        basePosition=[0.0, 0.0, ground_top_z - 0.05])
+        self.ground = c.createMultiBody(
+            baseMass=0,
+            baseCollisionShapeIndex=c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half),
+            baseVisualShapeIndex=c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half),
+            basePosition=[0.0, 0.0, ground_top_z - 0.05],
+        )
 
     def _load_scaled(self, spec, position, orientation) -> int:
         """A held-out URDF at its fitted ``spec.scale``; mass properties as the classic world sets them (a solid box of
@@ -96,8 +107,15 @@ class PlanWorld(PickingWorld):
         ex, ey, ez = np.maximum(hi - lo, 1e-3)
         m = spec.mass_kg
         inertia = [m * (ey * ey + ez * ez) / 12, m * (ex * ex + ez * ez) / 12, m * (ex * ex + ey * ey) / 12]
-        c.changeDynamics(body, -1, mass=m, localInertiaDiagonal=inertia, lateralFriction=self.config.lateral_friction, spinningFriction=0.001,
-                         rollingFriction=0.0)
+        c.changeDynamics(
+            body,
+            -1,
+            mass=m,
+            localInertiaDiagonal=inertia,
+            lateralFriction=self.config.lateral_friction,
+            spinningFriction=0.001,
+            rollingFriction=0.0,
+        )
         self.objects[body] = spec
         return body
 
@@ -164,9 +182,13 @@ class SceneBins:
         plan = sample_plan(cfg, objects, scene_rng)
         specs = fit_to_stroke(plan, specs, self.fit_width_m)
         if cfg.physics.spawn == "packed":
-            pack_release_poses(plan.instances, plan.carrier, derive_rng(seed, "picking", mode, round_index, "spawn"), cfg.physics.spawn_gap_m)
+            pack_release_poses(
+                plan.instances, plan.carrier, derive_rng(seed, "picking", mode, round_index, "spawn"), cfg.physics.spawn_gap_m
+            )
         height = top_down_height(plan.carrier, plan_camera_height(plan), config.K, config.width, config.height)
-        round_config = dataclasses.replace(config, carrier_inner_m=carrier_inner_m(plan.carrier), wall_m=plan.carrier.wall, camera_height_m=height)
+        round_config = dataclasses.replace(
+            config, carrier_inner_m=carrier_inner_m(plan.carrier), wall_m=plan.carrier.wall, camera_height_m=height
+        )
         return plan, specs, round_config
 
     def build_world(self, config: PickingConfig, urdf_dir, mode: str, round_index: int, seed: int, objects_per_round: int) -> PlanWorld:
@@ -185,5 +207,10 @@ class SceneBins:
         """What results.json records about these bins."""
         from .plan_bins import MODE_SPAWN
 
-        return {"source": self.source, "modes": {m: {"spawn": s, "orientation": o} for m, (s, o) in MODE_SPAWN.items()},
-                "packaging": "none", "distractors": "none", "camera": "straight down over the carrier centre at the plan's height, raised until the rim is in view"}
+        return {
+            "source": self.source,
+            "modes": {m: {"spawn": s, "orientation": o} for m, (s, o) in MODE_SPAWN.items()},
+            "packaging": "none",
+            "distractors": "none",
+            "camera": "straight down over the carrier centre at the plan's height, raised until the rim is in view",
+        }

@@ -38,10 +38,17 @@ class PickingWorld:
         self.config = config
         self.client = direct_client()  # without PyBullet's argv[0]= line on stdout
         c = self.client
-        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / config.hz, numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1)
+        c.setPhysicsEngineParameter(
+            fixedTimeStep=1.0 / config.hz, numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1
+        )
         c.setGravity(0, 0, -G)
         self._build_carrier()
-        self.hand = c.loadURDF(str(write_urdf(config.gripper, urdf_dir)), basePosition=[0, 0, 2.0], useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        self.hand = c.loadURDF(
+            str(write_urdf(config.gripper, urdf_dir)),
+            basePosition=[0, 0, 2.0],
+            useFixedBase=False,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+        )
         for j in FINGERS:
             c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
         self.hand_cid = c.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 2.0])
@@ -66,14 +73,22 @@ class PickingWorld:
             ((L / 2 + t, t / 2, H / 2), (0, W / 2 + t / 2, H / 2)),
             ((L / 2 + t, t / 2, H / 2), (0, -W / 2 - t / 2, H / 2)),
         ]
-        shapes = c.createCollisionShapeArray(shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], collisionFramePositions=[p[1] for p in parts])
-        visual = c.createVisualShapeArray(shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], visualFramePositions=[p[1] for p in parts])
+        shapes = c.createCollisionShapeArray(
+            shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], collisionFramePositions=[p[1] for p in parts]
+        )
+        visual = c.createVisualShapeArray(
+            shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], visualFramePositions=[p[1] for p in parts]
+        )
         self.carrier = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shapes, baseVisualShapeIndex=visual)
         c.changeDynamics(self.carrier, -1, lateralFriction=cfg.lateral_friction)
         # the ground the carrier stands on: the camera sees it around the carrier, as in the rendered training scenes
         ground = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05])
-        self.ground = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=ground, basePosition=[0, 0, -t - 0.05],
-                                        baseVisualShapeIndex=c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05]))
+        self.ground = c.createMultiBody(
+            baseMass=0,
+            baseCollisionShapeIndex=ground,
+            basePosition=[0, 0, -t - 0.05],
+            baseVisualShapeIndex=c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05]),
+        )
 
     def clear_objects(self):
         for body in list(self.objects):
@@ -96,13 +111,25 @@ class PickingWorld:
             half = [s / 2 for s in spec.size_m]
             col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
             vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.8, 0.4, 0.2, 1])
-            body = c.createMultiBody(baseMass=spec.mass_kg, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis, basePosition=position, baseOrientation=orientation)
+            body = c.createMultiBody(
+                baseMass=spec.mass_kg,
+                baseCollisionShapeIndex=col,
+                baseVisualShapeIndex=vis,
+                basePosition=position,
+                baseOrientation=orientation,
+            )
             extent = np.array(spec.size_m)
         elif spec.primitive == "cylinder":
             radius, height = spec.size_m
             col = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height)
             vis = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height, rgbaColor=[0.2, 0.5, 0.8, 1])
-            body = c.createMultiBody(baseMass=spec.mass_kg, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis, basePosition=position, baseOrientation=orientation)
+            body = c.createMultiBody(
+                baseMass=spec.mass_kg,
+                baseCollisionShapeIndex=col,
+                baseVisualShapeIndex=vis,
+                basePosition=position,
+                baseOrientation=orientation,
+            )
             extent = np.array([2 * radius, 2 * radius, height])
         else:
             raise ValueError(f"object {spec.name}: needs a urdf or a primitive ('box' or 'cylinder')")
@@ -110,7 +137,15 @@ class PickingWorld:
         ex, ey, ez = np.maximum(extent, 1e-3)
         m = spec.mass_kg
         inertia = [m * (ey * ey + ez * ez) / 12, m * (ex * ex + ez * ez) / 12, m * (ex * ex + ey * ey) / 12]
-        c.changeDynamics(body, -1, mass=m, localInertiaDiagonal=inertia, lateralFriction=cfg.lateral_friction, spinningFriction=0.001, rollingFriction=0.0)
+        c.changeDynamics(
+            body,
+            -1,
+            mass=m,
+            localInertiaDiagonal=inertia,
+            lateralFriction=cfg.lateral_friction,
+            spinningFriction=0.001,
+            rollingFriction=0.0,
+        )
         self.objects[body] = spec
         return body
 
@@ -165,7 +200,9 @@ class PickingWorld:
                 x += (boxes[i][1] - boxes[i][0])[0] + gap()
             y += max((boxes[i][1] - boxes[i][0])[1] for i in row) + gap()
         lo = np.min([[placed[i][0], placed[i][1]] for i in placed], axis=0)
-        hi = np.max([[placed[i][0] + (boxes[i][1] - boxes[i][0])[0], placed[i][1] + (boxes[i][1] - boxes[i][0])[1]] for i in placed], axis=0)
+        hi = np.max(
+            [[placed[i][0] + (boxes[i][1] - boxes[i][0])[0], placed[i][1] + (boxes[i][1] - boxes[i][0])[1]] for i in placed], axis=0
+        )
         slack = np.maximum(np.array([L, W]) - 0.02 - (hi - lo), 0.0) / 2
         shift = -(lo + hi) / 2 + rng.uniform(-1, 1, 2) * np.minimum(slack, cfg.packed_offset_m)
         for i, body in enumerate(bodies):
@@ -195,10 +232,22 @@ class PickingWorld:
         n, f = cfg.near_m, cfg.far_m
         w, h = cfg.width, cfg.height
         proj = [
-            2 * cfg.fx / w, 0, 0, 0,
-            0, 2 * cfg.fy / h, 0, 0,
-            1 - 2 * cfg.cx / w, 2 * cfg.cy / h - 1, -(f + n) / (f - n), -1,
-            0, 0, -2 * f * n / (f - n), 0,
+            2 * cfg.fx / w,
+            0,
+            0,
+            0,
+            0,
+            2 * cfg.fy / h,
+            0,
+            0,
+            1 - 2 * cfg.cx / w,
+            2 * cfg.cy / h - 1,
+            -(f + n) / (f - n),
+            -1,
+            0,
+            0,
+            -2 * f * n / (f - n),
+            0,
         ]
         T_cam_world_gl = np.diag([1.0, -1.0, -1.0, 1.0]) @ invert(cfg.T_world_cam)  # OpenGL camera looks down its -z
         view = T_cam_world_gl.T.reshape(-1).tolist()
@@ -323,11 +372,19 @@ class PickingWorld:
             c.stepSimulation()
         held = self.held_bodies()
         self._park()
-        moved = {b: float(np.linalg.norm(np.array(c.getBasePositionAndOrientation(b)[0][:2]) - p[:2])) for b, p in start_pos.items() if b not in held}
+        moved = {
+            b: float(np.linalg.norm(np.array(c.getBasePositionAndOrientation(b)[0][:2]) - p[:2]))
+            for b, p in start_pos.items()
+            if b not in held
+        }
         outcome = GraspOutcome(
-            success=bool(held), body=held[0] if held else None,
-            touched_on_approach=tuple(sorted(int(b) for b in touched)), hit_carrier=bool({self.carrier, self.ground} & touched),
-            hand_error_m=reached, between_fingers=tuple(int(b) for b in between), opening_closed_m=opening_closed,
+            success=bool(held),
+            body=held[0] if held else None,
+            touched_on_approach=tuple(sorted(int(b) for b in touched)),
+            hit_carrier=bool({self.carrier, self.ground} & touched),
+            hand_error_m=reached,
+            between_fingers=tuple(int(b) for b in between),
+            opening_closed_m=opening_closed,
             pushed_m=max(moved.values(), default=0.0),
         )
         if held:
@@ -343,8 +400,11 @@ class PickingWorld:
         touches both pads, and a robot would carry it out of the carrier.
         """
         rim_z = self.config.carrier_inner_m[2]  # world frame, metres
-        return [b for b in self.objects
-                if self._touching(0, b) and self._touching(1, b) and self.client.getBasePositionAndOrientation(b)[0][2] > rim_z]
+        return [
+            b
+            for b in self.objects
+            if self._touching(0, b) and self._touching(1, b) and self.client.getBasePositionAndOrientation(b)[0][2] > rim_z
+        ]
 
     def _park(self):
         """Open the hand and move it out of the scene."""

@@ -5,9 +5,8 @@ Every test here starts from factory settings with an empty scene. Tests marked
 LTS and the newest bpy); see scripts/test.sh.
 """
 
-import pytest
-
 import bpy  # a missing bpy must fail this tier, not skip it
+import pytest
 
 
 def pytest_collection_modifyitems(items):

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bingrasp.scene import shapes
 from bingrasp.common import schemas
+from bingrasp.scene import shapes
 
 CUBE = 0.04
 
@@ -46,24 +46,37 @@ def write_cube_library(root: Path) -> Path:
     for k, (gid, (T, width)) in enumerate(CUBE_GRASPS.items()):
         y = T[:3, 1]
         o = T[:3, 3]
-        grasps.append({
-            "grasp_id": gid,
-            "T_obj_grasp": T.tolist(),
-            "width_m": width,
-            "contacts": [{"point": (o - y * width / 2).tolist(), "normal": (-y).tolist()}, {"point": (o + y * width / 2).tolist(), "normal": y.tolist()}],
-            "trials": [{"success": True}] * 10,
-            "stats": {"n_trials": 10, "n_success": 8, "success_rate": 0.8, "wilson_low": 0.49, "wilson_high": 0.94},
-            "quality": 0.9 - 0.1 * k,
-        })
+        grasps.append(
+            {
+                "grasp_id": gid,
+                "T_obj_grasp": T.tolist(),
+                "width_m": width,
+                "contacts": [
+                    {"point": (o - y * width / 2).tolist(), "normal": (-y).tolist()},
+                    {"point": (o + y * width / 2).tolist(), "normal": y.tolist()},
+                ],
+                "trials": [{"success": True}] * 10,
+                "stats": {"n_trials": 10, "n_success": 8, "success_rate": 0.8, "wilson_low": 0.49, "wilson_high": 0.94},
+                "quality": 0.9 - 0.1 * k,
+            }
+        )
     doc = {
-        "format": "bingrasp.grasp_library_object", "version": "1.0", "object_id": "cube", "name": "4 cm cube",
+        "format": "bingrasp.grasp_library_object",
+        "version": "1.0",
+        "object_id": "cube",
+        "name": "4 cm cube",
         "mesh": {"path": "meshes/cube.obj", "sha256": sha, "unit": "m", "scale_to_m": 1.0},
         "gripper": {"name": "franka_panda", "stroke_m": 0.08},
         "skeleton": {"points": [[0, 0, 0]], "centres": [[0, 0, 0]]},
-        "parameters": {}, "seed": 0, "grasps": grasps,
+        "parameters": {},
+        "seed": 0,
+        "grasps": grasps,
     }
-    index = {"format": "bingrasp.grasp_library_index", "version": "1.0",
-             "objects": [{"object_id": "cube", "name": "4 cm cube", "file": "objects/cube.json", "num_grasps": len(grasps)}]}
+    index = {
+        "format": "bingrasp.grasp_library_index",
+        "version": "1.0",
+        "objects": [{"object_id": "cube", "name": "4 cm cube", "file": "objects/cube.json", "num_grasps": len(grasps)}],
+    }
     schemas.validate(doc, schemas.GRASP_LIBRARY_OBJECT, "fixture cube")
     schemas.validate(index, schemas.GRASP_LIBRARY_INDEX, "fixture index")
     (root / "objects" / "cube.json").write_text(json.dumps(doc))
@@ -73,9 +86,16 @@ def write_cube_library(root: Path) -> Path:
 
 FAST = [
     "render.engine='NONE'",
-    "camera.intrinsics='custom'", "camera.width=160", "camera.height=120", "camera.fx=150.0", "camera.fy=150.0",
-    "camera.cx=80.0", "camera.cy=60.0",
-    "packaging.flips_count=[2, 4]", "packaging.crumpled_count=[0, 1]",
-    "objects.total_count=[3, 5]", "physics.frame_cap=100",
+    "camera.intrinsics='custom'",
+    "camera.width=160",
+    "camera.height=120",
+    "camera.fx=150.0",
+    "camera.fy=150.0",
+    "camera.cx=80.0",
+    "camera.cy=60.0",
+    "packaging.flips_count=[2, 4]",
+    "packaging.crumpled_count=[0, 1]",
+    "objects.total_count=[3, 5]",
+    "physics.frame_cap=100",
 ]
 """Overrides that make a scene cost about a second: no RGB, 160 x 120, few bodies."""

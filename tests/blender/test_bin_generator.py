@@ -13,11 +13,14 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from bingrasp.common import png  # noqa: E402
 from bingrasp.addon.generator import generate_scene, prepare_run  # noqa: E402
-from bingrasp.scene.config import load_config  # noqa: E402
-from bingrasp.common import dataset_index, schemas  # noqa: E402
+from bingrasp.common import (  # noqa: E402
+    dataset_index,
+    png,  # noqa: E402
+    schemas,
+)
 from bingrasp.common.dataset_layout import load_annotation, load_depth, scene_dirs  # noqa: E402
+from bingrasp.scene.config import load_config  # noqa: E402
 
 from .fixtures import CUBE, FAST, write_cube_library  # noqa: E402
 
@@ -35,8 +38,19 @@ def _files_equal(a: Path, b: Path, names=("depth.npy", "instances.png", "classes
 
 
 def test_upright_cubes_reachable_grasp_centre_is_on_its_mask_and_depth_matches(tmp_path, cube_library):
-    cfg = load_config(None, FAST + ["objects.orientation='upright'", "objects.count_per_object=[3, 3]", "packaging.kinds=['crumpled']",
-                                    "packaging.crumpled_count=[0, 0]", "camera.tilt_deg=0.0", "camera.yaw_deg=0.0", "carrier.draft_deg=0.0"])
+    cfg = load_config(
+        None,
+        FAST
+        + [
+            "objects.orientation='upright'",
+            "objects.count_per_object=[3, 3]",
+            "packaging.kinds=['crumpled']",
+            "packaging.crumpled_count=[0, 0]",
+            "camera.tilt_deg=0.0",
+            "camera.yaw_deg=0.0",
+            "carrier.draft_deg=0.0",
+        ],
+    )
     ctx = prepare_run(cfg, cube_library, tmp_path / "ds", 3)
     checked = 0
     for index in range(2):
@@ -82,8 +96,21 @@ def test_builtin_default_dataset_matches_the_schema(tmp_path):
     from bingrasp.headless.cli import main
 
     out = tmp_path / "default"
-    code = main(["--out", str(out), "--scenes", "1", "--no-progress", "--set", "render.samples=1", "--set", "render.denoise=false",
-                 "--set", "camera.resolution_scale=0.25"])
+    code = main(
+        [
+            "--out",
+            str(out),
+            "--scenes",
+            "1",
+            "--no-progress",
+            "--set",
+            "render.samples=1",
+            "--set",
+            "render.denoise=false",
+            "--set",
+            "camera.resolution_scale=0.25",
+        ]
+    )
     assert code == 0
     (scene,) = scene_dirs(out)
     doc = load_annotation(scene)
@@ -102,7 +129,19 @@ def test_builtin_default_dataset_matches_the_schema(tmp_path):
 
 
 def _run(out, library, scenes, extra=()):
-    cmd = [sys.executable, str(SCRIPT), "--out", str(out), "--library", str(library), "--scenes", str(scenes), "--seed", "5", "--no-progress"]
+    cmd = [
+        sys.executable,
+        str(SCRIPT),
+        "--out",
+        str(out),
+        "--library",
+        str(library),
+        "--scenes",
+        str(scenes),
+        "--seed",
+        "5",
+        "--no-progress",
+    ]
     for item in FAST:
         cmd += ["--set", item]
     return cmd + list(extra)

@@ -6,13 +6,13 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from bingrasp.addon import bl_build, bl_compat, bl_raycast, bl_render
+from bingrasp.common import frames  # noqa: E402
 from bingrasp.scene import reachability, shapes  # noqa: E402
 from bingrasp.scene.carrier_geometry import CarrierSpec, carrier_mesh  # noqa: E402
 from bingrasp.scene.config import ReachabilityConfig, RenderConfig  # noqa: E402
 from bingrasp.scene.plan import CameraSpec  # noqa: E402
 from bingrasp.scene.sampling import camera_pose  # noqa: E402
 from bingrasp.scene.sensors import Intrinsics  # noqa: E402
-from bingrasp.common import frames  # noqa: E402
 
 from .fixtures import CUBE, CUBE_GRASPS  # noqa: E402
 
@@ -43,7 +43,7 @@ def test_tilted_plane_depth_matches_the_analytic_z_depth():
     cam = _camera(height=0.9, tilt=np.radians(20))
     depth, _ = bl_raycast.SceneRays([(1, v, f, np.eye(4))]).render_depth(cam)
     K, T = cam.K, cam.T_world_cam
-    for (r, c) in [(0, 0), (60, 80), (119, 159), (10, 150)]:
+    for r, c in [(0, 0), (60, 80), (119, 159), (10, 150)]:
         d_cam = np.array([(c + 0.5 - K[0, 2]) / K[0, 0], (r + 0.5 - K[1, 2]) / K[1, 1], 1.0])
         d_w = T[:3, :3] @ d_cam
         s = -T[2, 3] / d_w[2]  # plane z = 0: z-depth is the scale s of the ray with unit camera z
@@ -73,7 +73,7 @@ def test_projected_point_lands_on_the_right_pixel_in_the_render(factory_scene):
     img = bpy.data.images.load(path)
     px = np.array(img.pixels[:]).reshape(intr.height, intr.width, 4)[::-1, :, :3].sum(axis=2)  # Blender rows go up
     uv = frames.project_points(intr.K, frames.transform_points(frames.invert(cam.T_world_cam), point[None]))[0]
-    rows, cols = np.mgrid[0:intr.height, 0:intr.width]
+    rows, cols = np.mgrid[0 : intr.height, 0 : intr.width]
     w = np.where(px > 0.05 * px.max(), px, 0.0)
     centroid = np.array([(w * (cols + 0.5)).sum(), (w * (rows + 0.5)).sum()]) / w.sum()  # pixel centres at +0.5
     assert np.abs(centroid - uv).max() < 0.25, (centroid, uv)
@@ -103,8 +103,17 @@ def _verdict(T_cube, rays, classifier, names, visible=(2,), camera=None):
     gripper = reachability.Gripper.from_config(cfg)
     T_world_grasp = np.array([T_cube @ CUBE_GRASPS[n][0] for n in names])
     widths = np.array([CUBE_GRASPS[n][1] for n in names])
-    return reachability.classify_grasps(T_world_grasp, widths, np.full(len(names), 2), set(visible), rays.cast, classifier,
-                                        gripper, cfg, camera or _camera(height=1.0, target=(0, 0, 0.005)))
+    return reachability.classify_grasps(
+        T_world_grasp,
+        widths,
+        np.full(len(names), 2),
+        set(visible),
+        rays.cast,
+        classifier,
+        gripper,
+        cfg,
+        camera or _camera(height=1.0, target=(0, 0, 0.005)),
+    )
 
 
 def test_free_cube_top_grasps_are_reachable_and_the_rest_rejected_for_their_reason():

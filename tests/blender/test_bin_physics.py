@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from bingrasp.addon import bl_build, bl_physics, generator
+from bingrasp.common import frames
 from bingrasp.scene import carrier_geometry, shapes
 from bingrasp.scene.builtin_library import ensure_builtin_library
 from bingrasp.scene.config import PhysicsConfig, load_config
 from bingrasp.scene.plan import InstanceSpec
-from bingrasp.common import frames
 
 SPEC = carrier_geometry.CarrierSpec("procedural", 0.3, 0.2, 0.15, 0.004, 0.005, np.radians(2.0), 0.01, 0.008, (0.1, 0.2, 0.5), 0.4)
 CUBE = 0.04
@@ -41,7 +41,9 @@ def test_a_cube_rests_on_the_carrier_floor_and_the_simulation_leaves_nothing_beh
     assert z.min() == pytest.approx(SPEC.floor_z, abs=0.0015)  # the proxy's top face is the inner floor (margin 0.5 mm)
     np.testing.assert_allclose(cube.T_world_obj[:2, 3], (0.02, -0.01), atol=2e-3)  # fell straight down
     # the drop pose and the settled pose are kept apart; the current pose is the settled one
-    assert cube.T_world_drop[2, 3] == pytest.approx(SPEC.floor_z + 0.05) and cube.T_world_settled[2, 3] < cube.T_world_drop[2, 3] - 0.02  # it fell
+    assert (
+        cube.T_world_drop[2, 3] == pytest.approx(SPEC.floor_z + 0.05) and cube.T_world_settled[2, 3] < cube.T_world_drop[2, 3] - 0.02
+    )  # it fell
     assert cube.T_world_obj is cube.T_world_settled
     np.testing.assert_allclose(bl_build.from_matrix(objects[2].matrix_world), cube.T_world_obj, atol=1e-6)
     assert bpy.context.scene.rigidbody_world is None
@@ -68,13 +70,18 @@ def test_light_packaging_and_a_heavy_object_dropped_from_high_up_stay_inside_and
         assert carrier_geometry.inside_violation(SPEC, w) < 0.002, b.kind  # not through the floor or a wall
         assert w[:, 2].max() < SPEC.rim_z
     rays = generator._scene_rays(type("Plan", (), {"all_instances": lambda self: bodies, "instances": bodies})(), True)
-    depth = max(rays.penetration_depth(a.instance_id, b.instance_id) for k, a in enumerate(bodies) for b in bodies[k + 1:])
+    depth = max(rays.penetration_depth(a.instance_id, b.instance_id) for k, a in enumerate(bodies) for b in bodies[k + 1 :])
     assert depth < 0.003
 
 
 def test_packed_spawn_settles_the_default_bin_in_fewer_frames_than_drops_above_the_rim(tmp_path):
     library = ensure_builtin_library(tmp_path / "lib")
-    base = ["objects.total_count=[8, 8]", "objects.count_per_object=[2, 4]", "packaging.flips_count=[20, 20]", "packaging.crumpled_count=[2, 2]"]
+    base = [
+        "objects.total_count=[8, 8]",
+        "objects.count_per_object=[2, 4]",
+        "packaging.flips_count=[20, 20]",
+        "packaging.crumpled_count=[2, 2]",
+    ]
     frames_by_mode = {}
     for mode in ("packed", "above_rim"):
         cfg = load_config(None, base + [f"physics.spawn='{mode}'"])
@@ -111,7 +118,9 @@ def test_box_shape_refuses_a_mesh_whose_box_is_off_its_origin():
 def test_the_annotated_pose_is_the_rendered_pose_for_a_cube_lying_at_90_degrees_pitch():
     v, f = shapes.box((CUBE, 0.6 * CUBE, 0.8 * CUBE))
     c, s = np.cos(np.pi / 2 - 1e-4), np.sin(np.pi / 2 - 1e-4)  # Euler XYZ's gimbal lock: pitch 90 deg
-    R = np.array([[np.cos(0.7), -np.sin(0.7), 0], [np.sin(0.7), np.cos(0.7), 0], [0, 0, 1]]) @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    R = np.array([[np.cos(0.7), -np.sin(0.7), 0], [np.sin(0.7), np.cos(0.7), 0], [0, 0, 1]]) @ np.array(
+        [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+    )
     cube = _body(2, "cube", v, f, (0.0, 0.0, SPEC.floor_z + 0.03), R)
     objects, result = _settle([cube])
     assert result.settled and abs(cube.T_world_obj[2, 0]) > 0.999  # still standing on its x face

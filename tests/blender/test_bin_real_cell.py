@@ -14,7 +14,12 @@ from bingrasp.scene.config import load_config  # noqa: E402
 
 from .fixtures import FAST, write_cube_library  # noqa: E402
 
-CELL = FAST + ["distractors.inside_count=[1, 2]", "distractors.outside_count=[2, 3]", "camera.tilt_deg=[25.0, 30.0]", "camera.height_m=[0.6, 0.9]"]
+CELL = FAST + [
+    "distractors.inside_count=[1, 2]",
+    "distractors.outside_count=[2, 3]",
+    "camera.tilt_deg=[25.0, 30.0]",
+    "camera.height_m=[0.6, 0.9]",
+]
 
 
 @pytest.fixture(scope="module")

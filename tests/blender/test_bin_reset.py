@@ -5,8 +5,8 @@ import bpy
 import pytest
 
 from bingrasp.addon.generator import generate_scene, prepare_run
-from bingrasp.scene.config import load_config
 from bingrasp.common.dataset_layout import scene_dirs
+from bingrasp.scene.config import load_config
 
 from .fixtures import FAST, write_cube_library
 

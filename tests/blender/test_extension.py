@@ -87,7 +87,7 @@ def test_zip_installs_enables_and_disables_cleanly(built_zip, tmp_path):
     proc = subprocess.run([sys.executable, "-c", ENABLE_SCRIPT], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
     assert proc.returncode == 0 and lines, proc.stdout + proc.stderr
-    result = json.loads(lines[-1][len("RESULT "):])
+    result = json.loads(lines[-1][len("RESULT ") :])
     assert result["enable"] == ["FINISHED"] and result["enabled"]
     assert result["classes"] and result["registered_after_enable"] == result["classes"]
     assert result["check_op"] == ["FINISHED"]

@@ -69,8 +69,9 @@ class _Job(ModalJob):
 
 def _context():
     status = []
-    return SimpleNamespace(window="w", window_manager=_WindowManager(), screen=None,
-                           workspace=SimpleNamespace(status_text_set=status.append), status=status)
+    return SimpleNamespace(
+        window="w", window_manager=_WindowManager(), screen=None, workspace=SimpleNamespace(status_text_set=status.append), status=status
+    )
 
 
 def test_modal_steps_on_timer_ticks_and_shows_progress():

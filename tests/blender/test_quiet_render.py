@@ -9,8 +9,19 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_rendered_scenes_print_only_bingrasps_lines(tmp_path):
     out = tmp_path / "ds"
-    cmd = [sys.executable, str(REPO / "headless" / "generate.py"), "--out", str(out), "--scenes", "2", "--no-progress",
-           "--set", "render.engine='workbench'", "--set", "camera.resolution_scale=0.25"]
+    cmd = [
+        sys.executable,
+        str(REPO / "headless" / "generate.py"),
+        "--out",
+        str(out),
+        "--scenes",
+        "2",
+        "--no-progress",
+        "--set",
+        "render.engine='workbench'",
+        "--set",
+        "camera.resolution_scale=0.25",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (out / "scenes" / "scene_000001" / "rgb.png").is_file()  # the stills were written

@@ -27,7 +27,9 @@ def test_register_unregister_twice_leaves_nothing():
 @pytest.mark.compat
 def test_class_names_follow_blender_conventions():
     for cls in CLASSES:
-        assert cls.__name__.startswith(("BINGRASP_OT_", "BINGRASP_PT_", "BINGRASP_AP_", "BINGRASP_UL_", "BINGRASP_MT_", "BINGRASP_PG_")), cls.__name__
+        assert cls.__name__.startswith(("BINGRASP_OT_", "BINGRASP_PT_", "BINGRASP_AP_", "BINGRASP_UL_", "BINGRASP_MT_", "BINGRASP_PG_")), (
+            cls.__name__
+        )
 
 
 @pytest.mark.compat
@@ -59,7 +61,9 @@ print("RESULT " + json.dumps({"ok": ok, "loaded": sorted(m for m in sys.modules 
 
 
 def test_addon_registers_without_pybullet_trimesh_scipy_torch():
-    proc = subprocess.run([sys.executable, "-c", NO_HEAVY_SCRIPT % (BLOCKED,)], capture_output=True, text=True, timeout=300, cwd=REPO.parent)
+    proc = subprocess.run(
+        [sys.executable, "-c", NO_HEAVY_SCRIPT % (BLOCKED,)], capture_output=True, text=True, timeout=300, cwd=REPO.parent
+    )
     lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
     assert proc.returncode == 0 and lines, proc.stdout + proc.stderr
     result = json.loads(lines[-1][7:])

@@ -16,26 +16,49 @@ from mathutils import Matrix
 
 from bingrasp.addon import compose, session
 from bingrasp.addon.config_properties import _read, config_from_properties, config_to_properties
-from bingrasp.scene.glyphs import REASON_COLOURS
 from bingrasp.addon.library_browser import REACHABILITY_PROP
-from bingrasp.scene.config import SECTIONS, SceneConfig, load_config
 from bingrasp.common.dataset_layout import load_annotation
+from bingrasp.scene.config import SECTIONS, SceneConfig, load_config
+from bingrasp.scene.glyphs import REASON_COLOURS
 
 from .fixtures import FAST, write_cube_library
 
 pytestmark = pytest.mark.usefixtures("registered_addon")
 
 UPRIGHT = ["objects.orientation='upright'", "camera.tilt_deg=0.0", "camera.yaw_deg=0.0", "carrier.draft_deg=0.0"]
-NO_PACKAGING = ["packaging.flips_count=[0, 0]", "packaging.crumpled_count=[0, 0]", "objects.count_per_object=[3, 3]", "objects.total_count=[3, 3]"]
+NO_PACKAGING = [
+    "packaging.flips_count=[0, 0]",
+    "packaging.crumpled_count=[0, 0]",
+    "objects.count_per_object=[3, 3]",
+    "objects.total_count=[3, 3]",
+]
 
 NON_DEFAULT = [
-    "carrier.source='mesh'", "carrier.mesh_path='/data/carriers/klt.obj'", "carrier.mesh_scale_to_m=0.001",
-    "carrier.footprints_m=[[0.5, 0.35], [0.3, 0.2]]", "carrier.height_m=[0.15, 0.15]", "carrier.colors=[[0.2, 0.3, 0.4]]",
-    "objects.object_ids=['cube', 'bar']", "objects.counts={cube=[1, 4], bar=[0, 2]}", "objects.drop_height_m=[0.0125, 0.3]",
-    "objects.collision_shape='MESH'", "objects.max_attempts=9", "physics.substeps=20", "physics.settle_speed_m_s=0.0042",
-    "packaging.kinds=['crumpled']", "packaging.blocks_grasps=false", "lights.types=['POINT', 'SUN']", "lights.power_w=[5.5, 123.25]",
-    "camera.intrinsics='custom'", "camera.fx=612.5", "camera.cx=318.25", "camera.resolution_scale=0.5",
-    "render.preset='quick'", "render.samples=5", "render.view_transform='AgX'", "reachability.palm_size_m=[[0.0, 0.0, 0.0]]",
+    "carrier.source='mesh'",
+    "carrier.mesh_path='/data/carriers/klt.obj'",
+    "carrier.mesh_scale_to_m=0.001",
+    "carrier.footprints_m=[[0.5, 0.35], [0.3, 0.2]]",
+    "carrier.height_m=[0.15, 0.15]",
+    "carrier.colors=[[0.2, 0.3, 0.4]]",
+    "objects.object_ids=['cube', 'bar']",
+    "objects.counts={cube=[1, 4], bar=[0, 2]}",
+    "objects.drop_height_m=[0.0125, 0.3]",
+    "objects.collision_shape='MESH'",
+    "objects.max_attempts=9",
+    "physics.substeps=20",
+    "physics.settle_speed_m_s=0.0042",
+    "packaging.kinds=['crumpled']",
+    "packaging.blocks_grasps=false",
+    "lights.types=['POINT', 'SUN']",
+    "lights.power_w=[5.5, 123.25]",
+    "camera.intrinsics='custom'",
+    "camera.fx=612.5",
+    "camera.cx=318.25",
+    "camera.resolution_scale=0.5",
+    "render.preset='quick'",
+    "render.samples=5",
+    "render.view_transform='AgX'",
+    "reachability.palm_size_m=[[0.0, 0.0, 0.0]]",
     "reachability.cone_half_angle_deg=30.5",
 ]
 
@@ -191,8 +214,13 @@ def test_check_reachability_follows_objects_moved_by_hand(cube_library):
     ra, rc = (json.loads(o[REACHABILITY_PROP]) for o in (a, c))
     # fingers closing along x sweep down into b (before low_x's reach the floor); closing along y they pass b,
     # but b lies between the jaws
-    assert ra == {"top_x": "blocked_by_object", "top_y": "target_covered", "side": "approach_outside_cone",
-                  "low_x": "blocked_by_object", "too_wide": "width_out_of_stroke"}
+    assert ra == {
+        "top_x": "blocked_by_object",
+        "top_y": "target_covered",
+        "side": "approach_outside_cone",
+        "low_x": "blocked_by_object",
+        "too_wide": "width_out_of_stroke",
+    }
     assert rc["top_x"] == rc["top_y"] == rc["low_x"] == "out_of_view"
     settings = bpy.context.scene.bingrasp
     overlay = session.current().overlay
@@ -302,7 +330,24 @@ def test_a_saved_config_reproduces_the_ui_dataset_on_the_farm(cube_library, tmp_
     assert bpy.ops.bingrasp.render_dataset() == {"FINISHED"}
     assert bpy.ops.bingrasp.save_config(filepath=str(tmp_path / "c.toml")) == {"FINISHED"}
     farm = tmp_path / "farm"
-    assert main(["--out", str(farm), "--config", str(tmp_path / "c.toml"), "--library", str(cube_library), "--scenes", "2", "--seed", "9", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "--out",
+                str(farm),
+                "--config",
+                str(tmp_path / "c.toml"),
+                "--library",
+                str(cube_library),
+                "--scenes",
+                "2",
+                "--seed",
+                "9",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     for sid in ("scene_000000", "scene_000001"):
         for name in ("annotation.json", "depth.npy", "instances.png", "classes.png"):
             assert (tmp_path / "ui" / "scenes" / sid / name).read_bytes() == (farm / "scenes" / sid / name).read_bytes(), (sid, name)

@@ -80,7 +80,9 @@ def test_reachability_colours(library):
     bpy.ops.bingrasp.load_library()
     bpy.ops.bingrasp.add_to_scene()
     obj = next(o for o in bpy.context.scene.objects if o.get(library_browser.OBJECT_ID_PROP))
-    obj[library_browser.REACHABILITY_PROP] = json.dumps({"cube_40mm-g0000": None, "cube_40mm-g0001": "blocked_by_wall", "cube_40mm-g0002": None})
+    obj[library_browser.REACHABILITY_PROP] = json.dumps(
+        {"cube_40mm-g0000": None, "cube_40mm-g0001": "blocked_by_wall", "cube_40mm-g0002": None}
+    )
     bpy.context.view_layer.objects.active = obj
     bpy.ops.bingrasp.load_grasps()
     assert [g.reachable for g in settings.grasps] == [True, False, True]
@@ -106,7 +108,7 @@ def test_export_selected_objects_as_obj(tmp_path):
     bpy.context.view_layer.update()
     (path,) = mesh_io.export_mesh_objects([cube], tmp_path)
     lines = path.read_text().splitlines()
-    verts = np.array([[float(x) for x in l.split()[1:]] for l in lines if l.startswith("v ")])
-    faces = [l for l in lines if l.startswith("f ")]
+    verts = np.array([[float(x) for x in line.split()[1:]] for line in lines if line.startswith("v ")])
+    faces = [line for line in lines if line.startswith("f ")]
     assert len(verts) == 8 and len(faces) == 12
     np.testing.assert_allclose(verts.max(axis=0), [0.05, 0.025, 0.025], atol=1e-6)

@@ -24,7 +24,20 @@ def _box_obj(size) -> str:
     """An OBJ box centred on the origin, ``size`` (x, y, z) in the file's own numbers."""
     sx, sy, sz = (s / 2 for s in size)
     v = [(-sx, -sy, -sz), (sx, -sy, -sz), (sx, sy, -sz), (-sx, sy, -sz), (-sx, -sy, sz), (sx, -sy, sz), (sx, sy, sz), (-sx, sy, sz)]
-    faces = [(1, 3, 2), (1, 4, 3), (5, 6, 7), (5, 7, 8), (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 4, 8), (3, 8, 7), (4, 1, 5), (4, 5, 8)]
+    faces = [
+        (1, 3, 2),
+        (1, 4, 3),
+        (5, 6, 7),
+        (5, 7, 8),
+        (1, 2, 6),
+        (1, 6, 5),
+        (2, 3, 7),
+        (2, 7, 6),
+        (3, 4, 8),
+        (3, 8, 7),
+        (4, 1, 5),
+        (4, 5, 8),
+    ]
     return "".join(f"v {x:g} {y:g} {z:g}\n" for x, y, z in v) + "".join(f"f {a} {b} {c}\n" for a, b, c in faces)
 
 
@@ -84,13 +97,15 @@ def libraries(out: Path) -> None:
     doc = json.loads(text)
     doc["mesh"]["source"] = "builtin:cube"
     (lib / "objects" / "cube.json").write_text(json.dumps(doc))
-    _edit(lib / "index.json", lambda d: d["objects"][1].update(object_id="cube", name="cube", file="objects/cube.json", source="builtin:cube"))
+    _edit(
+        lib / "index.json", lambda d: d["objects"][1].update(object_id="cube", name="cube", file="objects/cube.json", source="builtin:cube")
+    )
 
 
 def configs(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "sim_unknown_key.toml").write_text("[trials]\nmax_trails = 30\n")
-    (out / "sim_bad_value.toml").write_text("[trials]\nmax_trials = \"many\"\n")
+    (out / "sim_bad_value.toml").write_text('[trials]\nmax_trials = "many"\n')
     (out / "scene_unknown_key.toml").write_text("[camera]\nresolutoin_scale = 0.5\n")
     (out / "scene_bad_value.toml").write_text("[objects]\ntotal_count = [5, 2]\n")
     (out / "scene_not_toml.toml").write_text("[camera\nwidth = 640\n")
@@ -116,8 +131,14 @@ def models(out: Path) -> None:
     """Model folders `model export` / `model predict` are handed by mistake (no torch needed to read them here)."""
     import torch  # only to write the pickled-object file
 
-    sidecar = {"format": "bingrasp.ggcnn_model", "version": "1.0", "weights": "model.pt", "network": "ggcnn",
-               "normalisation": {"mode": "median", "offset_m": 0.0}, "width_scale_px": 150.0}
+    sidecar = {
+        "format": "bingrasp.ggcnn_model",
+        "version": "1.0",
+        "weights": "model.pt",
+        "network": "ggcnn",
+        "normalisation": {"mode": "median", "offset_m": 0.0},
+        "width_scale_px": 150.0,
+    }
     if out.exists():
         shutil.rmtree(out)
     for name in ("not_a_checkpoint", "pickled_object", "empty_weights", "bad_json", "weights_is_folder", "no_network"):

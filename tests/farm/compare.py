@@ -17,8 +17,11 @@ RUN_RECORD_FIELDS = {"objects": ("timings",), "sim_config.json": ("workers",)}
 
 def files_of(root: Path) -> list[str]:
     root = Path(root)
-    return sorted(str(p.relative_to(root)) for p in root.rglob("*")
-                  if p.is_file() and not p.name.startswith(".") and "cache" not in p.relative_to(root).parts)
+    return sorted(
+        str(p.relative_to(root))
+        for p in root.rglob("*")
+        if p.is_file() and not p.name.startswith(".") and "cache" not in p.relative_to(root).parts
+    )
 
 
 def _sqlite_rows(path: Path) -> dict:

@@ -21,8 +21,18 @@ from . import procs
 
 REPO = Path(__file__).resolve().parents[2]
 GENERATE = REPO / "headless" / "generate.py"
-SIM_SETTINGS = ["--preset", "quick", "--seed", "3", "--set", "candidates.max_candidates=8", "--set", "trials.max_trials=10",
-                "--set", "candidates.n_roll=1"]
+SIM_SETTINGS = [
+    "--preset",
+    "quick",
+    "--seed",
+    "3",
+    "--set",
+    "candidates.max_candidates=8",
+    "--set",
+    "trials.max_trials=10",
+    "--set",
+    "candidates.n_roll=1",
+]
 SCENE_SETTINGS = ["--seed", "4", "--preset", "labels"]
 
 
@@ -90,8 +100,10 @@ def ray_available():
         pytest.skip(str(err))
     probe = subprocess.run(argv, capture_output=True, text=True, timeout=60, check=False)
     if probe.returncode != 0:
-        pytest.skip(f"no loopback-only network namespace here (unprivileged user namespaces off?): {probe.stderr.strip()[-300:]}; "
-                    "the tests start Ray only where nothing it opens can be reached from outside")
+        pytest.skip(
+            f"no loopback-only network namespace here (unprivileged user namespaces off?): {probe.stderr.strip()[-300:]}; "
+            "the tests start Ray only where nothing it opens can be reached from outside"
+        )
     return ray
 
 
@@ -99,14 +111,34 @@ def ray_available():
 def scene_library(tmp_path_factory) -> Path:
     """The built-in library of primitive shapes (analytic grasps), made once by generate.py."""
     base = tmp_path_factory.mktemp("builtin")
-    subprocess.run([sys.executable, str(GENERATE), "--out", str(base), "--scenes", "1", "--preset", "labels", "--no-progress"],
-                   check=True, capture_output=True, timeout=120)
+    subprocess.run(
+        [sys.executable, str(GENERATE), "--out", str(base), "--scenes", "1", "--preset", "labels", "--no-progress"],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     return base / "library"
 
 
 def plain_scenes(library: Path, out: Path, scenes: int) -> Path:
     """The plain command's dataset of scenes 0..scenes-1."""
-    proc = subprocess.run([sys.executable, str(GENERATE), "--out", str(out), "--scenes", str(scenes), "--library", str(library),
-                           *SCENE_SETTINGS, "--no-progress"], capture_output=True, text=True, timeout=180, check=False)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(GENERATE),
+            "--out",
+            str(out),
+            "--scenes",
+            str(scenes),
+            "--library",
+            str(library),
+            *SCENE_SETTINGS,
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     return out

@@ -39,8 +39,19 @@ def test_missing_ranges_skip_complete_scenes(tmp_path):
 
 def test_scene_commands_for_bpy_and_for_a_blender_binary():
     job = SceneJob("/d", ("--library", "/l", "--no-progress"), python="/py")
-    assert job.command(4, 8) == ["/py", str(REPO / "headless" / "generate.py"), "--out", "/d", "--start", "4", "--scenes", "4",
-                                 "--library", "/l", "--no-progress"]
+    assert job.command(4, 8) == [
+        "/py",
+        str(REPO / "headless" / "generate.py"),
+        "--out",
+        "/d",
+        "--start",
+        "4",
+        "--scenes",
+        "4",
+        "--library",
+        "/l",
+        "--no-progress",
+    ]
     blender = SceneJob("/d", (), blender="/opt/blender/blender").command(0, 1)
     assert blender[:6] == ["/opt/blender/blender", "-b", "--python-exit-code", "1", "-P", str(REPO / "headless" / "generate.py")]
     assert blender[6] == "--"
@@ -52,16 +63,19 @@ def test_a_command_killed_by_a_signal_raises_task_killed():
     assert run_command([sys.executable, "-c", "print('hi'); raise SystemExit(3)"]).returncode == 3
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["run", "sim", "--out", "/tmp/x", "--address", "nowhere"], "--address 'nowhere'"),
-    (["run", "sim", "--out", "/tmp/x", "--address", "auto", "--num-cpus", "2"], "--num-cpus: only with --address local"),
-    (["run", "sim", "--out", "/tmp/x", "--candidates-per-task", "0"], "--candidates-per-task 0"),
-    (["run", "sim", "--out", "/tmp/x", "--set", "trials"], "--set 'trials'"),
-    (["run", "scenes", "--out", "/tmp/x", "--scenes", "4", "--", "--shard", "0/2", "--library", "L"], "--shard after --"),
-    (["run", "scenes", "--out", "/tmp/x", "--scenes", "4"], "--library LIB"),
-    (["run", "scenes", "--out", "/tmp/x", "--scenes", "0", "--", "--library", "L"], "--scenes 0"),
-    (["chunk", "--range", "3-1", "--out", "/tmp/x"], "--range '3-1'"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["run", "sim", "--out", "/tmp/x", "--address", "nowhere"], "--address 'nowhere'"),
+        (["run", "sim", "--out", "/tmp/x", "--address", "auto", "--num-cpus", "2"], "--num-cpus: only with --address local"),
+        (["run", "sim", "--out", "/tmp/x", "--candidates-per-task", "0"], "--candidates-per-task 0"),
+        (["run", "sim", "--out", "/tmp/x", "--set", "trials"], "--set 'trials'"),
+        (["run", "scenes", "--out", "/tmp/x", "--scenes", "4", "--", "--shard", "0/2", "--library", "L"], "--shard after --"),
+        (["run", "scenes", "--out", "/tmp/x", "--scenes", "4"], "--library LIB"),
+        (["run", "scenes", "--out", "/tmp/x", "--scenes", "0", "--", "--library", "L"], "--scenes 0"),
+        (["chunk", "--range", "3-1", "--out", "/tmp/x"], "--range '3-1'"),
+    ],
+)
 def test_bad_options_name_the_option_and_the_fix(argv, needle, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -80,6 +94,11 @@ def test_netns_refuses_to_run_where_more_than_loopback_is_visible():
 
     if netns.interfaces() == ["lo"]:
         pytest.skip("this machine has only loopback")
-    proc = subprocess.run([sys.executable, "-m", "bingrasp.farm.netns", "--", sys.executable, "-c", "print('ran')"],
-                          capture_output=True, text=True, timeout=60, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "bingrasp.farm.netns", "--", sys.executable, "-c", "print('ran')"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert proc.returncode != 0 and "ran" not in proc.stdout

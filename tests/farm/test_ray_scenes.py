@@ -28,6 +28,7 @@ def _kill_one_generate_process(out_marker: str):
                     os.kill(pid, signal.SIGKILL)
                     state["killed"] = cmd
                 return
+
     return watch
 
 
@@ -35,8 +36,22 @@ def test_scene_ranges_through_ray_are_the_plain_dataset_after_a_sigkill(tmp_path
     plain = plain_scenes(scene_library, tmp_path / "plain", 6)
     out = tmp_path / "ray"
     summary = tmp_path / "summary.json"
-    args = ["run", "scenes", "--out", str(out), "--scenes", "6", "--scenes-per-task", "2", "--recycle-after", "1",
-            "--num-cpus", "2", "--summary-json", str(summary)]
+    args = [
+        "run",
+        "scenes",
+        "--out",
+        str(out),
+        "--scenes",
+        "6",
+        "--scenes-per-task",
+        "2",
+        "--recycle-after",
+        "1",
+        "--num-cpus",
+        "2",
+        "--summary-json",
+        str(summary),
+    ]
     gen = ["--library", str(scene_library), *SCENE_SETTINGS]
     run = run_farm(args, gen, watch=_kill_one_generate_process(str(out)))
     assert run.returncode == 0, run.output[-3000:]
@@ -78,8 +93,26 @@ def test_each_gpu_task_renders_on_the_device_ray_assigned_it(tmp_path):
     fake.write_text(FAKE_BLENDER.format(python=sys.executable))
     fake.chmod(0o755)
     out, summary = tmp_path / "ds", tmp_path / "summary.json"
-    args = ["run", "scenes", "--out", str(out), "--scenes", "4", "--scenes-per-task", "1", "--num-cpus", "2",
-            "--num-gpus", "2", "--gpus-per-task", "1", "--blender", str(fake), "--summary-json", str(summary)]
+    args = [
+        "run",
+        "scenes",
+        "--out",
+        str(out),
+        "--scenes",
+        "4",
+        "--scenes-per-task",
+        "1",
+        "--num-cpus",
+        "2",
+        "--num-gpus",
+        "2",
+        "--gpus-per-task",
+        "1",
+        "--blender",
+        str(fake),
+        "--summary-json",
+        str(summary),
+    ]
     run = run_farm(args, ["--library", str(tmp_path / "lib"), "--seed", "0"])
     assert run.returncode == 0, run.output[-3000:]
     records = [json.loads(p.read_text()) for p in sorted((tmp_path / "records").iterdir())]

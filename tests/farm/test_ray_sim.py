@@ -20,8 +20,14 @@ OBJECTS = ["builtin:cube", "builtin:sphere"]
 
 
 def _plain_library(out):
-    proc = subprocess.run([sys.executable, "-m", "bingrasp.sim", "run", *OBJECTS, "--out", str(out), "--workers", "1",
-                           *SIM_SETTINGS, "--progress-json"], cwd=REPO, capture_output=True, text=True, timeout=180, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "bingrasp.sim", "run", *OBJECTS, "--out", str(out), "--workers", "1", *SIM_SETTINGS, "--progress-json"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     return out
 
@@ -55,8 +61,20 @@ def test_sim_through_ray_is_the_plain_library_after_a_sigkill_and_a_rerun_finish
     plain = _plain_library(tmp_path / "plain")
     lib = tmp_path / "ray"
     summary = tmp_path / "summary.json"
-    args = ["run", "sim", *OBJECTS, "--out", str(lib), *SIM_SETTINGS, "--num-cpus", "2", "--candidates-per-task", "6",
-            "--summary-json", str(summary)]
+    args = [
+        "run",
+        "sim",
+        *OBJECTS,
+        "--out",
+        str(lib),
+        *SIM_SETTINGS,
+        "--num-cpus",
+        "2",
+        "--candidates-per-task",
+        "6",
+        "--summary-json",
+        str(summary),
+    ]
     run = run_farm(args, watch=_kill_a_trials_worker_and_check_sockets)
     assert run.returncode == 0, run.output[-3000:]
     state = run.state

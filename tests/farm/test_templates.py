@@ -18,7 +18,7 @@ from bingrasp.farm.cli import build_parser
 from bingrasp.farm.ranges import split_range
 
 from .compare import differences
-from .conftest import REPO, SCENE_SETTINGS, plain_scenes
+from .conftest import REPO, plain_scenes
 
 TEMPLATES = REPO / "farm" / "templates"
 HARNESS = Path(__file__).with_name("flamenco_harness.js")
@@ -34,8 +34,16 @@ def test_openjd_template_renders_the_plain_dataset_in_chunks(tmp_path, scene_lib
     if not OPENJD.exists():
         pytest.skip("openjd is not installed (pip install -e '.[farm]')")
     out = tmp_path / "ds"
-    params = {"Library": scene_library, "Out": out, "SceneRange": "0-3", "ChunkSize": 2, "RecycleAfter": 1, "Seed": 4,
-              "RenderPreset": "labels", "Python": sys.executable}
+    params = {
+        "Library": scene_library,
+        "Out": out,
+        "SceneRange": "0-3",
+        "ChunkSize": 2,
+        "RecycleAfter": 1,
+        "Seed": 4,
+        "RenderPreset": "labels",
+        "Python": sys.executable,
+    }
     argv = [str(OPENJD), "run", str(TEMPLATES / "openjd" / "bingrasp_scenes.yaml"), "--step", "Finish", "--run-dependencies"]
     for key, value in params.items():
         argv += ["-p", f"{key}={value}"]
@@ -52,14 +60,27 @@ def _compile_flamenco(settings: dict) -> subprocess.CompletedProcess:
     node = shutil.which("node")
     if node is None:
         pytest.skip("node is not installed: the Flamenco job type's compile function cannot run")
-    return subprocess.run([node, str(HARNESS), str(TEMPLATES / "flamenco" / "bingrasp_scenes.js"), json.dumps(settings)],
-                          capture_output=True, text=True, timeout=60, check=False)
+    return subprocess.run(
+        [node, str(HARNESS), str(TEMPLATES / "flamenco" / "bingrasp_scenes.js"), json.dumps(settings)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
 
 
 def test_flamenco_job_type_makes_one_chunk_command_per_range_and_they_render_the_plain_dataset(tmp_path, scene_library, plain_four):
     out = tmp_path / "ds"
-    settings = {"python": sys.executable, "library": str(scene_library), "out": str(out), "scenes": "0-3", "chunk_size": 3,
-                "recycle_after": 2, "seed": 4, "render_preset": "labels"}
+    settings = {
+        "python": sys.executable,
+        "library": str(scene_library),
+        "out": str(out),
+        "scenes": "0-3",
+        "chunk_size": 3,
+        "recycle_after": 2,
+        "seed": 4,
+        "render_preset": "labels",
+    }
     proc = _compile_flamenco(settings)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     made = json.loads(proc.stdout)
@@ -78,7 +99,7 @@ def test_flamenco_job_type_makes_one_chunk_command_per_range_and_they_render_the
         split = args.index("--")
         ns = parser.parse_args(args[2:split])  # the farm's own parser accepts what the job type wrote
         assert ns.out == str(out)
-        assert args[split + 1:] == ["--library", str(scene_library), "--seed", "4", "--preset", "labels"]
+        assert args[split + 1 :] == ["--library", str(scene_library), "--seed", "4", "--preset", "labels"]
         ranges.append(ns.range)
     assert ranges == ["0-2", "3", "0-3"]
     assert [f"{a}-{b - 1}" if b - a > 1 else str(a) for a, b in split_range(0, 4, 3)] == ranges[:2]
@@ -91,8 +112,18 @@ def test_flamenco_job_type_makes_one_chunk_command_per_range_and_they_render_the
 
 
 def test_flamenco_job_type_refuses_a_bad_scene_range():
-    proc = _compile_flamenco({"python": "python", "library": "L", "out": "D", "scenes": "7-2", "chunk_size": 2,
-                              "recycle_after": 1, "seed": 0, "render_preset": "labels"})
+    proc = _compile_flamenco(
+        {
+            "python": "python",
+            "library": "L",
+            "out": "D",
+            "scenes": "7-2",
+            "chunk_size": 2,
+            "recycle_after": 1,
+            "seed": 0,
+            "render_preset": "labels",
+        }
+    )
     assert proc.returncode == 3
     assert "scenes" in json.loads(proc.stdout)["error"] and "FIRST <= LAST" in proc.stdout
 

@@ -23,8 +23,24 @@ REPO = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
     out = tmp_path_factory.mktemp("generated") / "ds"
-    proc = subprocess.run([sys.executable, str(REPO / "headless" / "generate.py"), "--out", str(out), "--scenes", "2", "--preset", "labels",
-                           "--no-progress", "--seed", "3"], capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "headless" / "generate.py"),
+            "--out",
+            str(out),
+            "--scenes",
+            "2",
+            "--preset",
+            "labels",
+            "--no-progress",
+            "--seed",
+            "3",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     return out
 

@@ -7,8 +7,24 @@ from bingrasp.picking.cli import main
 
 def test_bench_writes_figures_and_outcomes(tmp_path):
     out = tmp_path / "picking"
-    rc = main(["bench", "--planners", "highest", "highest+clearance", "--modes", "packed", "--rounds", "2", "--objects", "3",
-               "--intrinsics", "228.5,228.5,160,120,320,240", "--out", str(out)])
+    rc = main(
+        [
+            "bench",
+            "--planners",
+            "highest",
+            "highest+clearance",
+            "--modes",
+            "packed",
+            "--rounds",
+            "2",
+            "--objects",
+            "3",
+            "--intrinsics",
+            "228.5,228.5,160,120,320,240",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     doc = json.loads((out / "results.json").read_text())
     rows = {(r["planner"], r["mode"]): r for r in doc["results"]}

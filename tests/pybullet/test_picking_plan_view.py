@@ -65,7 +65,9 @@ def test_modes_map_onto_the_samplers_spawn_options():
         assert cfg.objects.total_count == (4, 4) and cfg.objects.count_per_object == (1, 1)
         assert cfg.packaging.flips_count == (0, 0) and cfg.packaging.crumpled_count == (0, 0)
         assert cfg.carrier.tray_probability == 0.0  # always a carrier, never a training scene's low tray
-        assert cfg.carrier == dataclasses.replace(base.carrier, tray_probability=0.0, footprints_m=((0.6, 0.4),)) and cfg.camera == base.camera
+        assert (
+            cfg.carrier == dataclasses.replace(base.carrier, tray_probability=0.0, footprints_m=((0.6, 0.4),)) and cfg.camera == base.camera
+        )
     # only carriers a 204 mm palm can work in; the largest one when none is wide enough
     assert hand_footprints(((0.3, 0.2), (0.4, 0.3), (0.6, 0.4)), 0.204) == ((0.6, 0.4),)
     assert hand_footprints(((0.3, 0.2), (0.4, 0.3)), 0.204) == ((0.4, 0.3),)
@@ -139,13 +141,24 @@ def test_a_round_runs_to_its_end_in_both_modes(tmp_path, bins, mode):
 
 # captured from the committed world (66ff648) before the scene view existed: seed 7, round 1, 4 objects, SMALL camera
 CLASSIC_POSES = {
-    "pile": [("590", [0.0401889, -0.01194, 0.0121666]), ("cylinder_1", [-0.0634303, 0.0290003, 0.0190394]),
-             ("430", [-0.1007259, -0.0014271, 0.0168501]), ("660", [-0.0785937, 0.0091543, 0.040552])],
-    "packed": [("box_0", [-0.0391132, -0.0665601, 0.0179314]), ("090", [0.0415514, -0.0555548, 0.0077605]),
-               ("870", [-0.0180272, 0.0586406, 0.0273066]), ("860", [0.0873887, 0.0472531, 0.0073646])],
+    "pile": [
+        ("590", [0.0401889, -0.01194, 0.0121666]),
+        ("cylinder_1", [-0.0634303, 0.0290003, 0.0190394]),
+        ("430", [-0.1007259, -0.0014271, 0.0168501]),
+        ("660", [-0.0785937, 0.0091543, 0.040552]),
+    ],
+    "packed": [
+        ("box_0", [-0.0391132, -0.0665601, 0.0179314]),
+        ("090", [0.0415514, -0.0555548, 0.0077605]),
+        ("870", [-0.0180272, 0.0586406, 0.0273066]),
+        ("860", [0.0873887, 0.0472531, 0.0073646]),
+    ],
 }
-CLASSIC_PACKED_ROUND = (["picked"] * 4, "cleared", [[-0.028031, -0.060066, 0.915], [-0.042321, 0.065405, 0.879127], [0.044048, 0.052057, 0.915],
-                                                    [0.090971, -0.051418, 0.903774]])
+CLASSIC_PACKED_ROUND = (
+    ["picked"] * 4,
+    "cleared",
+    [[-0.028031, -0.060066, 0.915], [-0.042321, 0.065405, 0.879127], [0.044048, 0.052057, 0.915], [0.090971, -0.051418, 0.903774]],
+)
 
 
 @pytest.mark.parametrize("mode", ["pile", "packed"])
@@ -180,8 +193,25 @@ def test_bench_records_the_bins(tmp_path):
 
     for bins in ("scene", "classic"):
         out = tmp_path / bins
-        rc = main(["bench", "--planners", "highest", "--modes", "pile", "--rounds", "1", "--objects", "2", "--bins", bins,
-                   "--intrinsics", "114.25,114.25,80,60,160,120", "--out", str(out)])
+        rc = main(
+            [
+                "bench",
+                "--planners",
+                "highest",
+                "--modes",
+                "pile",
+                "--rounds",
+                "1",
+                "--objects",
+                "2",
+                "--bins",
+                bins,
+                "--intrinsics",
+                "114.25,114.25,80,60,160,120",
+                "--out",
+                str(out),
+            ]
+        )
         assert rc == 0
         meta = json.loads((out / "results.json").read_text())["meta"]
         assert meta["bins"] == bins and meta["seconds_per_round"] > 0

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bingrasp.common.frames import make_transform, project_points, transform_points, invert
+from bingrasp.common.frames import invert, make_transform, project_points, transform_points
 from bingrasp.sim.picking.bench import run_round
 from bingrasp.sim.picking.objects import ObjectSpec, random_urdf_test_split
 from bingrasp.sim.picking.world import PickingConfig, PickingWorld
@@ -19,7 +19,9 @@ def world(tmp_path):
 def place_box(world, xyz, size=(0.05, 0.03, 0.04), yaw=0.0):
     from scipy.spatial.transform import Rotation
 
-    body = world._create(ObjectSpec("box", primitive="box", size_m=size, mass_kg=0.1), list(xyz), Rotation.from_euler("z", yaw).as_quat().tolist())
+    body = world._create(
+        ObjectSpec("box", primitive="box", size_m=size, mass_kg=0.1), list(xyz), Rotation.from_euler("z", yaw).as_quat().tolist()
+    )
     world.settle()
     return body
 
@@ -40,7 +42,7 @@ def test_depth_matches_the_camera_model(world):
     depth = world.render_depth()
     top = np.array([[0.06, -0.04, 0.04]])  # top face centre in the world
     p_cam = transform_points(invert(cfg.T_world_cam), top)
-    (u, v), = project_points(cfg.K, p_cam)
+    ((u, v),) = project_points(cfg.K, p_cam)
     assert depth[int(v), int(u)] == pytest.approx(p_cam[0, 2], abs=3e-3)
     assert u > 80 and v > 60  # +x is right in the image, world -y is down
 
@@ -174,7 +176,9 @@ def test_an_object_that_swings_in_the_jaw_still_counts_as_held(world):
         c.resetJointState(world.hand, j, 0.02, 0.0)
     swing = Rotation.from_euler("y", 50, degrees=True)  # about the closing axis, as a pendulum swings
     centre = pinch + swing.apply([0.04, 0.0, 0.0])
-    body = world._create(ObjectSpec("bar", primitive="box", size_m=(0.12, 0.02, 0.02), mass_kg=0.1), centre.tolist(), swing.as_quat().tolist())
+    body = world._create(
+        ObjectSpec("bar", primitive="box", size_m=(0.12, 0.02, 0.02), mass_kg=0.1), centre.tolist(), swing.as_quat().tolist()
+    )
     c.setGravity(0, 0, 0)
     for j in (0, 1):
         c.setJointMotorControl2(world.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=-0.1, force=world.config.force_n)

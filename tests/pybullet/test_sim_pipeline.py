@@ -74,8 +74,26 @@ def test_two_workers_give_the_same_trials_as_one(tmp_path, tiny_config):
 
 def test_cli_progress_json_and_report(tmp_path):
     out = tmp_path / "lib"
-    cmd = [sys.executable, "-m", "bingrasp.sim", "run", "builtin:cube", "--out", str(out), "--preset", "quick", "--seed", "1",
-           "--set", "candidates.max_candidates=4", "--set", "trials.max_trials=10", "--set", "candidates.n_roll=1", "--progress-json"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "bingrasp.sim",
+        "run",
+        "builtin:cube",
+        "--out",
+        str(out),
+        "--preset",
+        "quick",
+        "--seed",
+        "1",
+        "--set",
+        "candidates.max_candidates=4",
+        "--set",
+        "trials.max_trials=10",
+        "--set",
+        "candidates.n_roll=1",
+        "--progress-json",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     events = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
@@ -83,12 +101,19 @@ def test_cli_progress_json_and_report(tmp_path):
     assert any(e["event"] == "object" and e["stage"] == "written" and e["object"] == "cube" for e in events)
     assert events[-1]["event"] == "finished" and events[-1]["objects_done"] == 1
     assert (out / "sim_config.json").is_file()
-    rep = subprocess.run([sys.executable, "-m", "bingrasp.sim", "report", str(out)], capture_output=True, text=True, timeout=300, check=False)
+    rep = subprocess.run(
+        [sys.executable, "-m", "bingrasp.sim", "report", str(out)], capture_output=True, text=True, timeout=300, check=False
+    )
     assert rep.returncode == 0, rep.stderr[-2000:]
     for name in ("success_cube.png", "success_overall.png", "candidate_rates.png", "candidates.csv", "summary.md"):
         assert (out / "report" / name).stat().st_size > 100
-    bad = subprocess.run([sys.executable, "-m", "bingrasp.sim", "run", "--out", str(out), "--set", "trials.min_trials=3"],
-                         capture_output=True, text=True, timeout=120, check=False)
+    bad = subprocess.run(
+        [sys.executable, "-m", "bingrasp.sim", "run", "--out", str(out), "--set", "trials.min_trials=3"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert bad.returncode == 2 and "at least 10" in bad.stderr
     listing = subprocess.run([sys.executable, "-m", "bingrasp.sim", "builtins"], capture_output=True, text=True, timeout=120, check=True)
     assert "pyramid" in listing.stdout and "ring" in listing.stdout

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bingrasp.common.sim_process import SimulationProcess, SimulationRequest, SimulationStatus, apply_event
 from bingrasp.scene.glyphs import glyph_batch, glyph_segments, quality_colour
 from bingrasp.scene.grasp_filter import grasp_visible, sort_order
-from bingrasp.common.sim_process import SimulationProcess, SimulationRequest, SimulationStatus, apply_event
 
 
 def test_grasp_filter():
@@ -49,7 +49,14 @@ def test_progress_events():
 
 
 def test_request_is_an_argument_list(tmp_path):
-    req = SimulationRequest(python=sys.executable, library_dir=str(tmp_path / "lib; rm -rf ~"), meshes=[tmp_path / "a b.obj"], unit="mm", preset="quick", workers=2)
+    req = SimulationRequest(
+        python=sys.executable,
+        library_dir=str(tmp_path / "lib; rm -rf ~"),
+        meshes=[tmp_path / "a b.obj"],
+        unit="mm",
+        preset="quick",
+        workers=2,
+    )
     argv = req.argv()
     assert argv[:4] == [sys.executable, "-m", "bingrasp.sim", "run"]
     assert str(tmp_path / "a b.obj") in argv and str(tmp_path / "lib; rm -rf ~") in argv
@@ -58,17 +65,20 @@ def test_request_is_an_argument_list(tmp_path):
 
 def test_process_progress_and_failure(tmp_path):
     fake = tmp_path / "fake_sim.py"
-    fake.write_text(textwrap.dedent('''
+    fake.write_text(
+        textwrap.dedent("""
         import json, sys
         print(json.dumps({"event": "object_done", "object": "cube", "done": 1, "total": 2}), flush=True)
         print("a log line", flush=True)
         print(json.dumps({"event": "object_failed", "object": "bad.obj", "error": "not watertight and unrepairable"}), flush=True)
         sys.exit(3)
-    '''))
+    """)
+    )
     req = SimulationRequest(python=sys.executable, library_dir=str(tmp_path), extra_args=[])
     req.argv = lambda: [sys.executable, str(fake)]
     proc = SimulationProcess(req)
     import time
+
     deadline = time.monotonic() + 30
     while not proc.poll().finished and time.monotonic() < deadline:
         time.sleep(0.05)

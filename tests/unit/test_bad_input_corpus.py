@@ -68,8 +68,13 @@ def made(tmp_path_factory):
         from bingrasp.model.networks import build as build_net
 
         torch.manual_seed(0)
-        meta = {"network": "ggcnn", "normalisation": {"mode": "median", "offset_m": 0.0}, "width_scale_px": 150.0, "input_scale": 1.0,
-                "postprocess": {"threshold": 0.0, "min_distance": 10}}
+        meta = {
+            "network": "ggcnn",
+            "normalisation": {"mode": "median", "offset_m": 0.0},
+            "width_scale_px": 150.0,
+            "input_scale": 1.0,
+            "postprocess": {"threshold": 0.0, "min_distance": 10},
+        }
         save_model(base / "model", build_net("ggcnn", 1), meta)
         return base / "model"
 
@@ -111,7 +116,9 @@ def _in_process(argv: list[str]) -> int:
 
 
 def _subprocess(argv: list[str]) -> tuple[int, str]:
-    module = {"sim": "bingrasp.sim", "dataset": "bingrasp.dataset", "model": "bingrasp.model", "generate": "bingrasp.headless.generate"}[argv[0]]
+    module = {"sim": "bingrasp.sim", "dataset": "bingrasp.dataset", "model": "bingrasp.model", "generate": "bingrasp.headless.generate"}[
+        argv[0]
+    ]
     proc = subprocess.run([sys.executable, "-m", module, *argv[1:]], capture_output=True, text=True, timeout=600, cwd=REPO)
     return proc.returncode, proc.stdout + proc.stderr
 
@@ -180,5 +187,9 @@ def test_every_corpus_input_has_a_case():
     used = {c["input"] for c in CASES}
     ids = [c["id"] for c in CASES]
     assert len(ids) == len(set(ids))
-    tops = {p.relative_to(CORPUS).as_posix() for kind in ("meshes", "libraries", "configs", "depth", "models") for p in (CORPUS / kind).iterdir()}
+    tops = {
+        p.relative_to(CORPUS).as_posix()
+        for kind in ("meshes", "libraries", "configs", "depth", "models")
+        for p in (CORPUS / kind).iterdir()
+    }
     assert not tops - used, f"corpus inputs without a case in cases.toml: {sorted(tops - used)}"

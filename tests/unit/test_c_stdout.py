@@ -26,8 +26,10 @@ def test_fd1_output_is_captured_and_the_callers_lines_stay_in_order():
 
 
 def test_noise_is_dropped_and_errors_pass_on():
-    text = ("00:02.697  render           | Saved: '/tmp/x.png'\n Time: 00:00.41 (Saving: 00:00.01)\n"
-            "argv[0]=\n\nError: cannot write /tmp/x.png: permission denied\n")
+    text = (
+        "00:02.697  render           | Saved: '/tmp/x.png'\n Time: 00:00.41 (Saving: 00:00.01)\n"
+        "argv[0]=\n\nError: cannot write /tmp/x.png: permission denied\n"
+    )
     out = io.StringIO()
     pass_on(text, noise=("Saved:", "Time:", "argv[0]="), stream=out)
     assert out.getvalue() == "Error: cannot write /tmp/x.png: permission denied\n"

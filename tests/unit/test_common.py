@@ -22,7 +22,9 @@ def test_invert_and_compose():
     T_a_c = T_a_b @ T_b_c
     np.testing.assert_allclose(frames.invert(T_a_c) @ T_a_c, np.eye(4), atol=1e-12)
     p_c = rng.normal(size=(5, 3))
-    np.testing.assert_allclose(frames.transform_points(T_a_c, p_c), frames.transform_points(T_a_b, frames.transform_points(T_b_c, p_c)), atol=1e-12)
+    np.testing.assert_allclose(
+        frames.transform_points(T_a_c, p_c), frames.transform_points(T_a_b, frames.transform_points(T_b_c, p_c)), atol=1e-12
+    )
 
 
 def test_quaternion_round_trips_and_orders():
@@ -141,7 +143,7 @@ def test_read_toml_errors_name_the_file(tmp_path):
         pass
 
     good = tmp_path / "ok.toml"
-    good.write_text('[render]\nsamples = 8\n')
+    good.write_text("[render]\nsamples = 8\n")
     assert read_toml(good) == {"render": {"samples": 8}}
     with pytest.raises(MyError, match="missing.toml: config file not found"):
         read_toml(tmp_path / "missing.toml", MyError)

@@ -15,12 +15,15 @@ def test_parse_numbers_with_and_without_the_image_size():
     np.testing.assert_allclose(both.K, [[600, 0, 320], [0, 610, 240], [0, 0, 1]])
 
 
-@pytest.mark.parametrize("text, fragment", [
-    ("600,610,320", "fx,fy,cx,cy"),
-    ("six hundred", "fx,fy,cx,cy"),
-    ("0,610,320,240", "positive"),
-    ("missing.json", "not found"),
-])
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("600,610,320", "fx,fy,cx,cy"),
+        ("six hundred", "fx,fy,cx,cy"),
+        ("0,610,320,240", "positive"),
+        ("missing.json", "not found"),
+    ],
+)
 def test_bad_intrinsics_name_the_input_and_the_form(text, fragment):
     with pytest.raises(ValueError) as err:
         Intrinsics.parse(text)

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from bingrasp.scene import carrier_geometry, spawn as compose_spawn, shapes
+from bingrasp.scene import carrier_geometry, shapes
+from bingrasp.scene import spawn as compose_spawn
 from bingrasp.scene.plan import InstanceSpec
 from bingrasp.scene.sampling import random_rotation
 
@@ -38,7 +39,7 @@ def test_packed_boxes_are_disjoint_inside_the_walls_and_above_the_floor():
     for k, (lo, hi) in enumerate(boxes):
         assert lo[2] >= SPEC.floor_z + 0.002 - 1e-9  # every body starts above the floor by the gap
         assert np.all(np.abs(np.array([lo[:2], hi[:2]])) <= SPEC.inner_half(SPEC.floor_z) - compose_spawn.WALL_CLEARANCE_M + 1e-9)
-        for lo2, hi2 in boxes[k + 1:]:
+        for lo2, hi2 in boxes[k + 1 :]:
             assert np.any(hi <= lo2 + 1e-9) or np.any(hi2 <= lo + 1e-9)  # separated along some axis: no start overlap
         np.testing.assert_array_equal(bodies[k].T_world_obj[:3, :3], rotations[k])
     assert top == pytest.approx(max(hi[2] for _, hi in boxes))
@@ -58,12 +59,18 @@ def test_box_kinds_keep_their_turned_grown_bounding_boxes_apart():
     boxes = []
     for b in bodies:
         v = b.vertices
-        corners = np.array([[x, y, z] for x in (v[:, 0].min(), v[:, 0].max()) for y in (v[:, 1].min(), v[:, 1].max())
-                            for z in (v[:, 2].min(), v[:, 2].max())]) * (1 + pad)
+        corners = np.array(
+            [
+                [x, y, z]
+                for x in (v[:, 0].min(), v[:, 0].max())
+                for y in (v[:, 1].min(), v[:, 1].max())
+                for z in (v[:, 2].min(), v[:, 2].max())
+            ]
+        ) * (1 + pad)
         w = corners @ b.T_world_obj[:3, :3].T + b.T_world_obj[:3, 3]
         boxes.append((w.min(axis=0), w.max(axis=0)))
     for k, (lo, hi) in enumerate(boxes):
-        for lo2, hi2 in boxes[k + 1:]:
+        for lo2, hi2 in boxes[k + 1 :]:
             assert np.any(hi <= lo2 + 1e-9) or np.any(hi2 <= lo + 1e-9)
 
 

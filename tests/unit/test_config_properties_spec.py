@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from bingrasp.common import config_fields as cf
-from bingrasp.scene.config_prop_spec import EMPTY_CHOICE, field_spec, from_property, label, restore_float, section_specs, to_property
 from bingrasp.scene.config import SECTIONS, SceneConfig, config_from_dict, load_config
+from bingrasp.scene.config_prop_spec import EMPTY_CHOICE, field_spec, from_property, label, restore_float, section_specs, to_property
 
 
 def _as_blender_stores(spec, value):
@@ -28,7 +28,9 @@ def _through_properties(config: SceneConfig) -> SceneConfig:
     tables = {}
     for section, cls in SECTIONS.items():
         values = getattr(config, section)
-        tables[section] = {s.name: from_property(s, _as_blender_stores(s, to_property(s, getattr(values, s.name)))) for s in section_specs(cls, section)}
+        tables[section] = {
+            s.name: from_property(s, _as_blender_stores(s, to_property(s, getattr(values, s.name)))) for s in section_specs(cls, section)
+        }
     return config_from_dict(tables, "test")
 
 
@@ -62,9 +64,18 @@ def test_a_new_field_of_any_kind_gets_a_property_by_itself():
 
     specs = {s.name: s for s in section_specs(NewSection, "new")}
     assert {n: (s.prop, s.item) for n, s in specs.items()} == {
-        "a": ("FLOAT_VECTOR", None), "b": ("INT_VECTOR", None), "c": ("FLOAT", None), "d": ("INT", None), "e": ("BOOL", None),
-        "f_path": ("STRING", None), "g": ("ENUM", None), "h": ("ENUM_FLAG", None), "i": ("COLLECTION", "VECTOR"),
-        "j": ("COLLECTION", "STRING"), "k": ("COLLECTION", "INT_TABLE")}
+        "a": ("FLOAT_VECTOR", None),
+        "b": ("INT_VECTOR", None),
+        "c": ("FLOAT", None),
+        "d": ("INT", None),
+        "e": ("BOOL", None),
+        "f_path": ("STRING", None),
+        "g": ("ENUM", None),
+        "h": ("ENUM_FLAG", None),
+        "i": ("COLLECTION", "VECTOR"),
+        "j": ("COLLECTION", "STRING"),
+        "k": ("COLLECTION", "INT_TABLE"),
+    }
     assert specs["a"].args["description"] == "[low, high]: an interval"
     assert specs["f_path"].args["subtype"] == "FILE_PATH"
     assert specs["g"].args["default"] == EMPTY_CHOICE and specs["g"].args["items"][0][1] == "(none)"
@@ -80,9 +91,22 @@ def test_a_field_without_metadata_is_refused_with_a_clear_error():
         field_spec(dataclasses.fields(Bad)[0])
 
 
-@pytest.mark.parametrize("overrides", [[], ["carrier.height_m=[0.1234567, 0.2]", "objects.counts={cube=[1, 4]}", "objects.object_ids=['cube']",
-                                            "lights.types=['SPOT', 'AREA']", "render.preset=''", "physics.settle_speed_m_s=1e-5",
-                                            "carrier.colors=[[0.1, 0.2, 0.3], [0.9, 0.8, 0.7]]", "packaging.kinds=['crumpled']"]])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        [],
+        [
+            "carrier.height_m=[0.1234567, 0.2]",
+            "objects.counts={cube=[1, 4]}",
+            "objects.object_ids=['cube']",
+            "lights.types=['SPOT', 'AREA']",
+            "render.preset=''",
+            "physics.settle_speed_m_s=1e-5",
+            "carrier.colors=[[0.1, 0.2, 0.3], [0.9, 0.8, 0.7]]",
+            "packaging.kinds=['crumpled']",
+        ],
+    ],
+)
 def test_config_survives_single_precision_properties(overrides):
     config = load_config(None, overrides)
     back = _through_properties(config)

@@ -19,7 +19,9 @@ CFG = ExportConfig(format="bop", bop_images_per_scene=3)
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    root = make_dataset(tmp_path_factory.mktemp("bop") / "ds", SyntheticConfig(scenes=4, width=128, height=96, seed=9, camera_tilt_deg=(10.0, 25.0)))
+    root = make_dataset(
+        tmp_path_factory.mktemp("bop") / "ds", SyntheticConfig(scenes=4, width=128, height=96, seed=9, camera_tilt_deg=(10.0, 25.0))
+    )
     out = root.parent / "bop"
     summary = export(Dataset(root), out, CFG)
     return root, out, summary
@@ -35,7 +37,15 @@ def test_layout(exported):
     for name in ("camera.json", "models/models_info.json", "models/obj_000001.ply", "test_targets_bop19.json"):
         assert (out / name).is_file(), name
     scene = out / "train_pbr" / "000000"
-    for name in ("scene_camera.json", "scene_gt.json", "scene_gt_info.json", "rgb/000000.png", "depth/000000.png", "mask/000000_000000.png", "mask_visib/000000_000000.png"):
+    for name in (
+        "scene_camera.json",
+        "scene_gt.json",
+        "scene_gt_info.json",
+        "rgb/000000.png",
+        "depth/000000.png",
+        "mask/000000_000000.png",
+        "mask_visib/000000_000000.png",
+    ):
         assert (scene / name).is_file(), name
     assert sorted(json.loads((scene / "scene_gt.json").read_text())) == ["0", "1", "2"]
 
@@ -120,7 +130,9 @@ def test_depth_scale(exported):
 
 
 def test_truncated_object_counts_pixels_outside():
-    square = meshio.Mesh(np.array([[-0.05, -0.05, 0], [0.05, -0.05, 0], [0.05, 0.05, 0], [-0.05, 0.05, 0]]), np.array([[0, 1, 2], [0, 2, 3]]))
+    square = meshio.Mesh(
+        np.array([[-0.05, -0.05, 0], [0.05, -0.05, 0], [0.05, 0.05, 0], [-0.05, 0.05, 0]]), np.array([[0, 1, 2], [0, 2, 3]])
+    )
     K = np.array([[100.0, 0, 32], [0, 100.0, 32], [0, 0, 1]])
     centred = silhouette(square.vertices, square.faces, frames.make_transform(None, [0, 0, 1.0]), K, 64, 64)
     shifted = silhouette(square.vertices, square.faces, frames.make_transform(None, [0.3, 0, 1.0]), K, 64, 64)  # centre at u = 62

@@ -34,8 +34,10 @@ def test_cocoeval_ground_truth_scores_ap_one(exported, iou_type):
     _, out, summary = exported
     gt = _quiet(COCO, str(out / "annotations.json"))
     assert len(gt.getImgIds()) == summary["images"] == 4
-    results = [{"image_id": a["image_id"], "category_id": a["category_id"], "segmentation": a["segmentation"], "bbox": a["bbox"], "score": 1.0}
-               for a in gt.dataset["annotations"]]
+    results = [
+        {"image_id": a["image_id"], "category_id": a["category_id"], "segmentation": a["segmentation"], "bbox": a["bbox"], "score": 1.0}
+        for a in gt.dataset["annotations"]
+    ]
     dt = _quiet(gt.loadRes, results)
     ev = COCOeval(gt, dt, iou_type)
     _quiet(ev.evaluate)

@@ -19,8 +19,12 @@ def ggcnn_corners_from_jacquard(line):
     xo, yo = np.cos(a), np.sin(a)
     y1, x1 = y + length / 2 * yo, x - length / 2 * xo
     y2, x2 = y - length / 2 * yo, x + length / 2 * xo
-    pts_yx = [[y1 - width / 2 * xo, x1 - width / 2 * yo], [y2 - width / 2 * xo, x2 - width / 2 * yo],
-              [y2 + width / 2 * xo, x2 + width / 2 * yo], [y1 + width / 2 * xo, x1 + width / 2 * yo]]
+    pts_yx = [
+        [y1 - width / 2 * xo, x1 - width / 2 * yo],
+        [y2 - width / 2 * xo, x2 - width / 2 * yo],
+        [y2 + width / 2 * xo, x2 + width / 2 * yo],
+        [y1 + width / 2 * xo, x1 + width / 2 * yo],
+    ]
     return np.array(pts_yx)[:, ::-1]
 
 
@@ -33,7 +37,10 @@ def ggcnn_angle_from_cornell(corners_xy):
 
 def random_rects(rng, n=200):
     angles = np.concatenate([rng.uniform(-np.pi / 2, np.pi / 2, n - 3), [np.pi / 2, 1e-9, -np.pi / 2 + 1e-6]])
-    return [Rect(float(rng.uniform(0, 640)), float(rng.uniform(0, 480)), wrap_half_pi(a), float(rng.uniform(5, 120)), float(rng.uniform(2, 40))) for a in angles]
+    return [
+        Rect(float(rng.uniform(0, 640)), float(rng.uniform(0, 480)), wrap_half_pi(a), float(rng.uniform(5, 120)), float(rng.uniform(2, 40)))
+        for a in angles
+    ]
 
 
 def test_wrap_half_pi():
@@ -102,8 +109,10 @@ def test_exports_round_trip_through_both_formats(dataset, tmp_path):
         crop = json.loads((tmp_path / "jac" / scene.scene_id / f"{scene.scene_id}_crop.json").read_text())
         x, y, side, _ = crop["crop_px"]
         scale = crop["scale"]  # Jacquard views are square crops resized to 1024: back to source pixels
-        from_jac = [Rect(r.u / scale + x, r.v / scale + y, r.angle_rad, r.width_px / scale, r.jaw_px / scale)
-                    for r in (parse_jacquard_line(ln) for ln in lines)]
+        from_jac = [
+            Rect(r.u / scale + x, r.v / scale + y, r.angle_rad, r.width_px / scale, r.jaw_px / scale)
+            for r in (parse_jacquard_line(ln) for ln in lines)
+        ]
         in_crop = [x <= r.u < x + side and y <= r.v < y + side for r in pos]
         stem = f"pcd{100 + k:04d}"
         from_cpos = parse_cornell_text((tmp_path / "cor" / "01" / f"{stem}cpos.txt").read_text())

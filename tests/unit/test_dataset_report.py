@@ -70,14 +70,33 @@ def test_stale_index_is_rebuilt(root, tmp_path):
 
 
 def test_low_diversity_warnings():
-    s = {"reachable_per_object": {}, "instances_per_object": {}, "n_grasps": 0, "n_reachable": 0, "reasons": {},
-         "camera_tilt_deg": np.array([10.0, 10.5, 11.0]), "camera_distance_m": np.array([0.6, 0.61]), "light_power_w": np.array([100.0, 100.0]),
-         "light_colors": np.ones((3, 3)), "carrier_kinds": {"klt": 3}, "packaging_kinds": {}, "n_scenes": 3}
+    s = {
+        "reachable_per_object": {},
+        "instances_per_object": {},
+        "n_grasps": 0,
+        "n_reachable": 0,
+        "reasons": {},
+        "camera_tilt_deg": np.array([10.0, 10.5, 11.0]),
+        "camera_distance_m": np.array([0.6, 0.61]),
+        "light_power_w": np.array([100.0, 100.0]),
+        "light_colors": np.ones((3, 3)),
+        "carrier_kinds": {"klt": 3},
+        "packaging_kinds": {},
+        "n_scenes": 3,
+    }
     from collections import Counter
 
     s["reachable_per_object"], s["instances_per_object"], s["reasons"] = Counter(), Counter(), Counter()
     w = " | ".join(warnings_for(s, StatsConfig()))
-    for needle in ("no reachable grasps", "camera tilt spans only", "camera distance", "light power", "same colour", "one carrier kind", "no packaging"):
+    for needle in (
+        "no reachable grasps",
+        "camera tilt spans only",
+        "camera distance",
+        "light power",
+        "same colour",
+        "one carrier kind",
+        "no packaging",
+    ):
         assert needle in w, needle
 
 
@@ -100,7 +119,9 @@ def test_quality_colours_and_drawing():
     # the finger edge (jaw) of the rectangle runs vertically at u = 70.5 (index column 70)
     assert tuple(solid[50, 70]) == quality_color(1.0)
     assert 0 < faint[45, 70, 1] < 0.6 * quality_color(1.0)[1]
-    hidden = draw_grasps(img, [{"rect": rect, "quality": 1.0, "reachable": False, "reason": "blocked_by_wall"}], 1, PicturesConfig(show_rejected=False))
+    hidden = draw_grasps(
+        img, [{"rect": rect, "quality": 1.0, "reachable": False, "reason": "blocked_by_wall"}], 1, PicturesConfig(show_rejected=False)
+    )
     assert not hidden.any()
 
 
@@ -144,8 +165,25 @@ def test_bad_scene_is_reported_and_the_rest_exported(root, tmp_path, capsys):
 
 
 def test_mesh_round_trips(tmp_path):
-    box = meshio.Mesh(np.array([[x, y, z] for x in (0, 1.0) for y in (0, 2.0) for z in (0, 3.0)]),
-                      np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]))
+    box = meshio.Mesh(
+        np.array([[x, y, z] for x in (0, 1.0) for y in (0, 2.0) for z in (0, 3.0)]),
+        np.array(
+            [
+                [0, 1, 3],
+                [0, 3, 2],
+                [4, 6, 7],
+                [4, 7, 5],
+                [0, 4, 5],
+                [0, 5, 1],
+                [2, 3, 7],
+                [2, 7, 6],
+                [0, 2, 6],
+                [0, 6, 4],
+                [1, 5, 7],
+                [1, 7, 3],
+            ]
+        ),
+    )
     (tmp_path / "b.ply").write_bytes(meshio.ply_bytes(box))
     back = meshio.load_mesh(tmp_path / "b.ply")
     np.testing.assert_allclose(back.vertices, box.vertices)

@@ -10,8 +10,10 @@ torch = pytest.importorskip("torch")
 
 from bingrasp.model.engine import cpu_description, default_backend, native_bf16, resolve_precision  # noqa: E402
 
-PROBE = ("from bingrasp.model.engine import native_bf16, default_backend, resolve_precision; "
-         "print(native_bf16('cpu'), default_backend('cpu'), resolve_precision('auto', 'cpu'), resolve_precision('bf16', 'cpu'))")
+PROBE = (
+    "from bingrasp.model.engine import native_bf16, default_backend, resolve_precision; "
+    "print(native_bf16('cpu'), default_backend('cpu'), resolve_precision('auto', 'cpu'), resolve_precision('bf16', 'cpu'))"
+)
 
 
 def test_auto_follows_native_bf16():

@@ -15,7 +15,7 @@ def test_reports_found_and_missing_modules():
 
 def test_all_found_is_ok():
     report = check_interpreter(sys.executable, modules=("json", "numpy"))
-    assert report.ok and report.python_version == "%d.%d.%d" % sys.version_info[:3]
+    assert report.ok and report.python_version == "{}.{}.{}".format(*sys.version_info[:3])
 
 
 def test_missing_file_is_a_clear_error(tmp_path):

@@ -32,8 +32,14 @@ def ggcnn_read(grasp_file, output_size=OUTPUT_SIZE) -> list[np.ndarray]:
         xo, yo = np.cos(a), np.sin(a)
         y1, x1 = y + length / 2 * yo, x - length / 2 * xo
         y2, x2 = y - length / 2 * yo, x + length / 2 * xo
-        pts_yx = np.array([[y1 - width / 2 * xo, x1 - width / 2 * yo], [y2 - width / 2 * xo, x2 - width / 2 * yo],
-                           [y2 + width / 2 * xo, x2 + width / 2 * yo], [y1 + width / 2 * xo, x1 + width / 2 * yo]])
+        pts_yx = np.array(
+            [
+                [y1 - width / 2 * xo, x1 - width / 2 * yo],
+                [y2 - width / 2 * xo, x2 - width / 2 * yo],
+                [y2 + width / 2 * xo, x2 + width / 2 * yo],
+                [y1 + width / 2 * xo, x1 + width / 2 * yo],
+            ]
+        )
         out.append(pts_yx[:, ::-1] * (output_size / 1024.0))
     return out
 
@@ -73,7 +79,9 @@ def exported(tmp_path_factory):
 
 
 def _positives(scene, cfg):
-    return [Rect.from_annotation(g["rect"]) for g in scene.annotation["grasps"] if g["reachable"] and g["quality"] >= cfg.positive_min_quality]
+    return [
+        Rect.from_annotation(g["rect"]) for g in scene.annotation["grasps"] if g["reachable"] and g["quality"] >= cfg.positive_min_quality
+    ]
 
 
 def test_views_are_1024_square_crops_of_the_carrier_recorded_beside_them(exported):
@@ -105,8 +113,12 @@ def test_labels_read_by_the_loader_lie_on_the_surface_they_were_annotated_on(exp
         crop = json.loads((folder / f"{scene.scene_id}_crop.json").read_text())
         source = [r for r in _positives(scene, cfg)]
         source_depth = scene.depth()
-        kept = [r for r in source if crop["crop_px"][0] <= r.u < crop["crop_px"][0] + crop["crop_px"][2]
-                and crop["crop_px"][1] <= r.v < crop["crop_px"][1] + crop["crop_px"][3]]
+        kept = [
+            r
+            for r in source
+            if crop["crop_px"][0] <= r.u < crop["crop_px"][0] + crop["crop_px"][2]
+            and crop["crop_px"][1] <= r.v < crop["crop_px"][1] + crop["crop_px"][3]
+        ]
         assert len(read) == len(kept) == crop["grasps_kept"]
         for r, s in zip(read, kept):
             total += 1

@@ -126,7 +126,7 @@ def test_sim_run_shows_the_mesh_repairs_it_made(tmp_path, monkeypatch, capsys):
     assert cli.main(["run", str(tmp_path / "cube_40mm.obj"), "--out", str(root)]) == 0
     captured = capsys.readouterr()
     assert "mesh repairs of cube_40mm" in captured.err and "merged 12 duplicate vertices; filled holes with 2 faces" in captured.err
-    summary = json.loads(captured.out[captured.out.index("{"):])
+    summary = json.loads(captured.out[captured.out.index("{") :])
     assert summary["repairs"] == {"cube_40mm": doc["mesh"]["repairs"]} and summary["unreadable"] == []
 
 

@@ -17,7 +17,10 @@ from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    return make_dataset(tmp_path_factory.mktemp("synth") / "ds", top_down_plane(scenes=5, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=11))
+    return make_dataset(
+        tmp_path_factory.mktemp("synth") / "ds",
+        top_down_plane(scenes=5, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=11),
+    )
 
 
 def test_synthetic_scenes_follow_the_schema_and_layout(dataset):
@@ -57,7 +60,8 @@ def test_reader_filters(dataset):
     reachable = [g for g in doc["grasps"] if g["reachable"]]
     assert len(load_scene(folder, GraspFilter()).rects) == len(reachable)
     assert len(load_scene(folder, GraspFilter(reachable_only=False)).rects) == sum(
-        1 for g in doc["grasps"] if 0 <= g["rect"]["center_px"][0] < 192 and 0 <= g["rect"]["center_px"][1] < 144)
+        1 for g in doc["grasps"] if 0 <= g["rect"]["center_px"][0] < 192 and 0 <= g["rect"]["center_px"][1] < 144
+    )
     good = load_scene(folder, GraspFilter(min_quality=0.6))
     assert len(good.rects) == sum(1 for g in reachable if g["quality"] >= 0.6)
     oid = reachable[0]["object_id"]
@@ -259,9 +263,11 @@ def test_numpy_modules_do_not_import_torch():
     import subprocess
     import sys
 
-    code = ("import sys\nimport bingrasp.model.evaluate, bingrasp.model.metric, bingrasp.model.postprocess, bingrasp.model.maps, "
-            "bingrasp.model.augment, bingrasp.model.config, bingrasp.scene.synthetic, bingrasp.model.splits, bingrasp.model.cli\n"
-            "assert 'torch' not in sys.modules, 'torch was imported'\n")
+    code = (
+        "import sys\nimport bingrasp.model.evaluate, bingrasp.model.metric, bingrasp.model.postprocess, bingrasp.model.maps, "
+        "bingrasp.model.augment, bingrasp.model.config, bingrasp.scene.synthetic, bingrasp.model.splits, bingrasp.model.cli\n"
+        "assert 'torch' not in sys.modules, 'torch was imported'\n"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

@@ -20,7 +20,10 @@ from bingrasp.scene.synthetic import make_dataset, top_down_plane
 @pytest.fixture(scope="module")
 def planted(tmp_path_factory):
     """(scene folder, distractor id, rect of the covered grasp): a distractor block over the edge of one painted positive."""
-    root = make_dataset(tmp_path_factory.mktemp("synth") / "ds", top_down_plane(scenes=2, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=4))
+    root = make_dataset(
+        tmp_path_factory.mktemp("synth") / "ds",
+        top_down_plane(scenes=2, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=4),
+    )
     for folder in scene_dirs(root):
         scene = load_scene(folder, GraspFilter(distractors="ignore"))
         if len(scene.rects):
@@ -34,11 +37,22 @@ def planted(tmp_path_factory):
     # a block over the painted pixels farthest from the centre pixel (the grasp centre stays on its object)
     far = np.argmax((cols + 0.5 - rect[0]) ** 2 + (rows + 0.5 - rect[1]) ** 2)
     r0, c0 = rows[far], cols[far]
-    mask[max(r0 - 2, 0):r0 + 3, max(c0 - 2, 0):c0 + 3] = new_id
+    mask[max(r0 - 2, 0) : r0 + 3, max(c0 - 2, 0) : c0 + 3] = new_id
     mask[int(rect[1]), int(rect[0])] = scene.instance_mask[int(rect[1]), int(rect[0])]
     png.write_png(folder / doc["files"]["instance_mask"], mask)
-    doc["instances"].append({"instance_id": new_id, "object_id": None, "category": "distractor", "kind": "distractor_wedge", "class_id": 9,
-                             "T_cam_obj": np.eye(4).tolist(), "bbox": [int(c0) - 2, int(r0) - 2, 5, 5], "visible_pixels": 25, "visible_fraction": 1.0})
+    doc["instances"].append(
+        {
+            "instance_id": new_id,
+            "object_id": None,
+            "category": "distractor",
+            "kind": "distractor_wedge",
+            "class_id": 9,
+            "T_cam_obj": np.eye(4).tolist(),
+            "bbox": [int(c0) - 2, int(r0) - 2, 5, 5],
+            "visible_pixels": 25,
+            "visible_fraction": 1.0,
+        }
+    )
     (folder / "annotation.json").write_text(json.dumps(doc))
     return folder, new_id, rect
 

@@ -54,7 +54,10 @@ def test_an_object_too_thin_for_the_pad_depth_is_not_executable():
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    return make_dataset(tmp_path_factory.mktemp("synth") / "ds", top_down_plane(scenes=3, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=5))
+    return make_dataset(
+        tmp_path_factory.mktemp("synth") / "ds",
+        top_down_plane(scenes=3, width=192, height=144, focal_px=185.0, camera_distance_m=(0.6, 0.6), seed=5),
+    )
 
 
 def test_executable_positives_are_the_top_down_ones_the_hand_fits(dataset):

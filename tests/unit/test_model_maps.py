@@ -3,9 +3,17 @@
 import numpy as np
 import pytest
 
-from bingrasp.model.maps import rasterise
-from bingrasp.model.postprocess import PostprocessConfig, decode, find_peaks, gaussian_filter, grasps_from_maps, maximum_filter, predict_grasps
 from bingrasp.common.rects import angle_difference
+from bingrasp.model.maps import rasterise
+from bingrasp.model.postprocess import (
+    PostprocessConfig,
+    decode,
+    find_peaks,
+    gaussian_filter,
+    grasps_from_maps,
+    maximum_filter,
+    predict_grasps,
+)
 
 WIDTH_SCALE = 150.0
 

@@ -151,7 +151,9 @@ def test_ground_truth_maps_through_the_evaluation_score_100_percent(tmp_path):
     from bingrasp.model.postprocess import PostprocessConfig
     from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
-    ds = make_dataset(tmp_path / "ds", top_down_plane(scenes=3, width=256, height=192, focal_px=300.0, camera_distance_m=(0.55, 0.55), seed=5))
+    ds = make_dataset(
+        tmp_path / "ds", top_down_plane(scenes=3, width=256, height=192, focal_px=300.0, camera_distance_m=(0.55, 0.55), seed=5)
+    )
     infos = list_scenes(ds)
     cache = SceneCache(infos, GraspFilter())
     ids = [s.scene_id for s in infos]
@@ -164,6 +166,8 @@ def test_ground_truth_maps_through_the_evaluation_score_100_percent(tmp_path):
     objects = sorted({o for s in infos for o in s.objects})
     post = PostprocessConfig(jaw_ratio=0.4)
     img = evaluate_scenes(oracle, cache, ids, normaliser=Normaliser(), width_scale=150.0, post=post)
-    obj = evaluate_scenes(oracle, cache, ids, normaliser=Normaliser(), width_scale=150.0, post=post, heldout_objects=objects, image_wise=False)
+    obj = evaluate_scenes(
+        oracle, cache, ids, normaliser=Normaliser(), width_scale=150.0, post=post, heldout_objects=objects, image_wise=False
+    )
     assert len(img.image_wise) == 3 and accuracy(img.image_wise, 1) == 1.0
     assert len(obj.object_wise) >= 6 and accuracy(obj.object_wise, 1) == 1.0

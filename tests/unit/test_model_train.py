@@ -11,8 +11,27 @@ from bingrasp.model.cli import main  # noqa: E402
 from bingrasp.model.config import ConfigError, load_config  # noqa: E402
 from bingrasp.scene.synthetic import make_dataset, top_down_plane  # noqa: E402
 
-TINY = ["--crop-size", "96", "--samples-per-epoch", "64", "--positive-weight", "5", "--batch-size", "8", "--val-samples", "16", "--lr", "3e-3",
-        "--heldout-fraction", "0.2", "--val-fraction", "0.25", "--no-progress", "--threads", "2"]
+TINY = [
+    "--crop-size",
+    "96",
+    "--samples-per-epoch",
+    "64",
+    "--positive-weight",
+    "5",
+    "--batch-size",
+    "8",
+    "--val-samples",
+    "16",
+    "--lr",
+    "3e-3",
+    "--heldout-fraction",
+    "0.2",
+    "--val-fraction",
+    "0.25",
+    "--no-progress",
+    "--threads",
+    "2",
+]
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +95,10 @@ def test_resume_after_more_epochs(dataset, tmp_path):
 
 def test_evaluate_writes_table_and_overlays(trained, dataset, capsys):
     out = trained / "eval"
-    assert main(["evaluate", str(trained), str(dataset), "--split", "all", "--out", str(out), "--no-progress", "--compare-backend", "bf16"]) == 0
+    assert (
+        main(["evaluate", str(trained), str(dataset), "--split", "all", "--out", str(out), "--no-progress", "--compare-backend", "bf16"])
+        == 0
+    )
     text = capsys.readouterr().out
     assert "image-wise" in text and "object-wise" in text and "difference" in text
     summary = json.loads((out / "summary.json").read_text())
@@ -91,8 +113,20 @@ def test_evaluate_writes_table_and_overlays(trained, dataset, capsys):
 def test_predict_on_png_and_npy_with_intrinsics(trained, dataset, tmp_path, capsys):
     scene = dataset / "scenes" / "scene_000000"
     out = tmp_path / "pred"
-    args = ["predict", str(scene / "depth_mm.png"), str(scene / "depth.npy"), "--model", str(trained), "--out", str(out),
-            "--intrinsics", str(scene / "annotation.json"), "--top-k", "3", "--no-progress"]
+    args = [
+        "predict",
+        str(scene / "depth_mm.png"),
+        str(scene / "depth.npy"),
+        "--model",
+        str(trained),
+        "--out",
+        str(out),
+        "--intrinsics",
+        str(scene / "annotation.json"),
+        "--top-k",
+        "3",
+        "--no-progress",
+    ]
     assert main(args) == 0
     for stem in ("depth_mm", "depth"):
         doc = json.loads((out / f"{stem}.grasps.json").read_text())
@@ -134,6 +168,12 @@ def test_config_errors_name_the_key(tmp_path):
     good = tmp_path / "g.toml"
     good.write_text("[train]\nepochs = 3\nnetwork = 'ggcnn2'\nobjects = ['a', 'b']\n")
     cfg = load_config("quick", good, {"epochs": "4"})
-    assert cfg.epochs == 4 and cfg.network == "ggcnn2" and cfg.objects == ("a", "b") and cfg.samples_per_epoch == 640 and cfg.positives == "executable"
+    assert (
+        cfg.epochs == 4
+        and cfg.network == "ggcnn2"
+        and cfg.objects == ("a", "b")
+        and cfg.samples_per_epoch == 640
+        and cfg.positives == "executable"
+    )
     with pytest.raises(ConfigError, match="network"):
         load_config("default", None, {"network": "resnet"})

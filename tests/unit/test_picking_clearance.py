@@ -77,7 +77,7 @@ def test_camera_planner_executes_the_first_proposal_that_fits():
     plain = CameraPlanner(lambda *a: [bad, good], 0.015)
     checked = CameraPlanner(lambda *a: [bad, good], 0.015, hand=HAND, clearance=AS_PLANNED)
     assert len(plain(depth, K, None)) == 2
-    (T, width), = checked(depth, K, None)
+    ((T, width),) = checked(depth, K, None)
     np.testing.assert_allclose(np.abs(T[:3, 1]), [0.0, 1.0, 0.0], atol=1e-12)  # the good one, closing along v
     assert T[2, 3] == pytest.approx(top + 0.015)
     assert width == pytest.approx(40.0 * top / F)

@@ -16,8 +16,11 @@ K = np.array([[200.0, 0, 48], [0, 200.0, 36], [0, 0, 1]])
 def checkpoint(tmp_path_factory):
     torch.manual_seed(0)
     folder = tmp_path_factory.mktemp("ggcnn")
-    save_model(folder, build("ggcnn"), {"network": "ggcnn", "normalisation": {"mode": "median"}, "width_scale_px": 150.0,
-                                        "postprocess": {"min_distance": 3}})
+    save_model(
+        folder,
+        build("ggcnn"),
+        {"network": "ggcnn", "normalisation": {"mode": "median"}, "width_scale_px": 150.0, "postprocess": {"min_distance": 3}},
+    )
     return folder
 
 

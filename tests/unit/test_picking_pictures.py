@@ -12,8 +12,9 @@ K = np.array([[100.0, 0, 40], [0, 100.0, 30], [0, 0, 1]])
 def attempt(success, reason, depth=True):
     T = np.eye(4)
     T[:3, 3] = [0.0, 0.0, 0.5]
-    return SimpleNamespace(success=success, reason=reason, depth=np.full((60, 80), 0.6, np.float32) if depth else None,
-                           T_cam_grasp=T, width_m=0.03)
+    return SimpleNamespace(
+        success=success, reason=reason, depth=np.full((60, 80), 0.6, np.float32) if depth else None, T_cam_grasp=T, width_m=0.03
+    )
 
 
 def test_one_picked_and_one_failed_attempt_per_group_in_run_order():

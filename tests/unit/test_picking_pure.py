@@ -128,7 +128,10 @@ def test_paired_difference_known_answers():
     with pytest.raises(ValueError, match="must match"):
         paired_difference(clean, clean[:3], rng)
     assert baseline_pairs(["ggcnn+clearance", "random", "highest", "ggcnn", "highest+clearance"]) == [
-        ("ggcnn+clearance", "highest+clearance"), ("ggcnn", "random"), ("ggcnn", "highest")]
+        ("ggcnn+clearance", "highest+clearance"),
+        ("ggcnn", "random"),
+        ("ggcnn", "highest"),
+    ]
 
 
 def test_results_keep_rounds_and_compare_in_pairs(tmp_path):

@@ -11,8 +11,13 @@ from bingrasp.model.postprocess import PostprocessConfig
 from bingrasp.model.predict import density_scale, parse_workspace, predict_image
 
 TRAIN_PPM = 400.0  # training images: 400 px per metre at their working distance
-META = {"network": "ggcnn", "normalisation": {"mode": "median", "offset_m": 0.0}, "width_scale_px": 150.0, "input_scale": 1.0,
-        "pixel_density": {"focal_px": 440.0, "working_distance_m": 1.1, "px_per_m": TRAIN_PPM}}
+META = {
+    "network": "ggcnn",
+    "normalisation": {"mode": "median", "offset_m": 0.0},
+    "width_scale_px": 150.0,
+    "input_scale": 1.0,
+    "pixel_density": {"focal_px": 440.0, "working_distance_m": 1.1, "px_per_m": TRAIN_PPM},
+}
 POST = PostprocessConfig(min_distance=10, threshold=0.1, top_k=5, jaw_ratio=0.5)
 K = Intrinsics(520.0, 520.0, 320.0, 240.0, 640, 480)
 
@@ -59,14 +64,17 @@ def test_depth_layouts(tmp_path):
         read_depth(tmp_path / "rgb.npy")
 
 
-@pytest.mark.parametrize("name,make,match", [
-    ("zeros.npy", lambda p: np.save(p, np.zeros((8, 8), np.float32)), "no depth reading"),
-    ("nan.npy", lambda p: np.save(p, np.full((8, 8), np.nan, np.float32)), "every pixel is NaN"),
-    ("huge.npy", lambda p: np.save(p, np.full((8, 8), 1e6, np.float32)), "outside any sensor's range"),
-    ("floatmm.npy", lambda p: np.save(p, np.full((8, 8), 730.0, np.float32)), "millimetres stored as float"),
-    ("empty.npy", lambda p: p.write_bytes(b""), "empty"),
-    ("junk.npy", lambda p: p.write_bytes(b"\x93NUMPY junk"), "not a plain numpy array"),
-])
+@pytest.mark.parametrize(
+    "name,make,match",
+    [
+        ("zeros.npy", lambda p: np.save(p, np.zeros((8, 8), np.float32)), "no depth reading"),
+        ("nan.npy", lambda p: np.save(p, np.full((8, 8), np.nan, np.float32)), "every pixel is NaN"),
+        ("huge.npy", lambda p: np.save(p, np.full((8, 8), 1e6, np.float32)), "outside any sensor's range"),
+        ("floatmm.npy", lambda p: np.save(p, np.full((8, 8), 730.0, np.float32)), "millimetres stored as float"),
+        ("empty.npy", lambda p: p.write_bytes(b""), "empty"),
+        ("junk.npy", lambda p: p.write_bytes(b"\x93NUMPY junk"), "not a plain numpy array"),
+    ],
+)
 def test_implausible_depth_is_refused_naming_the_file_and_the_fix(tmp_path, name, make, match):
     path = tmp_path / name
     make(path)
@@ -173,8 +181,23 @@ def test_cli_predicts_and_refuses_with_exit_codes(tmp_path, model_dir, capsys):
     np.save(tmp_path / "real.npy", _scene()[..., None])  # (H, W, 1) float metres, as the gqcnn files
     (tmp_path / "K.json").write_text(json.dumps({"K": K.K.tolist(), "width": 640, "height": 480}))
     out = tmp_path / "out"
-    rc = main(["predict", str(tmp_path / "real.npy"), "--model", str(model_dir), "--intrinsics", str(tmp_path / "K.json"),
-               "--workspace", "100,100,540,380", "--out", str(out), "--no-progress", "--threads", "1"])
+    rc = main(
+        [
+            "predict",
+            str(tmp_path / "real.npy"),
+            "--model",
+            str(model_dir),
+            "--intrinsics",
+            str(tmp_path / "K.json"),
+            "--workspace",
+            "100,100,540,380",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--threads",
+            "1",
+        ]
+    )
     assert rc == 0
     doc = json.loads((out / "real.grasps.json").read_text())
     assert doc["scale"][0] == pytest.approx(TRAIN_PPM * 0.8 / 520, rel=0.01)
@@ -210,8 +233,9 @@ def test_realdepth_benchmark_runs_on_a_folder(tmp_path, model_dir, capsys):
         mask = np.zeros((480, 640), np.uint8)
         mask[200:280, 280:360] = 255
         cv2.imwrite(str(tmp_path / f"segmask_{i}.png"), mask)
-    (tmp_path / "intrinsics.json").write_text(json.dumps({"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": 640, "height": 480,
-                                                          "K": K.K.tolist()}))
+    (tmp_path / "intrinsics.json").write_text(
+        json.dumps({"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": 640, "height": 480, "K": K.K.tolist()})
+    )
     assert bench.main(["--images", str(tmp_path), "--model", str(model_dir), "--threads", "1", "--sheet", str(tmp_path / "sheet.png")]) == 0
     out = capsys.readouterr().out
     assert "top-1 on object:" in out and "of 2;" in out and "of 10;" in out and "ISA" in out

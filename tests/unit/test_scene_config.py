@@ -2,8 +2,8 @@
 
 import pytest
 
-from bingrasp.scene import sensors
 from bingrasp.common.config_fields import ConfigError
+from bingrasp.scene import sensors
 from bingrasp.scene.config import config_from_dict, config_to_toml, load_config
 
 
@@ -79,6 +79,16 @@ def test_sensor_presets_give_their_depth_resolutions():
     assert d435.fx == pytest.approx(424 / 0.94896, rel=1e-4) and d435.fx == d435.fy
     half = l515.scaled(0.5)
     assert (half.width, half.height, half.fx, half.cx) == (320, 240, pytest.approx(l515.fx / 2), 160.0)
-    cfg = load_config(None, ["camera.intrinsics='custom'", "camera.fx=500.0", "camera.fy=500.0", "camera.cx=100.0", "camera.cy=90.0",
-                             "camera.width=200", "camera.height=180"])
+    cfg = load_config(
+        None,
+        [
+            "camera.intrinsics='custom'",
+            "camera.fx=500.0",
+            "camera.fy=500.0",
+            "camera.cx=100.0",
+            "camera.cy=90.0",
+            "camera.width=200",
+            "camera.height=180",
+        ],
+    )
     assert cfg.camera.render_intrinsics().K[0, 2] == 100.0

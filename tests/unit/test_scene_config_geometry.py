@@ -6,18 +6,17 @@ import os
 import numpy as np
 import pytest
 
-from bingrasp.scene import annotation, builtin_library, carrier_geometry, shapes
-from bingrasp.common import png
-from bingrasp.scene.dataset_writer import DatasetStore, DatasetStoreError, encode_depth_mm
-from bingrasp.scene.reachability import approach_angle, in_view
-from bingrasp.scene.config import load_config
-from bingrasp.scene.library import load_scene_objects
-from bingrasp.scene.plan import InstanceSpec
-from bingrasp.scene.rules import check_rules
-from bingrasp.scene.sampling import camera_pose, sample_plan
-from bingrasp.common import frames, rects, schemas
+from bingrasp.common import frames, png, rects, schemas
 from bingrasp.common.library import GraspLibrary
 from bingrasp.headless.cli import shard_indices
+from bingrasp.scene import builtin_library, carrier_geometry, shapes
+from bingrasp.scene.config import load_config
+from bingrasp.scene.dataset_writer import DatasetStore, DatasetStoreError, encode_depth_mm
+from bingrasp.scene.library import load_scene_objects
+from bingrasp.scene.plan import InstanceSpec
+from bingrasp.scene.reachability import approach_angle, in_view
+from bingrasp.scene.rules import check_rules
+from bingrasp.scene.sampling import camera_pose, sample_plan
 
 SPEC = carrier_geometry.CarrierSpec("procedural", 0.4, 0.3, 0.2, 0.004, 0.005, np.radians(2.0), 0.01, 0.008, (0.1, 0.2, 0.5), 0.4)
 
@@ -95,7 +94,9 @@ def test_camera_pose_looks_straight_down_with_image_x_along_world_x():
     T = camera_pose(np.zeros(3), 1.0, 0.0, 0.0, 0.0)
     np.testing.assert_allclose(T[:3, :3], np.diag([1.0, -1.0, -1.0]), atol=1e-12)
     np.testing.assert_allclose(T[:3, 3], [0, 0, 1.0])
-    uv = frames.project_points(np.array([[100.0, 0, 50], [0, 100.0, 40], [0, 0, 1]]), frames.transform_points(frames.invert(T), [[0.1, 0.2, 0.0]]))
+    uv = frames.project_points(
+        np.array([[100.0, 0, 50], [0, 100.0, 40], [0, 0, 1]]), frames.transform_points(frames.invert(T), [[0.1, 0.2, 0.0]])
+    )
     np.testing.assert_allclose(uv, [[60.0, 20.0]])  # +x right, +y up in the image (v decreases)
 
 
@@ -107,7 +108,15 @@ def test_grasp_rectangle_centre_angle_and_widths():
         z = np.array([0.0, 0.0, 1.0])
         return frames.make_transform(np.column_stack([np.cross(y, z), y, z]), origin)
 
-    T = np.array([grasp([1, 0, 0], [0, 0, 0.5]), grasp([0, 1, 0], [0.1, 0, 0.5]), grasp([1, 1, 0], [0, 0, 1.0]), grasp([1, -1, 0], [0, 0, 1.0]), grasp([-1, 0, 0], [0, 0, 0.5])])
+    T = np.array(
+        [
+            grasp([1, 0, 0], [0, 0, 0.5]),
+            grasp([0, 1, 0], [0.1, 0, 0.5]),
+            grasp([1, 1, 0], [0, 0, 1.0]),
+            grasp([1, -1, 0], [0, 0, 1.0]),
+            grasp([-1, 0, 0], [0, 0, 0.5]),
+        ]
+    )
     r = rects.project_grasps(K, T, np.full(5, 0.04), 0.02)
     np.testing.assert_allclose(r["center_px"][:2], [[320, 240], [420, 240]])
     np.testing.assert_allclose(r["angle_rad"], [0.0, np.pi / 2, np.pi / 4, -np.pi / 4, 0.0], atol=1e-12)  # -x wraps to 0

@@ -3,8 +3,8 @@
 import pytest
 
 from bingrasp.common.config_fields import ConfigError
-from bingrasp.scene.config import SCENE_PRESETS, load_config
 from bingrasp.headless.cli import build_parser
+from bingrasp.scene.config import SCENE_PRESETS, load_config
 
 
 def test_shallow_preset_gives_euro_containers_and_leaves_the_rest_default():

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from bingrasp.common.config_fields import ConfigError
+from bingrasp.common.rects import project_grasps as grasp_rectangles
 from bingrasp.model.data import GraspFilter
 from bingrasp.scene import reachability, sampling, shapes, spawn, surroundings
-from bingrasp.common.rects import project_grasps as grasp_rectangles
 from bingrasp.scene.carrier_geometry import CarrierSpec, inside_violation
 from bingrasp.scene.config import CARRIER_COLORS, ReachabilityConfig, config_from_dict, load_config
 from bingrasp.scene.library import SceneObject
@@ -50,13 +50,16 @@ def test_defaults_are_a_real_cell_and_topdown_turns_it_off():
     assert top.camera.tilt_deg == (0.0, 6.0) and not top.table.enabled and not top.distractors.enabled
 
 
-@pytest.mark.parametrize("tables, needle", [
-    ({"distractors": {"source": "mesh_folder"}}, "[distractors] mesh_folder"),
-    ({"table": {"size_m": [[0.2, 0.2]]}}, "[table] size_m"),
-    ({"camera": {"fit_probability": 1.5}}, "fit_probability"),
-    ({"distractors": {"inside_shapes": ["cube"]}}, "'cube' is not one of"),
-    ({"carrier": {"tray_height_m": [0.008, 0.01], "floor_thickness_m": [0.003, 0.006]}}, "[carrier] tray_height_m"),
-])
+@pytest.mark.parametrize(
+    "tables, needle",
+    [
+        ({"distractors": {"source": "mesh_folder"}}, "[distractors] mesh_folder"),
+        ({"table": {"size_m": [[0.2, 0.2]]}}, "[table] size_m"),
+        ({"camera": {"fit_probability": 1.5}}, "fit_probability"),
+        ({"distractors": {"inside_shapes": ["cube"]}}, "'cube' is not one of"),
+        ({"carrier": {"tray_height_m": [0.008, 0.01], "floor_thickness_m": [0.003, 0.006]}}, "[carrier] tray_height_m"),
+    ],
+)
 def test_bad_values_name_the_key(tables, needle):
     with pytest.raises(ConfigError) as err:
         config_from_dict(tables, "cell.toml")
@@ -191,7 +194,11 @@ def test_distractors_are_placed_by_the_rules_inside_and_around():
     first = p.surroundings[0]
     T = first.T_world_obj.copy()
     T[:2, 3] = 0.0
-    moved = [sampling.InstanceSpec(first.instance_id, "distractor", first.kind, None, first.class_id, first.vertices, first.faces, T, dynamic=False)]
+    moved = [
+        sampling.InstanceSpec(
+            first.instance_id, "distractor", first.kind, None, first.class_id, first.vertices, first.faces, T, dynamic=False
+        )
+    ]
     assert any("carrier's footprint" in b for b in surroundings.outside_violations(p.carrier, p.table, moved))
     assert any("carrier's footprint" in b for b in check_rules(p.carrier, moved, cfg.objects, table=p.table))  # the generator's check
 
@@ -270,7 +277,10 @@ def test_trays_are_low_carriers_whose_objects_may_rise_above_the_rim():
         messages = check_rules(carrier, [inst], cfg.objects)
         assert any("above the rim" in m for m in messages) == broken
         assert not any("outside the carrier" in m for m in messages)
-    assert load_config(scene_preset="tabletop").carrier.tray_probability == 1.0 and load_config(scene_preset="topdown").carrier.tray_probability == 0.0
+    assert (
+        load_config(scene_preset="tabletop").carrier.tray_probability == 1.0
+        and load_config(scene_preset="topdown").carrier.tray_probability == 0.0
+    )
 
 
 def test_mesh_folder_distractors_are_read_scaled_and_used(tmp_path):
@@ -280,8 +290,15 @@ def test_mesh_folder_distractors_are_read_scaled_and_used(tmp_path):
     meshes = surroundings.load_mesh_folder(tmp_path, 0.001, shapes.read_obj)
     assert [m[0] for m in meshes] == ["clamp"]
     np.testing.assert_allclose(meshes[0][1].max(axis=0) - meshes[0][1].min(axis=0), [0.06, 0.04, 0.02], atol=1e-9)
-    cfg = load_config(None, ["distractors.source='mesh_folder'", f"distractors.mesh_folder='{tmp_path}'", "distractors.inside_count=[2, 2]",
-                             "distractors.outside_count=[1, 1]"])
+    cfg = load_config(
+        None,
+        [
+            "distractors.source='mesh_folder'",
+            f"distractors.mesh_folder='{tmp_path}'",
+            "distractors.inside_count=[2, 2]",
+            "distractors.outside_count=[1, 1]",
+        ],
+    )
     plan = sampling.sample_plan(cfg, _objects(), np.random.default_rng(0), distractor_meshes=meshes, distractor_class=7)
     ds = [i for i in plan.all_instances() if i.category == "distractor"]
     assert len(ds) >= 2 and {i.kind for i in ds} == {"distractor_clamp"} and {i.class_id for i in ds} == {7}

@@ -6,8 +6,19 @@ import numpy as np
 import pytest
 
 from bingrasp.scene import sensors
-from bingrasp.scene.sensor_models import (SENSOR_MODELS, SENSOR_NAMES, apply_sensor, axial_sigma, flying_pixels, incidence_angle,
-                                          lateral_jitter, quantise, sensor_model, sensors_for_depth, shadow_mask)
+from bingrasp.scene.sensor_models import (
+    SENSOR_MODELS,
+    SENSOR_NAMES,
+    apply_sensor,
+    axial_sigma,
+    flying_pixels,
+    incidence_angle,
+    lateral_jitter,
+    quantise,
+    sensor_model,
+    sensors_for_depth,
+    shadow_mask,
+)
 
 REQUIRED = ("realsense_d415", "realsense_d435", "realsense_l515", "kinect_azure_nfov", "kinect_v1", "photoneo_phoxi_m")
 
@@ -34,7 +45,15 @@ def test_every_issue_sensor_has_a_model_and_intrinsics():
         assert name in sensors.PRESET_NAMES  # the generator's camera presets know it too
     assert sensor_model("primesense").name == "kinect_v1"
     assert sensor_model("realsense_d435_720p").name == "realsense_d435"
-    for old in ("realsense_d435", "realsense_d435_720p", "realsense_d415", "realsense_l515", "realsense_l515_xga", "kinect_azure_nfov", "vga_60deg"):
+    for old in (
+        "realsense_d435",
+        "realsense_d435_720p",
+        "realsense_d415",
+        "realsense_l515",
+        "realsense_l515_xga",
+        "kinect_azure_nfov",
+        "vga_60deg",
+    ):
         assert sensors.preset_intrinsics(old).fx > 0  # the existing preset names keep working
     with pytest.raises(KeyError, match="unknown sensor model"):
         sensor_model("kinect_v9")
@@ -76,12 +95,15 @@ def test_apply_sensor_loses_the_shadow_and_keeps_the_rest():
     assert (out[:, : 120 - int(width) - 2] > 0).all() and (out[:, 122:] > 0).all()
 
 
-@pytest.mark.parametrize("name,z1,z2,s1,s2", [
-    ("kinect_v1", 1.0, 2.0, 0.0012 + 0.0019 * 0.6**2, 0.0012 + 0.0019 * 1.6**2),  # Nguyen et al. 2012
-    ("realsense_d435", 0.5, 1.5, None, None),  # z^2 * 0.08 / (f b)
-    ("realsense_l515", 0.5, 2.0, 0.002 + 0.0005 * 0.5, 0.002 + 0.0005 * 2.0),
-    ("photoneo_phoxi_m", 0.6, 1.0, 0.0001 * (0.6 / 0.65) ** 2, 0.0001 * (1.0 / 0.65) ** 2),
-])
+@pytest.mark.parametrize(
+    "name,z1,z2,s1,s2",
+    [
+        ("kinect_v1", 1.0, 2.0, 0.0012 + 0.0019 * 0.6**2, 0.0012 + 0.0019 * 1.6**2),  # Nguyen et al. 2012
+        ("realsense_d435", 0.5, 1.5, None, None),  # z^2 * 0.08 / (f b)
+        ("realsense_l515", 0.5, 2.0, 0.002 + 0.0005 * 0.5, 0.002 + 0.0005 * 2.0),
+        ("photoneo_phoxi_m", 0.6, 1.0, 0.0001 * (0.6 / 0.65) ** 2, 0.0001 * (1.0 / 0.65) ** 2),
+    ],
+)
 def test_axial_noise_at_two_distances_matches_the_model(name, z1, z2, s1, s2):
     m = _clean(name, depth_unit_m=0.0, subpixel_steps=0)
     if s1 is None:

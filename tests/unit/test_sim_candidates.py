@@ -112,8 +112,13 @@ def test_top_down_approaches_in_each_resting_pose():
     cone = trimesh.creation.cone(radius=0.03, height=0.05)
     (p0, up0), *_ = stable_up_directions(cone, 0.9, 8)
     assert p0 > 0.2 and np.allclose(up0, [0, 0, 1], atol=1e-6)
-    grasps, stats = generate_candidates(cube, np.zeros((1, 3)), PANDA, CandidatesConfig(n_azimuth=4, n_elevation=3, n_roll=1,
-                                        stable_rolls=2, max_stable_candidates=5), np.random.default_rng(0))
+    grasps, stats = generate_candidates(
+        cube,
+        np.zeros((1, 3)),
+        PANDA,
+        CandidatesConfig(n_azimuth=4, n_elevation=3, n_roll=1, stable_rolls=2, max_stable_candidates=5),
+        np.random.default_rng(0),
+    )
     stable = [g for g in grasps if "-s" in g.grasp_id]
     assert len(stable) == stats["kept_stable_pose"] == 5
     assert all(g.grasp_id.startswith("c00-s") and 0.049 < g.width_m < 0.051 for g in stable)

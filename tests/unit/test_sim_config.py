@@ -19,16 +19,19 @@ def test_presets_and_overrides(tmp_path):
     assert cfg.physics.hz == 120.0
 
 
-@pytest.mark.parametrize("overrides, message", [
-    ({"trials": {"max_trial": 3}}, "unknown key 'max_trial'"),
-    ({"trials": {"min_trials": 5}}, "at least 10"),
-    ({"trials": {"lateral_friction": [0.9, 0.1]}}, "lateral_friction"),
-    ({"physics": {"hz": "fast"}}, "[physics] hz"),
-    ({"physics": {"hz": 20}}, "below 30 Hz"),
-    ({"physics": {"shake_rate_hz": 0}}, "[physics] shake_rate_hz"),
-    ({"nosuch": {"a": 1}}, "unknown section [nosuch]"),
-    ({"gripper": {"stroke": 1}}, "unknown key(s) stroke"),
-])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"trials": {"max_trial": 3}}, "unknown key 'max_trial'"),
+        ({"trials": {"min_trials": 5}}, "at least 10"),
+        ({"trials": {"lateral_friction": [0.9, 0.1]}}, "lateral_friction"),
+        ({"physics": {"hz": "fast"}}, "[physics] hz"),
+        ({"physics": {"hz": 20}}, "below 30 Hz"),
+        ({"physics": {"shake_rate_hz": 0}}, "[physics] shake_rate_hz"),
+        ({"nosuch": {"a": 1}}, "unknown section [nosuch]"),
+        ({"gripper": {"stroke": 1}}, "unknown key(s) stroke"),
+    ],
+)
 def test_bad_values_name_the_key(overrides, message):
     with pytest.raises(ConfigError) as err:
         build_config("full", None, overrides)

@@ -20,10 +20,20 @@ from bingrasp.sim.parameters import derive_intervals, sample_params
 def _candidate(i):
     T = np.eye(4)
     T[0, 3] = 0.001 * i
-    return Candidate(grasp_id=f"c00-e00-a{i:02d}-r00", centre_index=0, azimuth_rad=0.1 * i, elevation_rad=0.0, roll_rad=0.0,
-                     depth_offset_m=0.0, T_obj_grasp=T, width_m=0.05, open_width_m=0.066,
-                     contact_points=np.array([[0, -0.025, 0], [0, 0.025, 0]]), contact_normals=np.array([[0, -1.0, 0], [0, 1.0, 0]]),
-                     antipodal_angle_rad=0.0)
+    return Candidate(
+        grasp_id=f"c00-e00-a{i:02d}-r00",
+        centre_index=0,
+        azimuth_rad=0.1 * i,
+        elevation_rad=0.0,
+        roll_rad=0.0,
+        depth_offset_m=0.0,
+        T_obj_grasp=T,
+        width_m=0.05,
+        open_width_m=0.066,
+        contact_points=np.array([[0, -0.025, 0], [0, 0.025, 0]]),
+        contact_normals=np.array([[0, -1.0, 0], [0, 1.0, 0]]),
+        antipodal_angle_rad=0.0,
+    )
 
 
 def _doc(root, mesh):
@@ -33,16 +43,33 @@ def _doc(root, mesh):
     rng = np.random.default_rng(0)
     grasps = []
     for i in range(3):
-        trials = [dict(p.to_dict(), success=bool(k % 3), failure=None if k % 3 else "dropped_lift") for k, p in enumerate(sample_params(intervals, rng, 10))]
+        trials = [
+            dict(p.to_dict(), success=bool(k % 3), failure=None if k % 3 else "dropped_lift")
+            for k, p in enumerate(sample_params(intervals, rng, 10))
+        ]
         k = sum(t["success"] for t in trials)
-        stats = {"n_trials": 10, "n_success": k, "success_rate": k / 10, "wilson_low": 0.3, "wilson_high": 0.9, "confidence": 0.95, "robustness": 0.9}
+        stats = {
+            "n_trials": 10,
+            "n_success": k,
+            "success_rate": k / 10,
+            "wilson_low": 0.3,
+            "wilson_high": 0.9,
+            "confidence": 0.95,
+            "robustness": 0.9,
+        }
         grasps.append(grasp_record(_candidate(i), trials, stats, 0.27))
     return {
-        "format": "bingrasp.grasp_library_object", "version": "1.0", "object_id": "cube", "name": "cube",
+        "format": "bingrasp.grasp_library_object",
+        "version": "1.0",
+        "object_id": "cube",
+        "name": "cube",
         "mesh": {"path": rel, "sha256": sha, "unit": "m", "scale_to_m": 1.0, "source": "builtin:cube", "collision_parts": 1},
         "gripper": PANDA.library_dict(),
         "skeleton": {"points": [[0, 0, 0], [0.001, 0, 0]], "centres": [[0, 0, 0]]},
-        "parameters": intervals.to_dict(), "seed": 7, "grasps": grasps, "summary": {},
+        "parameters": intervals.to_dict(),
+        "seed": 7,
+        "grasps": grasps,
+        "summary": {},
     }
 
 
