@@ -104,18 +104,7 @@ class PlanWorld(PickingWorld):
         c = self.client
         body = c.loadURDF(spec.urdf, basePosition=position, baseOrientation=orientation, globalScaling=float(spec.scale))
         lo, hi = (np.array(v) for v in c.getAABB(body))
-        ex, ey, ez = np.maximum(hi - lo, 1e-3)
-        m = spec.mass_kg
-        inertia = [m * (ey * ey + ez * ez) / 12, m * (ex * ex + ez * ez) / 12, m * (ex * ex + ey * ey) / 12]
-        c.changeDynamics(
-            body,
-            -1,
-            mass=m,
-            localInertiaDiagonal=inertia,
-            lateralFriction=self.config.lateral_friction,
-            spinningFriction=0.001,
-            rollingFriction=0.0,
-        )
+        self.set_mass_properties(body, spec.mass_kg, hi - lo)
         self.objects[body] = spec
         return body
 

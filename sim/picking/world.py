@@ -133,21 +133,25 @@ class PickingWorld:
             extent = np.array([2 * radius, 2 * radius, height])
         else:
             raise ValueError(f"object {spec.name}: needs a urdf or a primitive ('box' or 'cylinder')")
-        # realistic mass properties: a solid box of the object's extents (random_urdfs' own inertias are not)
-        ex, ey, ez = np.maximum(extent, 1e-3)
-        m = spec.mass_kg
+        self.set_mass_properties(body, spec.mass_kg, extent)
+        self.objects[body] = spec
+        return body
+
+    def set_mass_properties(self, body: int, mass_kg: float, extent_m) -> None:
+        """Realistic mass properties: a solid box of the object's extents (m; random_urdfs' own inertias are not),
+        the benchmark's friction."""
+        ex, ey, ez = np.maximum(np.asarray(extent_m, dtype=float), 1e-3)
+        m = mass_kg
         inertia = [m * (ey * ey + ez * ez) / 12, m * (ex * ex + ez * ez) / 12, m * (ex * ex + ey * ey) / 12]
-        c.changeDynamics(
+        self.client.changeDynamics(
             body,
             -1,
             mass=m,
             localInertiaDiagonal=inertia,
-            lateralFriction=cfg.lateral_friction,
+            lateralFriction=self.config.lateral_friction,
             spinningFriction=0.001,
             rollingFriction=0.0,
         )
-        self.objects[body] = spec
-        return body
 
     def settle(self, max_steps: int | None = None, speed_m_s: float = 0.01):
         """Step until every object moves slower than ``speed_m_s`` (or the step cap)."""
