@@ -184,7 +184,7 @@ PRESETS = {
     # the 72 shallow scenes (seed 0, 20 rounds; a retrained seed gave 83 % / 75 %: +-8 points is the noise); "median"
     # keeps heights metric, so the network sees the same object heights under the picking benchmark's camera; 144 px crops
     # (the carriers' objects are 20-40 px) train ~4x faster per image than 300 px (~100 img/s on 2 quiet cores: the
-    # 6 epochs take about a minute and a half, well inside the time limit, so the result does not depend on the load);
+    # 6 epochs take about a minute and a half; no wall-clock limit, so a loaded or slower machine trains the same network);
     # quality target "quality": the library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the
     # better one paints the angle
     "quick": {
@@ -192,7 +192,7 @@ PRESETS = {
         "samples_per_epoch": 640,
         "batch_size": 8,
         "val_samples": 32,
-        "time_limit_s": 240.0,
+        "time_limit_s": 0.0,
         "lr": 3e-3,
         "positive_weight": 5.0,
         "positives": "executable",
