@@ -120,7 +120,8 @@ def _generate_value(extra: list[str], option: str) -> str | None:
 
 
 def _run_sim(args) -> int:
-    from ..sim.cli import _parse_set
+    from ..sim.cli import parse_set, report_library_state, source_sha256
+    from ..sim.library_writer import id_clashes
     from ..sim.config import UNITS, ConfigError, build_config, preset_objects
     from ..sim.pipeline import make_jobs
     from .cluster import ClusterOptions, cluster_summary, connect
@@ -135,7 +136,7 @@ def _run_sim(args) -> int:
     if args.unit and args.unit not in UNITS:
         raise FarmError(f"--unit {args.unit}: use one of {', '.join(sorted(UNITS))}")
     try:
-        overrides = _parse_set(args.set)
+        overrides = parse_set(args.set)
         if args.unit:
             overrides.setdefault("objects", {})["unit"] = args.unit
         cfg = build_config(args.preset, args.config, overrides)
@@ -143,6 +144,9 @@ def _run_sim(args) -> int:
         raise FarmError(str(err)) from None
     jobs = make_jobs(args.meshes, args.unit, preset_objects(args.preset))
     root = Path(args.out).expanduser().resolve()
+    clashes = id_clashes(root, jobs, source_sha256)  # as the plain command: never overwrite another mesh's grasps
+    if clashes:
+        raise FarmError("; ".join(clashes))
     options = ClusterOptions(args.address, args.num_cpus)
     with connect(options) as ray:
         workers = int(ray.cluster_resources().get("CPU", 1))
@@ -163,6 +167,7 @@ def _run_sim(args) -> int:
             progress=progress,
         )
         progress.close()
+    report_library_state(root, summary["done"], strict=None)  # unreadable object files kept out of the index, mesh repairs
     out = {
         "library": str(root),
         "written": summary["done"],

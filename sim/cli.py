@@ -13,7 +13,7 @@ from .builtins import BUILTINS
 from .config import UNITS, ConfigError, build_config, preset_objects
 
 
-def _parse_set(items: list[str]) -> dict:
+def parse_set(items: list[str]) -> dict:
     overrides: dict = {}
     for item in items or []:
         key, sep, value = item.partition("=")
@@ -61,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _source_sha256(job) -> str | None:
+def source_sha256(job) -> str | None:
     """sha256 of a job's mesh file (None for a built-in or a missing file)."""
     from .meshes import file_sha256
 
@@ -69,7 +69,7 @@ def _source_sha256(job) -> str | None:
     return None if job.source.startswith("builtin:") or not path.is_file() else file_sha256(path)
 
 
-def _after_run(root: Path, done: list[str], strict: bool | None, json_lines: bool = False) -> tuple[list[dict], dict]:
+def report_library_state(root: Path, done: list[str], strict: bool | None, json_lines: bool = False) -> tuple[list[dict], dict]:
     """Warn (stderr) about unreadable object files and show the repairs of the objects written; (unreadable, repairs).
 
     ``strict`` None: a command without --strict (no hint about it). With ``json_lines`` the summary warning is also one ``{"event": "warning", "message": ...}`` line on stdout
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         print(out["text"])
         print(f"report written to {out['folder']}")
-        _after_run(Path(args.library).expanduser().resolve(), [], strict=None)  # names object files the index left out
+        report_library_state(Path(args.library).expanduser().resolve(), [], strict=None)  # names object files the index left out
         return 0
     error = args.usage_error
     root = Path(args.out).expanduser().resolve()
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed < 0:
         error(f"--seed {args.seed}: must be >= 0 (the run seed is written into the library)")
     try:
-        overrides = _parse_set(args.set)
+        overrides = parse_set(args.set)
         if args.unit:
             overrides.setdefault("objects", {})["unit"] = args.unit
         cfg = build_config(args.preset, args.config, overrides)
@@ -147,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     from .progress import Progress
 
     jobs = make_jobs(args.meshes, args.unit, preset_objects(args.preset))
-    clashes = id_clashes(root, jobs, _source_sha256)
+    clashes = id_clashes(root, jobs, source_sha256)
     if clashes:
         for text in clashes:
             print(f"error: {text}", file=sys.stderr)
@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     write_json_atomic(root / "sim_config.json", {**cfg.to_dict(), "seed": args.seed, "workers": args.workers})
     progress = Progress(len(jobs), json_lines=args.progress_json)
     summary = run(jobs, cfg, root, workers=args.workers, seed=args.seed, cache_dir=args.cache, progress=progress, force=args.force)
-    unreadable, repairs = _after_run(root, summary["done"], args.strict, args.progress_json)
+    unreadable, repairs = report_library_state(root, summary["done"], args.strict, args.progress_json)
     if not args.progress_json:
         print(
             json.dumps(

@@ -101,6 +101,8 @@ def _in_process(argv: list[str]) -> int:
         logging.getLogger().handlers.clear()  # model's basicConfig then writes to this case's captured stderr
     elif tool == "generate":
         from bingrasp.headless.cli import main
+    elif tool == "farm":
+        from bingrasp.farm.cli import main
     else:
         raise ValueError(f"cases.toml: unknown tool {tool!r}")
     try:
