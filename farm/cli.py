@@ -121,8 +121,8 @@ def _generate_value(extra: list[str], option: str) -> str | None:
 
 def _run_sim(args) -> int:
     from ..sim.cli import parse_set, report_library_state, source_sha256
-    from ..sim.library_writer import id_clashes
     from ..sim.config import UNITS, ConfigError, build_config, preset_objects
+    from ..sim.library_writer import id_clashes
     from ..sim.pipeline import make_jobs
     from .cluster import ClusterOptions, cluster_summary, connect
     from .progress import TaskProgress
