@@ -5,7 +5,7 @@
   tags what it made so the scene can be read back after the artist changed it.
 * :func:`check_reachability` reads the collection back from Blender (poses, meshes
   and camera as they are now, objects the artist moved or added included) and runs
-  :func:`generator.reachability_records`, the farm's own verdict.
+  :func:`observation.reachability_records`, the farm's own verdict.
 * :func:`render_preview` renders the scene camera once with a render preset.
 * :class:`DatasetJob` renders scenes of a run with ``prepare_run`` and
   ``generate_scene`` in a scene of its own, so the user's scene is left alone.
@@ -32,8 +32,9 @@ from ..scene.config import RENDER_PRESETS, RenderConfig, SceneConfig
 from ..scene.plan import CameraSpec, InstanceSpec
 from ..scene.sensors import Intrinsics
 from . import bl_build, bl_render
-from .generator import SceneRejected, build_scene, generate_scene, observe, prepare_context, prepare_run, reachability_records
+from .generator import SceneRejected, build_scene, generate_scene, prepare_context, prepare_run
 from .library_browser import LIBRARY_PROP, OBJECT_ID_PROP, REACHABILITY_PROP
+from .observation import observe, reachability_records
 
 COLLECTION_NAME = "BinGrasp Bin"
 WORK_SCENE_NAME = "BinGrasp Dataset"

@@ -8,9 +8,9 @@ RGB, and write the scene atomically. Scene *i* always gets the same numbers, so
 shards and reruns produce the same scenes.
 
 The UI shares these steps: ``prepare_context`` (a run without an output folder),
-``build_scene`` (compose, settle, light: what "Compose Bin" puts in the file),
-``observe`` (depth, masks, visibility) and ``reachability_records`` (the verdict of
-every grasp of every object instance, also for poses an artist changed by hand).
+``build_scene`` (compose, settle, light: what "Compose Bin" puts in the file) and
+:mod:`.observation` (depth, masks, visibility, and the verdict of every grasp, also for
+poses an artist changed by hand).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from ..common.dataset_layout import scene_id as make_scene_id
 from ..common.library import GraspLibrary, LibraryError
 from ..common.version import __version__
 from ..scene import annotation as ann
-from ..scene import carrier_geometry, reachability, silhouette, surroundings
+from ..scene import carrier_geometry, surroundings
 from ..scene import labels as scene_labels
 from ..scene import rules as scene_rules
 from ..scene import sampling as scene_sampling
@@ -36,7 +36,8 @@ from ..scene import spawn as compose_spawn
 from ..scene.config import SceneConfig, config_to_toml
 from ..scene.dataset_writer import DatasetStore
 from ..scene.library import PACKAGING_CLASS, PLAIN_MESH_SUFFIXES, load_scene_objects, read_mesh
-from . import bl_build, bl_physics, bl_raycast, bl_render
+from . import bl_build, bl_physics, bl_render
+from .observation import observe, reachability_records, scene_rays
 
 STAGES = ("compose", "physics", "depth_masks", "reachability", "render", "write")
 
@@ -78,16 +79,6 @@ class BuiltScene:
     objects: dict
     rays: object
     attempts: int
-
-
-@dataclass
-class Observation:
-    """What the camera sees: depth (m), instance mask, per-instance pixel stats, ids with visible pixels."""
-
-    depth: np.ndarray
-    instance_mask: np.ndarray
-    stats: dict
-    visible_ids: set
 
 
 @dataclass
@@ -219,15 +210,6 @@ def _compose(ctx: RunContext, index: int, attempt: int):
     return plan, objects
 
 
-def _scene_rays(plan, blocks: bool) -> bl_raycast.SceneRays:
-    table = getattr(plan, "table", None)
-    gv, gf = bl_build.ground_mesh(table)
-    bodies = [(0, gv, gf, np.eye(4))] + [(i.instance_id, i.vertices, i.faces, i.T_world_obj) for i in plan.all_instances()]
-    transparent = [] if blocks else [i.instance_id for i in plan.instances if i.category == "packaging"]
-    ground = None if table is None else (lambda origin, dirs: surroundings.ground_distances(table, origin, dirs))
-    return bl_raycast.SceneRays(bodies, transparent_ids=transparent, ground_id=0, ground_distances=ground)
-
-
 def _settle(plan, objects, cfg):
     gsize = bl_build.GROUND_SIZE_M
     boxes = [(np.array([gsize, gsize, 0.1]), frames.make_transform(None, (0.0, 0.0, -0.05)))]
@@ -249,7 +231,7 @@ def build_settled_scene(ctx: RunContext, index: int, timings: dict):
         plan, objects = _compose(ctx, index, attempt)
         t1 = time.perf_counter()
         result = _settle(plan, objects, cfg)
-        rays = _scene_rays(plan, cfg.packaging.blocks_grasps)
+        rays = scene_rays(plan, cfg.packaging.blocks_grasps)
         broken = scene_rules.check_rules(plan.carrier, plan.instances + plan.surroundings, cfg.objects, rays.penetration_depth, plan.table)
         t2 = time.perf_counter()
         timings["compose"] = timings.get("compose", 0.0) + (t1 - t0)
@@ -271,56 +253,6 @@ def build_scene(ctx: RunContext, index: int, timings: dict | None = None) -> Bui
     bl_build.build_lighting(plan, bl_build.target_collection(ctx.collection))
     timings["compose"] = timings.get("compose", 0.0) + time.perf_counter() - t0
     return BuiltScene(plan, objects, rays, attempts)
-
-
-def _unoccluded_pixels(rays, camera, inst_id: int) -> int:
-    """Pixels the instance would cover alone: projected for meshes of few triangles (same count, faster), else ray cast."""
-    vertices, faces = rays.bodies[inst_id]
-    if len(faces) <= silhouette.MAX_TRIANGLES:
-        count = silhouette.unoccluded_pixels(vertices, faces, camera)
-        if count is not None:
-            return count
-    return rays.unoccluded_pixels(camera, inst_id)
-
-
-def observe(rays, camera, instances) -> Observation:
-    """Depth and instance mask by ray casting from ``camera``; per-instance stats and the visible ids."""
-    depth, inst_mask = rays.render_depth(camera)
-    ids = [i.instance_id for i in instances]
-    visible_now = set(np.unique(inst_mask).tolist()) - {0}
-    unoccluded = {i: _unoccluded_pixels(rays, camera, i) for i in ids if i in visible_now}
-    stats = ann.instance_stats(inst_mask, ids, unoccluded)
-    visible_ids = {i for i in ids if stats[i]["visible_pixels"] > 0}
-    return Observation(depth, inst_mask, stats, visible_ids)
-
-
-def reachability_records(
-    cfg, scene_objects: dict, instances, categories: dict, floor_z: float, carrier_id: int, camera, rays, visible_ids
-) -> list:
-    """Annotation records of every grasp of every object instance, with its reachability verdict.
-
-    ``cfg``: ReachabilityConfig; ``scene_objects``: object id -> SceneObject (``grasps``,
-    ``gripper``); ``instances``: InstanceSpec with current ``T_world_obj``;
-    ``categories``: instance id -> category of every body the rays can hit;
-    ``floor_z``: world height of the carrier's inner floor.
-    """
-    classifier = reachability.HitClassifier(categories, floor_z, carrier_id)
-    T_cam_world = frames.invert(camera.T_world_cam)
-    records = []
-    for inst in instances:
-        if inst.category != "object" or inst.object_id not in scene_objects:
-            continue
-        obj = scene_objects[inst.object_id]
-        g = obj.grasps
-        if not len(g.grasp_ids):
-            continue
-        gripper = reachability.Gripper.from_config(cfg, obj.gripper)
-        T_world_grasp = np.einsum("ij,njk->nik", inst.T_world_obj, g.T_obj_grasp)
-        verdict = reachability.classify_grasps(
-            T_world_grasp, g.width_m, np.full(len(g.width_m), inst.instance_id), visible_ids, rays.cast, classifier, gripper, cfg, camera
-        )
-        records += ann.grasp_records(T_cam_world, inst, g, T_world_grasp, verdict, camera.K, gripper.finger_width)
-    return records
 
 
 def _reachability(ctx: RunContext, plan, rays, visible_ids):
@@ -464,7 +396,6 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
 
 __all__ = [
     "BuiltScene",
-    "Observation",
     "RunContext",
     "SceneRejected",
     "SceneResult",
@@ -472,9 +403,7 @@ __all__ = [
     "build_scene",
     "build_settled_scene",
     "generate_scene",
-    "observe",
     "prepare_context",
     "prepare_run",
-    "reachability_records",
     "PACKAGING_CLASS",
 ]

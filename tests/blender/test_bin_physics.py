@@ -5,7 +5,7 @@ import bpy
 import numpy as np
 import pytest
 
-from bingrasp.addon import bl_build, bl_physics, generator
+from bingrasp.addon import bl_build, bl_physics, generator, observation
 from bingrasp.common import frames
 from bingrasp.scene import carrier_geometry, shapes
 from bingrasp.scene.builtin_library import ensure_builtin_library
@@ -69,7 +69,7 @@ def test_light_packaging_and_a_heavy_object_dropped_from_high_up_stay_inside_and
         w = b.world_vertices()
         assert carrier_geometry.inside_violation(SPEC, w) < 0.002, b.kind  # not through the floor or a wall
         assert w[:, 2].max() < SPEC.rim_z
-    rays = generator._scene_rays(type("Plan", (), {"all_instances": lambda self: bodies, "instances": bodies})(), True)
+    rays = observation.scene_rays(type("Plan", (), {"all_instances": lambda self: bodies, "instances": bodies})(), True)
     depth = max(rays.penetration_depth(a.instance_id, b.instance_id) for k, a in enumerate(bodies) for b in bodies[k + 1 :])
     assert depth < 0.003
 
@@ -139,6 +139,6 @@ def test_projected_silhouettes_give_the_ray_cast_counts_of_a_settled_bin(tmp_pat
     projected = 0
     for inst in built.plan.all_instances():
         reference = built.rays.unoccluded_pixels(built.plan.camera, inst.instance_id)
-        assert generator._unoccluded_pixels(built.rays, built.plan.camera, inst.instance_id) == reference, inst.kind
+        assert observation.unoccluded_pixels(built.rays, built.plan.camera, inst.instance_id) == reference, inst.kind
         projected += len(inst.faces) <= silhouette.MAX_TRIANGLES
     assert projected >= 2  # the carrier and at least one box went the projection's way
