@@ -99,7 +99,7 @@ def build_stages(out: Path, args) -> list[Stage]:
                 "--seed",
                 str(args.seed),
                 "--preset",
-                "quick",
+                args.render_preset,
                 # shallow Euro containers like the picking benchmark's: the 204 mm palm leaves few executable grasps in deep bins
                 "--scene-preset",
                 "shallow",
@@ -228,14 +228,21 @@ def figures(out: Path) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bingrasp", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    # 72 shallow-carrier scenes (~3 s each) hold ~480 grasps the top-down hand can execute to learn from (24 deep-carrier scenes: 58)
+    # 72 shallow-carrier scenes: the executable grasps a network can learn from within the demo's time
     parser.add_argument("--scenes", type=int, default=72, help="scenes to render (default: 72)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
-    # 20 rounds of 5 objects (~6 min on 2 cores for the six planners, the network's over four mirror images): with 10 rounds of 4 objects the 95 % intervals spanned 20-40 points
-    parser.add_argument("--picking-rounds", type=int, default=20, help="rounds per mode and planner of the picking benchmark (default: 20)")
+    # 12 rounds of 5 objects for each of the six planners and two modes (the largest stage); more rounds narrow the 95 % intervals
+    parser.add_argument("--picking-rounds", type=int, default=12, help="rounds per mode and planner of the picking benchmark (default: 12)")
+    # the network learns from depth; RGB only makes the pictures, and Workbench draws them in a fraction of Cycles' time
     parser.add_argument(
-        "--procedural", type=int, default=12, help="generated objects simulated beside the six built-ins (default: 12; 0: none)"
+        "--render-preset",
+        choices=("preview", "quick", "final", "eevee", "labels"),
+        default="preview",
+        help="RGB render preset of the scenes (default: preview, Workbench; quick: Cycles 8 samples)",
+    )
+    parser.add_argument(
+        "--procedural", type=int, default=6, help="generated objects simulated beside the six built-ins (default: 6; 0: none)"
     )
     parser.add_argument(
         "--real-depth",
