@@ -166,12 +166,10 @@ def main(argv=None) -> int:
     for line in lines:
         print(line)
     if args.sheet:
-        from bingrasp.common.atomic import write_bytes_atomic
+        from bingrasp.common.png import write_png
 
-        ok, buf = cv2.imencode(".png", contact_sheet(tiles))
-        if ok:
-            write_bytes_atomic(args.sheet, buf.tobytes())
-            print(f"overlays: {args.sheet} (green on the object, red border, orange depth edge, magenta background; blue: object mask)")
+        write_png(args.sheet, contact_sheet(tiles), channel_order="bgr")
+        print(f"overlays: {args.sheet} (green on the object, red border, orange depth edge, magenta background; blue: object mask)")
     if args.json:
         from bingrasp.common.atomic import write_json_atomic
 

@@ -85,7 +85,7 @@ def scene_depth(floor_m: float = 0.8) -> np.ndarray:
 def picture(depth: np.ndarray, path: Path, seed: int) -> None:
     import cv2
 
-    from bingrasp.common.atomic import write_bytes_atomic
+    from bingrasp.common.png import write_png
 
     valid = depth > 0
     lo, hi = float(depth[valid].min()), float(depth[valid].max())
@@ -107,10 +107,7 @@ def picture(depth: np.ndarray, path: Path, seed: int) -> None:
     cv2.putText(tiles[-1], "same scene, same 500 px focal", (6, 40), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
     cv2.putText(tiles[-1], "length for every sensor", (6, 60), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
     rows = [np.hstack(tiles[i : i + 4]) for i in range(0, 8, 4)]
-    ok, buf = cv2.imencode(".png", np.vstack(rows))
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    write_bytes_atomic(path, buf.tobytes())
+    write_png(path, np.vstack(rows), channel_order="bgr")
 
 
 def _time(fn, reps: int) -> float:

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..common.dataset_layout import DatasetError
+from ..common.png import write_png
 from ..common.rects import Rect, to_cornell_lines, to_jacquard_line
 from .config import ExportConfig, to_toml
 from .export_coco import _place_image
@@ -60,19 +61,12 @@ def _tiff(path: Path, depth: np.ndarray) -> None:
     write_bytes_atomic(path, buf.tobytes())
 
 
-def _png(path: Path, image: np.ndarray) -> None:
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    write_bytes_atomic(path, buf.tobytes())
-
-
 def _copy_rgb(scene: Scene, dst: Path, cfg: ExportConfig) -> None:
     src = scene.path("rgb")
     if src.suffix.lower() == ".png":
         _place_image(src, dst, cfg.link_images)
     else:
-        _png(dst, cv2.cvtColor(scene.rgb(), cv2.COLOR_RGB2BGR))
+        write_png(dst, scene.rgb())
 
 
 JACQUARD_SIZE = 1024  # pixels, the side of every Jacquard view
@@ -160,11 +154,11 @@ def export_jacquard(dataset: Dataset, out: str | Path, cfg: ExportConfig, progre
             errors.append((scene.scene_id, str(err)))
             continue
         if rgb is not None:
-            _png(folder / f"{scene.scene_id}_RGB.png", cv2.cvtColor(_square(rgb, crop, nearest=False), cv2.COLOR_RGB2BGR))
+            write_png(folder / f"{scene.scene_id}_RGB.png", _square(rgb, crop, nearest=False))
         else:
             n_without_rgb += 1
         _tiff(folder / f"{scene.scene_id}_perfect_depth.tiff", _square(depth, crop, nearest=True))
-        _png(folder / f"{scene.scene_id}_mask.png", _square(mask, crop, nearest=True))
+        write_png(folder / f"{scene.scene_id}_mask.png", _square(mask, crop, nearest=True))
         write_json_atomic(
             crop_file,
             {

@@ -203,12 +203,8 @@ class Normaliser:
 
 
 def write_depth_png(path: str | Path, depth_m: np.ndarray, png_scale_m: float = 0.001) -> Path:
-    """Write depth as a 16-bit PNG of counts (millimetres by default), atomically."""
-    from ..common.atomic import write_bytes_atomic
+    """Write depth as a 16-bit PNG of counts (millimetres by default), atomically (the dataset writer's encoding)."""
+    from ..common.png import write_png
+    from ..scene.dataset_writer import encode_depth_mm
 
-    cv2 = _cv2()
-    counts = np.clip(np.round(np.asarray(depth_m) / png_scale_m), 0, 65535).astype(np.uint16)
-    ok, buf = cv2.imencode(".png", counts)
-    if not ok:
-        raise DepthError(f"{path}: PNG encoding failed")
-    return write_bytes_atomic(path, buf.tobytes())
+    return write_png(path, encode_depth_mm(depth_m, png_scale_m))

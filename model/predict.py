@@ -250,17 +250,6 @@ def predict_image(
     }
 
 
-def _write_overlay(path: Path, image: np.ndarray) -> None:
-    import cv2
-
-    from ..common.atomic import write_bytes_atomic
-
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"{path}: PNG encoding failed")
-    write_bytes_atomic(path, buf.tobytes())
-
-
 def load_predictor(model_path, backend: str | None = None, device: str = "auto", top_k: int = 5):
     """(predictor, meta, post) of a trained model; ``backend`` None: the fastest one for the hardware (engine.default_backend)."""
     import dataclasses
@@ -297,7 +286,7 @@ def predict_files(
     """
     import dataclasses
 
-    from .overlay import grasp_overlay
+    from .overlay import grasp_overlay, write_overlay
 
     predictor, meta, post = load_predictor(model_path, backend, device, top_k)
     out = Path(out)
@@ -337,6 +326,6 @@ def predict_files(
         }
         write_json_atomic(out / f"{path.stem}.grasps.json", doc)
         if overlay:
-            _write_overlay(out / f"{path.stem}.overlay.png", grasp_overlay(depth, res["rects"], None, None, res["quality"]))
+            write_overlay(out / f"{path.stem}.overlay.png", grasp_overlay(depth, res["rects"], None, None, res["quality"]))
         results.append(doc)
     return results
