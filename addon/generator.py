@@ -28,7 +28,7 @@ from ..common.dataset_layout import scene_id as make_scene_id
 from ..common.library import GraspLibrary, LibraryError
 from ..common.version import __version__
 from ..scene import annotation as ann
-from ..scene import carrier_geometry, surroundings
+from ..scene import carrier_geometry, sensor_depth, surroundings
 from ..scene import labels as scene_labels
 from ..scene import rules as scene_rules
 from ..scene import sampling as scene_sampling
@@ -355,6 +355,8 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
         carrier, packaging, materials = _scene_metadata(plan)
         render_used.update(depth_png_scale_m=cfg.render.depth_png_scale_m, depth_source="bvh_ray_cast", mask_source="bvh_ray_cast")
         settle = plan.settle
+        readings = sensor_depth.sensor_readings(depth, plan.camera.K, cfg.camera.sensor_depth, scene_seed)
+        sensor_files = {name: sensor_depth.sensor_file(name) for name in readings}
         doc = ann.build_annotation(
             scene_index=index,
             scene_id=sid,
@@ -383,8 +385,17 @@ def generate_scene(ctx: RunContext, index: int, force: bool = False) -> SceneRes
                 "labels": label_rules,
                 **scene_sampling.plan_metadata(plan),
             },
+            sensor_files=sensor_files,
         )
-        store.write_arrays(tmp, depth, inst_mask, class_mask, cfg.render.depth_png_scale_m, cfg.render.png_compression)
+        store.write_arrays(
+            tmp,
+            depth,
+            inst_mask,
+            class_mask,
+            cfg.render.depth_png_scale_m,
+            cfg.render.png_compression,
+            sensor_depths={sensor_files[name]: reading for name, reading in readings.items()},
+        )
         store.commit_scene(tmp, index, doc)
         timings["write"] = time.perf_counter() - t0
     except BaseException:

@@ -78,9 +78,21 @@ def scene_file(scene_dir: str | Path, annotation: dict, key: str) -> Path:
     return path
 
 
-def load_depth(scene_dir: str | Path, annotation: dict) -> np.ndarray:
-    """The scene's float32 z-depth in metres, shape (height, width); 0 where no surface."""
-    path = scene_file(scene_dir, annotation, "depth")
+def load_depth(scene_dir: str | Path, annotation: dict, sensor: str | None = None) -> np.ndarray:
+    """The scene's float32 z-depth in metres, shape (height, width); 0 where no surface.
+
+    ``sensor``: instead the reading of that sensor model written beside it (``files.sensor_depth``, scene/sensor_depth.py).
+    """
+    if sensor is None:
+        path = scene_file(scene_dir, annotation, "depth")
+    else:
+        written = annotation.get("files", {}).get("sensor_depth") or {}
+        if sensor not in written:
+            raise DatasetError(
+                f"{Path(scene_dir) / ANNOTATION_NAME}: no reading of sensor {sensor!r} written (has: {', '.join(written) or 'none'}); "
+                "generate with [camera] sensor_depth = [...] naming it"
+            )
+        path = scene_file(scene_dir, {"files": {"depth": written[sensor]}, "scene_id": annotation.get("scene_id")}, "depth")
     if path.suffix != ".npy":
         raise DatasetError(f"{path}: lossless depth is read from .npy here; regenerate the scene with depth_format = 'npy'")
     depth = np.load(path, allow_pickle=False)

@@ -58,6 +58,7 @@ _SUPPORTED = {
     "type",
     "required",
     "properties",
+    "additionalProperties",
     "items",
     "minItems",
     "maxItems",
@@ -115,6 +116,9 @@ def _compile(schema: dict, root: dict, refs: dict):
     items = _compile(schema["items"], root, refs) if isinstance(schema.get("items"), dict) else None
     required = list(schema.get("required", []))
     props = [(key, _compile(sub, root, refs)) for key, sub in schema.get("properties", {}).items()]
+    extra = schema.get("additionalProperties")
+    extra = _compile(extra, root, refs) if isinstance(extra, dict) else None  # a schema for the keys not in "properties"
+    named = {key for key, _ in props}
 
     def check(value, path, errors):
         for c in checks:
@@ -154,6 +158,10 @@ def _compile(schema: dict, root: dict, refs: dict):
             for key, sub in props:
                 if key in value:
                     sub(value[key], path + (key,), errors)
+            if extra is not None:
+                for key in value:
+                    if key not in named:
+                        extra(value[key], path + (key,), errors)
 
     return check
 

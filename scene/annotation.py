@@ -59,8 +59,10 @@ def build_annotation(
     stats,
     grasps,
     extra=None,
+    sensor_files=None,
 ) -> dict:
-    """The annotation document. ``instances``: InstanceSpec (settled); ``grasps``: list of per-grasp dicts from :func:`grasp_records`."""
+    """The annotation document. ``instances``: InstanceSpec (settled); ``grasps``: list of per-grasp dicts from :func:`grasp_records`;
+    ``sensor_files``: {sensor: file name} of the sensor readings written beside the depth (scene/sensor_depth.py)."""
     T_cam_world = frames.invert(camera.T_world_cam)
     inst_docs = []
     for inst in instances:
@@ -102,6 +104,8 @@ def build_annotation(
     }
     if not render.get("rgb", True):
         doc["files"].pop("rgb")
+    if sensor_files:
+        doc["files"]["sensor_depth"] = dict(sensor_files)
     if extra:
         doc.update(extra)
     return doc

@@ -25,6 +25,7 @@ from ..common.config_fields import (
     vectors,
 )
 from . import sensors
+from .sensor_models import SENSOR_NAMES
 
 LIGHT_TYPES = ("AREA", "POINT", "SPOT", "SUN")
 ENGINES = ("CYCLES", "EEVEE", "WORKBENCH", "NONE")
@@ -240,8 +241,16 @@ class CameraConfig:
     fit_margin_px: int = integer(4, lo=0, hi=1000)
     clip_start_m: float = number(0.05, lo=1e-4)
     clip_end_m: float = number(10.0, lo=0.01)
+    sensor_depth: tuple = strings(
+        (), "sensor models (scene/sensor_models.py) whose reading of the exact depth is written beside it: depth_<sensor>.npy"
+    )
 
     def validate(self):
+        unknown = [n for n in self.sensor_depth if n not in SENSOR_NAMES]
+        if unknown:
+            raise ConfigError(f"[camera] sensor_depth: unknown sensor model(s) {', '.join(unknown)}; known: {', '.join(SENSOR_NAMES)}")
+        if len(set(self.sensor_depth)) != len(self.sensor_depth):
+            raise ConfigError("[camera] sensor_depth: a sensor is named twice; name each once")
         if self.intrinsics == "custom" and not (0 <= self.cx <= self.width and 0 <= self.cy <= self.height):
             raise ConfigError("[camera] cx, cy: the principal point must lie inside the width x height image")
         if self.clip_end_m <= self.clip_start_m:

@@ -96,11 +96,17 @@ class DatasetStore:
         tmp.mkdir(parents=True)
         return tmp
 
-    def write_arrays(self, tmp: Path, depth_m, instance_mask, class_mask, depth_scale_m: float, level: int = 3) -> None:
-        """depth.npy (float32 m), depth_mm.png, instances.png and classes.png (16-bit) into ``tmp``."""
+    def write_arrays(
+        self, tmp: Path, depth_m, instance_mask, class_mask, depth_scale_m: float, level: int = 3, sensor_depths: dict | None = None
+    ) -> None:
+        """depth.npy (float32 m), depth_mm.png, instances.png and classes.png (16-bit) into ``tmp``;
+        ``sensor_depths`` ({file name: float32 (H, W) m}) beside them (scene/sensor_depth.py)."""
         depth = np.asarray(depth_m, dtype=np.float32)
         with open(tmp / "depth.npy", "wb") as handle:
             np.save(handle, depth, allow_pickle=False)
+        for name, reading in (sensor_depths or {}).items():
+            with open(tmp / name, "wb") as handle:
+                np.save(handle, np.asarray(reading, dtype=np.float32), allow_pickle=False)
         write_bytes_atomic(tmp / "depth_mm.png", png.encode_png(encode_depth_mm(depth, depth_scale_m), level))
         write_bytes_atomic(tmp / "instances.png", png.encode_png(np.asarray(instance_mask).astype(np.uint16), level))
         write_bytes_atomic(tmp / "classes.png", png.encode_png(np.asarray(class_mask).astype(np.uint16), level))

@@ -103,3 +103,22 @@ def test_tabletop_preset_renders_objects_on_a_tray_with_clutter_around(tmp_path,
     assert doc["carrier"]["carrier_type"] == "tray" and doc["carrier"]["height_m"] <= cfg.carrier.tray_height_m[1]
     assert np.degrees(doc["camera"]["tilt_rad"]) >= 15.0 - 1e-6 and doc["camera"]["fitted"] is False
     assert sum(1 for d in doc["distractors"]["items"] if d["placement"] == "outside") >= 1
+
+
+def test_sensor_readings_are_written_beside_the_exact_depth(tmp_path, cube_library):
+    cfg = load_config(None, FAST + ["camera.sensor_depth=['kinect_v1', 'realsense_d435']"])
+    ctx = prepare_run(cfg, cube_library, tmp_path / "ds", 3)
+    generate_scene(ctx, 0)
+    scene = tmp_path / "ds" / "scenes" / "scene_000000"
+    doc = load_annotation(scene)
+    schemas.validate(doc, schemas.SCENE_ANNOTATION, str(scene))
+    assert doc["files"]["sensor_depth"] == {"kinect_v1": "depth_kinect_v1.npy", "realsense_d435": "depth_realsense_d435.npy"}
+    exact = load_depth(scene, doc)
+    for name in ("kinect_v1", "realsense_d435"):
+        reading = load_depth(scene, doc, sensor=name)
+        assert reading.shape == exact.shape and reading.dtype == np.float32
+        valid = (reading > 0) & (exact > 0)
+        assert 0.5 < valid.mean() < 1.0  # holes where the sensor reads nothing, most pixels read
+        assert 0 < np.median(np.abs(reading[valid] - exact[valid])) < 0.02  # noisy, yet the same scene
+    with pytest.raises(Exception, match="no reading of sensor 'kinect_azure_nfov'"):
+        load_depth(scene, doc, sensor="kinect_azure_nfov")

@@ -90,6 +90,7 @@ def scene_annotation():
             "rgb": "rgb.png",
             "depth": "depth.npy",
             "depth_png": "depth_mm.png",
+            "sensor_depth": {"kinect_v1": "depth_kinect_v1.npy"},
             "depth_png_scale_m": 0.001,
             "instance_mask": "instances.png",
             "class_mask": "classes.png",

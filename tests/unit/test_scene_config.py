@@ -26,6 +26,8 @@ def test_defaults_are_valid_and_cover_the_common_carriers():
         ({"render": {"samples": 0}}, "below the minimum 1"),
         ({"scene": {}}, "unknown section [scene]"),
         ({"carrier": {"source": "mesh"}}, "mesh_path"),
+        ({"camera": {"sensor_depth": ["kinect_v2"]}}, "unknown sensor model(s) kinect_v2"),
+        ({"camera": {"sensor_depth": ["kinect_v1", "kinect_v1"]}}, "named twice"),
     ],
 )
 def test_bad_values_name_section_key_and_fix(tables, needle):

@@ -232,3 +232,20 @@ def test_training_hook_applies_the_sensor_model():
     assert load_config("quick", None, {"sensor": "none"}).sensor == "none"
     with pytest.raises(ConfigError, match="train.sensor"):
         TrainConfig(sensor="kinect_v9")
+
+
+def test_written_sensor_readings_are_seeded_by_scene_and_sensor():
+    from bingrasp.scene.sensor_depth import sensor_file, sensor_readings
+
+    depth = np.full((60, 80), 0.8, np.float32)
+    depth[20:40, 30:50] = 0.7  # a box on a table: shadows and noise to make
+    K = np.array([[300.0, 0, 40], [0, 300.0, 30], [0, 0, 1]])
+    a = sensor_readings(depth, K, ("kinect_v1", "primesense"), scene_seed=5)
+    assert list(a) == ["kinect_v1"]  # an alias names the same sensor: one reading
+    assert sensor_file("primesense") == "depth_kinect_v1.npy"
+    b = sensor_readings(depth, K, ("kinect_v1",), scene_seed=5)
+    c = sensor_readings(depth, K, ("kinect_v1",), scene_seed=6)
+    assert np.array_equal(a["kinect_v1"], b["kinect_v1"]) and not np.array_equal(a["kinect_v1"], c["kinect_v1"])
+    reading = a["kinect_v1"]
+    err = np.abs(reading[reading > 0] - depth[reading > 0])
+    assert (reading == 0).any() and 0 < np.median(err) < 0.01  # holes, noise of millimetres (edges may read the other side)
