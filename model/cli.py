@@ -146,6 +146,7 @@ def _evaluate(args) -> int:
         positives=tc.get("positives", "reachable"),
         max_approach_deg=tc.get("max_approach_deg", 45.0),
         exec_depth_m=tc.get("exec_depth_m", 0.025),
+        graded_factor=tc.get("graded_factor", 0.5),
     )
     infos = list_scenes(dataset)
     ids = {s.scene_id for s in infos}

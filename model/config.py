@@ -55,6 +55,10 @@ class TrainConfig:
             "help": "positives 'executable': pad centre below the surface seen at the grasp centre (m), as the picking benchmark's --grasp-depth"
         },
     )
+    graded_factor: float = field(
+        default=0.5,
+        metadata={"help": "positives 'graded': target of a top-down grasp the hand cannot execute, relative to an executable one"},
+    )
     objects: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated object ids to use (default all)"})
     scenes: tuple[str, ...] = field(default=(), metadata={"help": "comma-separated scene ids to use (default all)"})
     # input
@@ -136,6 +140,8 @@ class TrainConfig:
                 raise ConfigError(f"train.{name} = {v!r}: must be > 0")
         if not 0 <= self.exec_depth_m <= 0.2:
             raise ConfigError(f"train.exec_depth_m = {self.exec_depth_m!r}: must be in [0, 0.2] m")
+        if not 0 <= self.graded_factor <= 1:
+            raise ConfigError(f"train.graded_factor = {self.graded_factor!r}: must be in [0, 1]")
         for name in (
             "weight_decay",
             "time_limit_s",
@@ -173,20 +179,17 @@ class TrainConfig:
 
 PRESETS = {
     "default": {},
-    # the README's main command: a few minutes on 2 CPU cores with a 10-20 scene dataset
-    # (lr 3e-3 and grasp pixels weighted 5x learn far faster from few samples: held-out-object top-1 about 40 % vs 15 %
-    # after 150 steps in benchmarks of this repo's synthetic data; the paper's plain MSE is preset "paper")
-    # positives "executable": the top-down grasps at which the Panda hand, executed as the picking benchmark executes
-    # the network's grasps (pads 25 mm below the surface seen at the centre, jaw at least 8 cm open), touches nothing
-    # in the depth image (model/hand_room.py). In the demo's 72 shallow-carrier scenes (headless --scene-preset
-    # shallow) that is ~480 grasps; the network alone then picked 91 % (packed) / 81 % (pile), against 77 % / 76 %
-    # with the 103 "reachable" grasps of 24 deep-carrier scenes and 71 % / 72 % with the ~720 "reachable" grasps of
-    # the 72 shallow scenes (seed 0, 20 rounds; a retrained seed gave 83 % / 75 %: +-8 points is the noise); "median"
-    # keeps heights metric, so the network sees the same object heights under the picking benchmark's camera; 144 px crops
-    # (the carriers' objects are 20-40 px) train ~4x faster per image than 300 px (~100 img/s on 2 quiet cores: the
-    # 6 epochs take about a minute and a half; no wall-clock limit, so a loaded or slower machine trains the same network);
-    # quality target "quality": the library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the
-    # better one paints the angle
+    # the README's main command: a few minutes on 2 CPU cores with a 50-100 scene dataset
+    # (lr 3e-3 and grasp pixels weighted 5x learn far faster from few samples than the paper's plain MSE, preset "paper");
+    # positives "top_down": every grasp a hand coming down the optical axis may take (approach within 45 deg, not blocked
+    # from above). The stricter "executable" (the Panda hand, executed as the picking benchmark does, touches nothing in
+    # the depth image) leaves ~4 positives per demo scene (315 in 72 scenes of 12 objects, against ~5,800 "top_down"):
+    # trained on those the network learned nothing (IoU top-1 0 %, 0 of 10 real images' top-1 grasps on the object),
+    # trained on "top_down" it put 10 of 10 on the object (benchmarks/bench_realdepth.py, seed 0); the hand's room is
+    # the planner's check (picking "+clearance"); "median" keeps heights metric, so the network sees the same object
+    # heights under any camera; 144 px crops (the carriers' objects are 20-40 px) train ~4x faster per image than 300 px;
+    # no wall-clock limit, so a loaded or slower machine trains the same network; quality target "quality": the
+    # library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the better one paints the angle
     "quick": {
         "epochs": 6,
         "samples_per_epoch": 640,
@@ -195,7 +198,7 @@ PRESETS = {
         "time_limit_s": 0.0,
         "lr": 3e-3,
         "positive_weight": 5.0,
-        "positives": "executable",
+        "positives": "top_down",
         "normalisation": "median",
         "crop_size": 144,
         "quality_target": "quality",

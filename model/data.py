@@ -27,8 +27,10 @@ QUALITY_TARGETS = ("one", "success_rate", "quality")
 # object, the floor or a cover: what a top-down planner such as GG-CNN can execute; carrier walls are the
 # robot's problem, not the grasp's), "executable" (the "top_down" grasps where a top-down Panda hand, executed as
 # the picking benchmark does, pads ``exec_depth_m`` below the surface seen at the centre and the jaw open to the
-# width plus 2 cm, at least 8 cm, touches nothing in the depth image: model/hand_room.py), or "all"
-POSITIVES = ("reachable", "top_down", "executable", "all")
+# width plus 2 cm, at least 8 cm, touches nothing in the depth image: scene/hand_room.py), "graded" (every "top_down"
+# grasp; one that is not "executable" teaches ``graded_factor`` times its target: the object is graspable there, but
+# the hand of the picking benchmark would meet a neighbour or a wall), or "all"
+POSITIVES = ("reachable", "top_down", "executable", "graded", "all")
 # distractors (instances of category "distractor": unknown objects without grasp labels): "negative" drops every grasp
 # whose painted region (model/maps.py: the centre third of the rectangle) covers a distractor pixel, so no distractor
 # pixel is ever a positive and the network learns quality 0 there; "ignore" keeps such grasps
@@ -48,6 +50,7 @@ class GraspFilter:
     max_approach_deg: float = 45.0  # "top_down": largest angle between the approach (+z) and the camera's +z
     exec_depth_m: float = 0.025  # "executable": pad centre below the surface seen at the grasp centre (m)
     distractors: str = "negative"  # see DISTRACTOR_MODES
+    graded_factor: float = 0.5  # "graded": target of a top-down grasp the hand cannot execute, relative to its own
 
     def __post_init__(self):
         if self.distractors not in DISTRACTOR_MODES:
@@ -56,6 +59,8 @@ class GraspFilter:
             raise ValueError(f"positives must be one of {POSITIVES}, got {self.positives!r}")
         if not 0 <= self.exec_depth_m <= 0.2:
             raise ValueError(f"exec_depth_m must be in [0, 0.2] m, got {self.exec_depth_m}")
+        if not 0 <= self.graded_factor <= 1:
+            raise ValueError(f"graded_factor must be in [0, 1], got {self.graded_factor}")
         if not 0 < self.max_approach_deg <= 180:
             raise ValueError(f"max_approach_deg must be in (0, 180], got {self.max_approach_deg}")
         if self.quality_target not in QUALITY_TARGETS:
@@ -163,7 +168,8 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         }
         rows, targets, objs, insts = [], [], [], []
         h, w = depth.shape
-        use_stored = grasp_filter.positives == "executable" and grasp_filter.stored_executable(doc)
+        checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded")
+        use_stored = checks_hand and grasp_filter.stored_executable(doc)
         for g in doc["grasps"]:
             oid = g.get("object_id") or inst_obj.get(int(g["instance_id"]))
             if not grasp_filter.keep(g, oid):
@@ -171,11 +177,13 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             r = from_annotation(g["rect"])
             if not (0 <= r[0] < w and 0 <= r[1] < h) or r[3] <= 0:
                 continue  # centre out of the image or no opening: cannot be drawn
-            if grasp_filter.reachable_only and grasp_filter.positives == "executable":
-                if not (bool(g.get("executable")) if use_stored else _executable(depth, K, r, grasp_filter)):
+            target = grasp_filter.target(g)
+            if checks_hand and not (bool(g.get("executable")) if use_stored else _executable(depth, K, r, grasp_filter)):
+                if grasp_filter.positives == "executable":
                     continue
+                target *= grasp_filter.graded_factor
             rows.append(r)
-            targets.append(grasp_filter.target(g))
+            targets.append(target)
             objs.append(oid)
             insts.append(int(g["instance_id"]))
     except (KeyError, TypeError, ValueError) as err:

@@ -69,6 +69,7 @@ def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
         positives=cfg.positives,
         max_approach_deg=cfg.max_approach_deg,
         exec_depth_m=cfg.exec_depth_m,
+        graded_factor=cfg.graded_factor,
     )
 
 

@@ -71,8 +71,22 @@ def test_executable_positives_are_the_top_down_ones_the_hand_fits(dataset):
     assert kept > 0 and dropped > 0  # the check decides something on these scenes
 
 
+def test_graded_positives_keep_every_top_down_grasp_and_lower_those_the_hand_cannot_execute(dataset):
+    lowered = 0
+    for folder in scene_dirs(dataset):
+        top_down = load_scene(folder, GraspFilter(positives="top_down", quality_target="one"), with_mask=False)
+        graded = load_scene(folder, GraspFilter(positives="graded", quality_target="one", graded_factor=0.25), with_mask=False)
+        np.testing.assert_allclose(graded.rects, top_down.rects)
+        fit = np.array([executable_top_down(top_down.depth, top_down.K, *r[:4]) for r in top_down.rects], bool)
+        np.testing.assert_allclose(graded.targets, np.where(fit, 1.0, 0.25))
+        lowered += int((~fit).sum())
+    assert lowered > 0
+    with pytest.raises(ValueError, match="graded_factor"):
+        GraspFilter(positives="graded", graded_factor=1.5)
+
+
 def test_exec_depth_is_validated():
-    assert load_config("quick").positives == "executable"
+    assert load_config("quick").positives == "top_down"
     with pytest.raises(ConfigError, match="exec_depth_m"):
         load_config("quick", overrides={"exec_depth_m": -0.01})
     with pytest.raises(ValueError, match="exec_depth_m"):

@@ -173,7 +173,7 @@ def test_config_errors_name_the_key(tmp_path):
         and cfg.network == "ggcnn2"
         and cfg.objects == ("a", "b")
         and cfg.samples_per_epoch == 640
-        and cfg.positives == "executable"
+        and cfg.positives == "top_down"
     )
     with pytest.raises(ConfigError, match="network"):
         load_config("default", None, {"network": "resnet"})
