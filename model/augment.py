@@ -21,6 +21,7 @@ import numpy as np
 
 from ..common.rects import as_rects, wrap_half_pi
 from ..scene.sensor_models import SENSOR_NAMES, apply_sensor, sensor_model, sensors_for_depth
+from .balance import BALANCE_MODES, grasp_weights
 from .data import Scene
 from .depth_io import Normaliser, fill_holes
 from .maps import rasterise
@@ -45,10 +46,13 @@ class AugmentConfig:
     positive_weight: float = 1.0  # loss weight of grasp pixels relative to the rest (1: GG-CNN's plain MSE)
     input_scale: float = 1.0  # network pixels per source pixel: every crop is also magnified by this
     sensor: str = "none"  # "none" (the generic noise above), "mix" (a random sensor model per crop) or a sensor model name
+    balance: str = "grasps"  # focused crops centred on any grasp alike ("grasps") or on each object instance alike ("objects")
 
     def __post_init__(self):
         if self.sensor not in ("none", "mix") and self.sensor not in SENSOR_NAMES:
             raise ValueError(f"sensor must be none, mix or one of {', '.join(SENSOR_NAMES)}, got {self.sensor!r}")
+        if self.balance not in BALANCE_MODES:
+            raise ValueError(f"balance must be one of {', '.join(BALANCE_MODES)}, got {self.balance!r}")
         if not 0 < self.input_scale <= 1:
             raise ValueError(f"input_scale must be in (0, 1], got {self.input_scale}")
         if self.crop_size < 12 or self.crop_size % 12:
@@ -80,7 +84,14 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
     zoom = cfg.input_scale * (float(rng.uniform(cfg.zoom_min, cfg.zoom_max)) if augment else 1.0)
     half = 0.5 * s / zoom
     if len(scene.rects) and rng.random() < cfg.focus_grasps:
-        centre = scene.rects[int(rng.integers(len(scene.rects))), :2] + rng.uniform(-half / 2, half / 2, size=2)
+        if cfg.balance == "grasps":
+            k = int(rng.integers(len(scene.rects)))
+        else:
+            key = ("crop_weights", cfg.balance)
+            if key not in scene.cache:
+                scene.cache[key] = grasp_weights(scene.instance_ids, cfg.balance)
+            k = int(rng.choice(len(scene.rects), p=scene.cache[key]))
+        centre = scene.rects[k, :2] + rng.uniform(-half / 2, half / 2, size=2)
     else:
         centre = np.array([rng.uniform(0, w), rng.uniform(0, h)])
     centre = np.clip(centre, [min(half, w / 2), min(half, h / 2)], [max(w - half, w / 2), max(h - half, h / 2)])

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
 from ..scene.sensor_models import SENSOR_NAMES
+from .balance import BALANCE_MODES
 from .data import POSITIVES, QUALITY_TARGETS
 from .depth_io import NORMALISATIONS
 
@@ -90,6 +91,10 @@ class TrainConfig:
             f"edge dropout), or one of {', '.join(SENSOR_NAMES)}"
         },
     )
+    balance: str = field(
+        default="objects",
+        metadata={"help": "crops centred on each object instance of a scene alike (objects) or on any grasp alike (grasps)"},
+    )
     # compute
     precision: str = field(
         default="auto",
@@ -117,6 +122,7 @@ class TrainConfig:
             "positives": POSITIVES,
             "precision": PRECISIONS,
             "sensor": SENSOR_CHOICES,
+            "balance": BALANCE_MODES,
             "lr_schedule": ("cosine", "constant"),
             "eval_backend": ("eager", "channels_last", "bf16", "torchscript", "onnx"),
         }

@@ -25,6 +25,7 @@ from ..common.dataset_layout import DatasetError
 from ..common.seeding import derive_int_seed, derive_rng
 from ..common.version import __version__
 from .augment import AugmentConfig, make_sample
+from .balance import crop_shares, imbalance
 from .checkpoint import LAST, SIDECAR, WEIGHTS, load_state, save_model, save_state
 from .config import ConfigError, TrainConfig
 from .curves import plot_history
@@ -38,6 +39,8 @@ from .postprocess import PostprocessConfig
 from .splits import SPLIT_NAME, make_split, read_split, write_split
 
 log = logging.getLogger(__name__)
+
+BALANCE_SCENES = 200  # training scenes the crop balance is estimated from
 
 # changing these would make a resumed run a different experiment
 RUN_KEYS_FREE = {"epochs", "time_limit_s", "device", "threads", "eval_backend", "top_k"}
@@ -56,6 +59,7 @@ def augment_config(cfg: TrainConfig) -> AugmentConfig:
         positive_weight=cfg.positive_weight,
         input_scale=cfg.input_scale,
         sensor=cfg.sensor,
+        balance=cfg.balance,
     )
 
 
@@ -136,6 +140,7 @@ class Trainer:
             self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda _: 1.0)
         self.post = PostprocessConfig(top_k=cfg.top_k, jaw_ratio=self._jaw_ratio())
         self.pixel_density = self._pixel_density()
+        self.balance = self._balance()
 
     def _jaw_ratio(self) -> float:
         """Median jaw/width of the training rectangles: the jaw size predictions are drawn with."""
@@ -175,6 +180,26 @@ class Trainer:
             "px_per_m": float(np.mean(ppm)),
             "scenes": len(ppm),
             "definition": "focal length / median valid depth of each training image, averaged",
+        }
+
+    def _balance(self) -> dict:
+        """Expected share of focused crops per object id over the training scenes, grasp-weighted and as ``cfg.balance`` draws them."""
+        scenes = []
+        for sid in self.split["train_scenes"][:BALANCE_SCENES]:
+            if sid in self.bad_scenes:
+                continue
+            try:
+                scene = self.train_cache.get(sid)
+            except DatasetError:
+                continue  # named when training reaches it
+            scenes.append((scene.instance_ids, scene.object_ids))
+        before, after = crop_shares(scenes, "grasps"), crop_shares(scenes, self.cfg.balance)
+        finite = lambda v: v if math.isfinite(v) else None  # noqa: E731  (JSON has no inf)
+        return {
+            "mode": self.cfg.balance,
+            "scenes": len(scenes),
+            "max_over_min": {"grasps": finite(imbalance(before)), self.cfg.balance: finite(imbalance(after))},
+            "crop_share": {"grasps": before, self.cfg.balance: after},
         }
 
     def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
@@ -244,6 +269,7 @@ class Trainer:
             "normalisation": {"mode": self.cfg.normalisation, "offset_m": self.cfg.metric_offset_m},
             "width_scale_px": self.cfg.width_scale_px,
             "pixel_density": self.pixel_density,
+            "balance": self.balance,
             "crop_size": self.cfg.crop_size,
             "input_scale": self.cfg.input_scale,
             "postprocess": dataclasses.asdict(self.post),
@@ -292,6 +318,11 @@ class Trainer:
             f"GG-CNN training: network {cfg.network} ({count_parameters(self.model):,} parameters), {len(self.split['train_scenes'])} train / "
             f"{len(val_ids)} val scenes, held-out objects {list(self.heldout) or 'none'}, device {self.device}, {self.threads} threads, {self.precision}"
             f"{' (auto)' if cfg.precision == 'auto' else ''}, sensor model {cfg.sensor}"
+        )
+        ratio = {k: "-" if v is None else f"{v:.1f}" for k, v in self.balance["max_over_min"].items()}
+        print(
+            f"crops by object ({len(self.balance['crop_share']['grasps'])} objects, {self.balance['scenes']} scenes): largest share / "
+            f"smallest {ratio['grasps']} centred on any grasp, {ratio[cfg.balance]} as trained (balance {cfg.balance})"
         )
         t0 = time.perf_counter()
         steps = max(cfg.samples_per_epoch // cfg.batch_size, 1)
