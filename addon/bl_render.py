@@ -7,12 +7,14 @@ from pathlib import Path
 import bpy
 
 from ..common import png
-from ..common.c_stdout import c_stdout_captured, pass_on
+from ..common.c_stdout import c_stderr_captured, c_stdout_captured, pass_on
 from ..scene.config import RenderConfig
 from . import bl_compat
 
 GPU_BACKENDS = ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")
 BLENDER_RENDER_NOISE = ("Saved:", "Time:", "Fra:")  # what a still render prints on stdout when all is well
+# what Workbench and EEVEE print on stderr through Mesa's EGL when a context config does not match, and then render anyway
+SOFTWARE_GL_NOISE = ("EGL Error (0x3009): EGL_BAD_MATCH",)
 
 
 def enable_gpu() -> str | None:
@@ -88,9 +90,11 @@ def configure(scene, cfg: RenderConfig, seed: int) -> dict:
 def render_rgb(scene, path: Path) -> Path:
     """Render the scene camera's view to an 8-bit RGB PNG at ``path``."""
     scene.render.filepath = str(path)
-    with c_stdout_captured() as printed:  # Blender's "Saved: ..." and "Time: ..." lines would break the progress bar
+    # Blender's "Saved: ..." and "Time: ..." lines (stdout) and software OpenGL's EGL messages (stderr) would break the progress bar
+    with c_stdout_captured() as printed, c_stderr_captured() as complained:
         bpy.ops.render.render(write_still=True, scene=scene.name)
     pass_on(printed.text, noise=BLENDER_RENDER_NOISE)  # anything else (errors, warnings) goes to stderr
+    pass_on(complained.text, noise=SOFTWARE_GL_NOISE)
     path = Path(path)
     if not path.is_file():
         raise RuntimeError(f"Blender did not write {path}; check the render settings")

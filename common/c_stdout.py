@@ -2,10 +2,11 @@
 
 PyBullet prints ``argv[0]=`` on every connect and Blender prints ``Saved: ...`` and
 ``Time: ...`` for every still it writes; both reach fd 1 with printf, past Python's
-``sys.stdout``, and break ``--progress-json`` lines and progress bars.
-:func:`c_stdout_captured` points fd 1 at a temporary file meanwhile and hands back
-what was printed, so the caller drops the known noise and passes the rest on
-(errors stay visible). Standard library only.
+``sys.stdout``, and break ``--progress-json`` lines and progress bars. PyBullet's import
+and Blender's software OpenGL print their own noise on fd 2.
+:func:`c_stdout_captured` (:func:`c_stderr_captured`) points fd 1 (fd 2) at a temporary file
+meanwhile and hands back what was printed, so the caller drops the known noise and passes
+the rest on (errors stay visible). Standard library only.
 """
 
 from __future__ import annotations
@@ -39,17 +40,32 @@ def c_stdout_captured():
     Python's and C's buffers are flushed on the way in and out, so the caller's own
     output is neither lost nor reordered. stderr is untouched.
     """
+    with _fd_captured(1, sys.stdout) as captured:
+        yield captured
+
+
+@contextlib.contextmanager
+def c_stderr_captured():
+    """The same for stderr (fd 2): for C code that prints known noise there (PyBullet's build-time line on import,
+    the EGL messages of Blender's software OpenGL). What Python writes to ``sys.stderr`` meanwhile is captured too."""
+    with _fd_captured(2, sys.stderr) as captured:
+        yield captured
+
+
+@contextlib.contextmanager
+def _fd_captured(fd: int, stream):
     captured = Captured()
-    sys.stdout.flush()
+    stream.flush()
     _flush_c_stdio()
-    saved = os.dup(1)
+    saved = os.dup(fd)
     with tempfile.TemporaryFile() as sink:
         try:
-            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), fd)
             yield captured
         finally:
+            stream.flush()
             _flush_c_stdio()
-            os.dup2(saved, 1)
+            os.dup2(saved, fd)
             os.close(saved)
             sink.seek(0)
             captured.text = sink.read().decode("utf-8", "replace")

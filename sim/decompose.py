@@ -83,7 +83,7 @@ def _coacd_parts(mesh: trimesh.Trimesh, cfg: ObjectsConfig, seed: int) -> list[t
 
 
 def _vhacd_parts(mesh: trimesh.Trimesh, cfg: ObjectsConfig, work: Path) -> list[trimesh.Trimesh]:
-    import pybullet
+    from .bullet import pybullet
 
     src, out = work / "in.obj", work / "out.obj"
     mesh.export(src)

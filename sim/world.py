@@ -19,12 +19,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 from scipy.spatial.transform import Rotation
 
 from ..common.c_stdout import c_stdout_captured, pass_on
 from ..common.frames import invert, make_transform, matrix_to_quat_wxyz, quat_wxyz_to_xyzw
+from .bullet import BulletClient, pybullet
 from .config import PhysicsConfig
 from .gripper import GripperSpec
 from .parameters import G, TrialParams

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet
 from scipy.spatial.transform import Rotation
 
 from ...common.frames import transform_points
@@ -31,6 +30,7 @@ from ...scene.carrier_geometry import CarrierSpec
 from ...scene.config import SceneConfig
 from ...scene.sampling import sample_plan
 from ...scene.spawn import pack_release_poses
+from ..bullet import pybullet
 from .objects import sample_objects
 from .plan_bins import (
     T_pick_scene,

@@ -13,10 +13,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pybullet
 from scipy.spatial.transform import Rotation
 
 from ...common.frames import invert, make_transform
+from ..bullet import pybullet
 from ..world import direct_client
 from .objects import ObjectSpec
 from .records import GraspOutcome, PickingConfig  # re-exported: the world's config and outcome

@@ -27,3 +27,10 @@ def test_worlds_print_nothing_on_stdout_but_what_the_caller_prints():
     lines = proc.stdout.splitlines()
     assert [json.loads(line)["event"] for line in lines] == ["before", "world", "world", "world", "picking"], proc.stdout
     assert "argv[0]=" not in proc.stdout
+
+
+def test_importing_the_simulation_prints_nothing():
+    code = "import bingrasp.sim.world, bingrasp.sim.picking.world, bingrasp.sim.picking.plan_view"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == "" and proc.stderr == ""  # no "pybullet build time: ..." line

@@ -34,3 +34,20 @@ def test_noise_is_dropped_and_errors_pass_on():
     pass_on(text, noise=("Saved:", "Time:", "argv[0]="), stream=out)
     assert out.getvalue() == "Error: cannot write /tmp/x.png: permission denied\n"
     assert is_noise("00:01.000  render  | Saved: 'a.png'", ("Saved:",)) and not is_noise("Saved nothing", ("Saved:",))
+
+
+STDERR_SCRIPT = """
+import os, sys
+from bingrasp.common.c_stdout import c_stderr_captured, pass_on
+sys.stderr.write("mine before\\n")
+with c_stderr_captured() as complained:
+    os.write(2, b"EGL Error (0x3009): EGL_BAD_MATCH: Arguments are inconsistent\\nreal trouble\\n")
+pass_on(complained.text, noise=("EGL Error (0x3009)",))
+sys.stderr.write("mine after\\n")
+"""
+
+
+def test_fd2_noise_is_dropped_and_the_rest_passed_on_in_order():
+    proc = subprocess.run([sys.executable, "-c", STDERR_SCRIPT], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines() == ["mine before", "real trouble", "mine after"]
