@@ -1,11 +1,12 @@
-"""``python -m bingrasp.dataset``: export, stats, pictures, report, index, check, synthetic.
+"""``python -m bingrasp.dataset``: export, stats, pictures, report, index, check, synthetic, rescore.
 
 Every command takes ``--config FILE.toml`` (sections [export], [stats], [pictures],
 [synthetic]); flags override the file. A scene or library object that cannot be read
 is reported (file and field) and skipped; the exit status is 2 when any was skipped, 1 on
 a bad argument or dataset. ``export --strict`` refuses, before writing anything, a
 dataset whose library has an object that cannot be read. OUT must not be a file, the
-dataset folder or inside its scenes/.
+dataset folder or inside its scenes/. ``rescore`` (dataset/rescore.py) exits 2 when it left
+a grasp or a scene unchanged, 1 (nothing written) on a bad index or function.
 """
 
 from __future__ import annotations
@@ -95,6 +96,13 @@ def _parser() -> argparse.ArgumentParser:
     _flag(y, "--height", int, "image height (240)")
     _flag(y, "--carrier", str, "tray (default) or plane")
     _flag(y, "--object-set", str, "boxes (default), cylinders or mixed")
+    r = sub.add_parser("rescore", help="score every scene grasp again from the library's trials with another quality index")
+    r.add_argument("dataset")
+    r.add_argument("--library", default=None, help="grasp library folder (default: the one the dataset names)")
+    r.add_argument(
+        "--index", dest="index", required=True, help="robust, wilson, success_rate or module:function (f(trials, stats) -> [0, 1])"
+    )
+    r.add_argument("--out-field", dest="out_field", default="quality", help="grasp field to write: quality (default) or quality_<name>")
     for sp in (e, s, i, c, y) + tuple(sub.choices[n] for n in ("pictures", "report")):
         sp.add_argument("--config", default=None, help="TOML file with [export]/[stats]/[pictures]/[synthetic] sections")
         if sp is not y:
@@ -154,6 +162,8 @@ def _run(args) -> int:
         summary = rebuild_index(args.dataset, progress=_progress("index"))
         print(f"index: {summary['path']} ({summary['scenes']} scenes)")
         return _report_errors(summary["skipped"])
+    if args.command == "rescore":
+        return _rescore(args)
     dataset = Dataset(Path(args.dataset), library_override=args.library)
     if args.command == "check":
         from .check import check_dataset
@@ -202,3 +212,22 @@ def _run(args) -> int:
     print(f"report: {result['markdown']}")
     print(f"contact sheet: {pictures['contact_sheet']}")
     return _report_errors(dataset.errors + pictures["errors"])
+
+
+def _rescore(args) -> int:
+    from ..common.quality_indices import QualityIndexError
+    from .rescore import RescoreError, rescore_dataset
+
+    try:
+        result = rescore_dataset(args.dataset, args.index, library=args.library, out_field=args.out_field, progress=_progress("rescore"))
+    except (QualityIndexError, RescoreError) as err:
+        print(f"error: {err}; nothing was written", file=sys.stderr)
+        return 1
+    print(result.summary())
+    if result.left:
+        first = ", ".join(f"{sid} {oid}/{gid}" for sid, oid, gid, _ in result.left[:5])
+        reasons = sorted({reason for *_, reason in result.left})
+        print(f"warning: {len(result.left)} grasp(s) left unchanged (first: {first}): {'; '.join(reasons[:3])}", file=sys.stderr)
+    if result.index_problem:
+        print(f"warning: {result.index_problem}", file=sys.stderr)
+    return max(_report_errors(result.failed), 0 if result.complete else 2)
