@@ -10,6 +10,7 @@ training draws them), so the balance can be reported before and after.
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 
 import numpy as np
@@ -47,3 +48,17 @@ def imbalance(shares: dict[str, float]) -> float:
     if not values:
         return float("nan")
     return max(values) / min(values) if min(values) > 0 else float("inf")
+
+
+def balance_report(scenes, mode: str) -> dict:
+    """What model.json keeps (``balance``): the crop share per object id of ``scenes`` (model/data.Scene), centred on
+    any grasp alike and as ``mode`` draws them, and the largest over the smallest share of each (None: an object gets none)."""
+    pairs = [(s.instance_ids, s.object_ids) for s in scenes]
+    before, after = crop_shares(pairs, "grasps"), crop_shares(pairs, mode)
+    finite = lambda v: v if math.isfinite(v) else None  # noqa: E731  (JSON has no inf)
+    return {
+        "mode": mode,
+        "scenes": len(pairs),
+        "max_over_min": {"grasps": finite(imbalance(before)), mode: finite(imbalance(after))},
+        "crop_share": {"grasps": before, mode: after},
+    }

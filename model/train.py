@@ -25,12 +25,13 @@ from ..common.dataset_layout import DatasetError
 from ..common.seeding import derive_int_seed, derive_rng
 from ..common.version import __version__
 from .augment import AugmentConfig, make_sample
-from .balance import crop_shares, imbalance
+from .balance import balance_report
 from .checkpoint import LAST, SIDECAR, WEIGHTS, load_state, save_model, save_state
 from .config import ConfigError, TrainConfig
 from .curves import plot_history
 from .data import GraspFilter, SceneCache, list_scenes
-from .depth_io import Normaliser, working_distance
+from .data_stats import jaw_ratio, pixel_density
+from .depth_io import Normaliser
 from .engine import Predictor, resolve_device, resolve_precision, set_threads
 from .evaluate import evaluate_scenes
 from .metric import accuracy
@@ -138,69 +139,22 @@ class Trainer:
             self.scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(self.optimizer, T_max=cfg.epochs, eta_min=0.05 * cfg.lr)
         else:
             self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda _: 1.0)
-        self.post = PostprocessConfig(top_k=cfg.top_k, jaw_ratio=self._jaw_ratio())
-        self.pixel_density = self._pixel_density()
-        self.balance = self._balance()
+        self.post = PostprocessConfig(top_k=cfg.top_k, jaw_ratio=jaw_ratio(self._train_scenes(50)))
+        self.pixel_density = pixel_density(self._train_scenes(50))
+        self.balance = balance_report(self._train_scenes(BALANCE_SCENES), cfg.balance)
 
-    def _jaw_ratio(self) -> float:
-        """Median jaw/width of the training rectangles: the jaw size predictions are drawn with."""
-        ratios = []
-        for sid in self.split["train_scenes"][:50]:
+    def _train_scenes(self, limit: int) -> list:
+        """The first ``limit`` readable training scenes (an unreadable one is named and left out of training)."""
+        scenes = []
+        for sid in self.split["train_scenes"][:limit]:
+            if sid in self.bad_scenes:
+                continue
             try:
-                r = self.train_cache.get(sid).rects
+                scenes.append(self.train_cache.get(sid))
             except DatasetError as err:
                 log.warning("leaving scene %s out of training: %s", sid, err)
                 self.bad_scenes.add(sid)
-                continue
-            ratios.extend((r[:, 4] / np.maximum(r[:, 3], 1e-6)).tolist())
-        return float(np.clip(np.median(ratios), 0.05, 2.0)) if ratios else 0.5
-
-    def _pixel_density(self) -> dict | None:
-        """The training images' mean focal length, working distance (median valid depth) and pixels per metre there,
-        stored in model.json so predict can bring another camera's image to the same pixel density."""
-        f, z, ppm = [], [], []
-        for sid in self.split["train_scenes"][:50]:
-            if sid in self.bad_scenes:
-                continue
-            try:
-                scene = self.train_cache.get(sid)
-            except DatasetError:
-                continue
-            fs = float(np.sqrt(scene.K[0, 0] * scene.K[1, 1]))
-            zs = working_distance(scene.depth)
-            if zs > 0:
-                f.append(fs)
-                z.append(zs)
-                ppm.append(fs / zs)
-        if not ppm:
-            return None
-        return {
-            "focal_px": float(np.mean(f)),
-            "working_distance_m": float(np.mean(z)),
-            "px_per_m": float(np.mean(ppm)),
-            "scenes": len(ppm),
-            "definition": "focal length / median valid depth of each training image, averaged",
-        }
-
-    def _balance(self) -> dict:
-        """Expected share of focused crops per object id over the training scenes, grasp-weighted and as ``cfg.balance`` draws them."""
-        scenes = []
-        for sid in self.split["train_scenes"][:BALANCE_SCENES]:
-            if sid in self.bad_scenes:
-                continue
-            try:
-                scene = self.train_cache.get(sid)
-            except DatasetError:
-                continue  # named when training reaches it
-            scenes.append((scene.instance_ids, scene.object_ids))
-        before, after = crop_shares(scenes, "grasps"), crop_shares(scenes, self.cfg.balance)
-        finite = lambda v: v if math.isfinite(v) else None  # noqa: E731  (JSON has no inf)
-        return {
-            "mode": self.cfg.balance,
-            "scenes": len(scenes),
-            "max_over_min": {"grasps": finite(imbalance(before)), self.cfg.balance: finite(imbalance(after))},
-            "crop_share": {"grasps": before, self.cfg.balance: after},
-        }
+        return scenes
 
     def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
         out = []
