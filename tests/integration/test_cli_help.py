@@ -14,6 +14,7 @@ COMMANDS = [
     ["-m", "bingrasp.sim", "report", "--help"],
     ["-m", "bingrasp.dataset", "export", "--help"],
     ["-m", "bingrasp.dataset", "report", "--help"],
+    ["-m", "bingrasp.dataset", "rescore", "--help"],
     ["-m", "bingrasp.model", "train", "--help"],
     ["-m", "bingrasp.model", "evaluate", "--help"],
     ["-m", "bingrasp.model", "predict", "--help"],
