@@ -203,11 +203,13 @@ def _main(argv=None) -> int:
     ap.add_argument("--train-seconds", type=float, default=90.0, help="without --model: train a quick model this long for the parity")
     ap.add_argument("--skip-accuracy", action="store_true")
     args = ap.parse_args(argv)
-    from bingrasp.model.engine import cpu_description, cpu_threads, default_backend
+    from bingrasp.model.engine import cpu_description, cpu_threads, default_backend, keep_freed_memory
 
+    # the fused backend sets this process-wide when it is built: set it first so every backend is timed alike
+    kept = keep_freed_memory()
     print(
         f"{cpu_description()}; default inference backend here: {default_backend('cpu')}; load average "
-        f"{' '.join(f'{v:.1f}' for v in __import__('os').getloadavg())}"
+        f"{' '.join(f'{v:.1f}' for v in __import__('os').getloadavg())}; glibc keeps freed memory: {kept}"
     )
     print(
         f"torch {torch.__version__}, {cpu_threads()} usable cores, oneDNN: {torch.backends.mkldnn.is_available()}, "
@@ -250,7 +252,7 @@ def _main(argv=None) -> int:
             import json
 
             dataset = Path(json.loads((model_dir / "model.json").read_text())["dataset"])
-        bench_accuracy(model_dir, dataset, ["eager", "channels_last", "bf16", "torchscript", "onnx"])
+        bench_accuracy(model_dir, dataset, ["eager", "channels_last", "fused", "bf16", "torchscript", "onnx"])
     return 0
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .config import PRESETS, ConfigError, add_config_arguments, load_config, overrides_from_args
 
-BACKEND_CHOICES = ("eager", "channels_last", "bf16", "torchscript", "onnx")
+BACKEND_CHOICES = ("eager", "channels_last", "fused", "bf16", "torchscript", "onnx")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -71,7 +71,7 @@ def _parser() -> argparse.ArgumentParser:
         "--backend",
         default=None,
         choices=BACKEND_CHOICES,
-        help="default: bf16 where the hardware does bf16 natively, else channels_last (fp32)",
+        help="default: bf16 where the hardware does bf16 natively, else fused (fp32; channels_last for networks other than GG-CNN)",
     )
     r.add_argument("--device", default="auto", help="auto: a CUDA GPU when there is one, else the CPU")
     r.add_argument("--threads", type=int, default=0)

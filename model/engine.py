@@ -2,10 +2,13 @@
 
 Backends: ``eager`` (plain fp32 PyTorch, the reference), ``channels_last`` (fp32,
 NHWC memory layout: oneDNN's fast path on CPUs), ``torchscript`` (fp32, traced and
-frozen), ``onnx`` (fp32, ONNX Runtime; needs the ``onnx`` package to export) and
-``bf16`` (bfloat16 weights and activations, channels-last; on CPUs with AMX/AVX-512
-BF16 several times faster, accuracy checked against fp32 by the benchmark and by
-``evaluate --backend``). All return float32 numpy heads (B, 4, H, W).
+frozen), ``onnx`` (fp32, ONNX Runtime; needs the ``onnx`` package to export),
+``fused`` (fp32, GG-CNN rewritten into an equivalent faster module at construction:
+heads fused, transposed convolutions as sub-pixel convolutions, see model/fast_ggcnn.py;
+other networks fall back to ``channels_last``) and ``bf16`` (bfloat16 weights and
+activations, channels-last; on CPUs with AMX/AVX-512 BF16 several times faster,
+accuracy checked against fp32 by the benchmark and by ``evaluate --backend``). All
+return float32 numpy heads (B, 4, H, W).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import copy
 import io
 import os
+import sys
 import warnings
 
 import numpy as np
@@ -20,7 +24,7 @@ import torch
 
 from .networks import pad_to_multiple
 
-BACKENDS = ("eager", "channels_last", "bf16", "torchscript", "onnx")
+BACKENDS = ("eager", "channels_last", "fused", "bf16", "torchscript", "onnx")
 
 
 def cpu_threads() -> int:
@@ -81,9 +85,10 @@ def resolve_precision(precision: str, device: str | torch.device = "cpu") -> str
 
 def default_backend(device: str | torch.device = "cpu") -> str:
     """The inference backend for the hardware: ``bf16`` where bf16 is native (AMX, AVX-512 BF16, a CUDA GPU), else
-    ``channels_last`` (fp32; on an AVX2-only CPU bf16 inference ran ~20x slower). ``onnx`` (ONNX Runtime, fp32) is the
-    other exact choice: compare both with benchmarks/bench_ggcnn.py on the machine at hand."""
-    return "bf16" if native_bf16(device) else "channels_last"
+    ``fused`` (fp32, the fastest exact one measured on an AVX2-only EPYC: ~19 ms a 300x300 image on one core against
+    ~33 for ``channels_last`` and ~60 for ``onnx``; bf16 inference ran ~20x slower there; networks other than GG-CNN
+    fall back to ``channels_last``). Compare them with benchmarks/bench_ggcnn.py on the machine at hand."""
+    return "bf16" if native_bf16(device) else "fused"
 
 
 def cpu_description() -> str:
@@ -102,6 +107,31 @@ def cpu_description() -> str:
     isa = torch.backends.cpu.get_cpu_capability()
     env = os.environ.get("ONEDNN_MAX_CPU_ISA")
     return f"{model}, {cpu_threads()} usable cores, ISA {isa}{f' (ONEDNN_MAX_CPU_ISA={env})' if env else ''}, native bf16: {native_bf16('cpu')}"
+
+
+def keep_freed_memory() -> bool:
+    """Let glibc keep freed blocks up to 32 MiB in the heap (M_MMAP_THRESHOLD 32 MiB, M_TRIM_THRESHOLD 256 MiB).
+
+    By default glibc gives blocks this large to the kernel on free and maps them afresh on the next call, and
+    every page of an activation is then faulted in again: for the ``fused`` backend's 12 MB activations at
+    300x300 that was ~6 of ~26 ms a call on one core. Process-wide and once; the price is a process that keeps
+    its peak heap. The ``fused`` backend calls it on the CPU; set MALLOC_MMAP_THRESHOLD_ in the environment to
+    keep your own setting. False where it did nothing (not glibc, or the variable set)."""
+    global _HEAP_KEPT
+    if _HEAP_KEPT is None:
+        _HEAP_KEPT = False
+        if "MALLOC_MMAP_THRESHOLD_" not in os.environ and sys.platform.startswith("linux"):
+            try:
+                import ctypes
+
+                libc = ctypes.CDLL("libc.so.6")
+                _HEAP_KEPT = bool(libc.mallopt(-1, 256 << 20)) and bool(libc.mallopt(-3, 32 << 20))  # M_TRIM_THRESHOLD, M_MMAP_THRESHOLD
+            except (OSError, AttributeError):
+                pass
+    return _HEAP_KEPT
+
+
+_HEAP_KEPT: bool | None = None
 
 
 def set_threads(threads: int = 0) -> int:
@@ -139,6 +169,16 @@ class Predictor:
         self.multiple = getattr(model, "multiple", 1)
         model = copy.deepcopy(model).eval().to(self.device)  # .to() works in place: never change the caller's network
         self._ort = None
+        if backend == "fused":
+            from .fast_ggcnn import fuse
+
+            fused = fuse(model)
+            if fused is None:  # not a GG-CNN: the plain fast path
+                self.backend = backend = "channels_last"
+            else:
+                model = fused
+                if self.device.type == "cpu":
+                    keep_freed_memory()
         if backend == "channels_last":
             model = model.to(memory_format=torch.channels_last)
         elif backend == "bf16":
@@ -176,6 +216,8 @@ class Predictor:
         if self.backend == "bf16":
             x = x.to(torch.bfloat16)
         with torch.inference_mode():
+            if self.backend == "fused":
+                return self.model.stacked(x)[:, :, :h, :w].cpu().numpy()
             heads = self.model(x)
             out = torch.cat([o.float() for o in heads], dim=1)[:, :, :h, :w]
         return out.cpu().numpy()

@@ -19,7 +19,7 @@ PROBE = (
 def test_auto_follows_native_bf16():
     native = native_bf16("cpu")
     assert resolve_precision("auto", "cpu") == ("bf16" if native else "fp32")
-    assert default_backend("cpu") == ("bf16" if native else "channels_last")
+    assert default_backend("cpu") == ("bf16" if native else "fused")
     assert resolve_precision("fp32", "cpu") == "fp32" and resolve_precision("bf16", "cpu") == "bf16"  # an explicit choice stands
     assert "ISA" in cpu_description() and "cores" in cpu_description()
 
@@ -28,7 +28,7 @@ def test_onednn_avx2_cap_makes_any_cpu_choose_fp32():
     """ONEDNN_MAX_CPU_ISA=AVX2 (a newer CPU behaving like an AVX2-only EPYC) must never pick bf16."""
     env = {**os.environ, "ONEDNN_MAX_CPU_ISA": "AVX2"}
     out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=120, check=True).stdout.split()
-    assert out == ["False", "channels_last", "fp32", "bf16"]
+    assert out == ["False", "fused", "fp32", "bf16"]
 
 
 def test_training_config_default_is_auto():

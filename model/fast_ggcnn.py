@@ -1,0 +1,238 @@
+"""A trained GG-CNN rewritten into an equivalent, faster inference module (the ``fused`` backend).
+
+Built from the trained weights when a Predictor is made (checkpoints stay as they are); exact up to float
+rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). Three rewrites:
+
+* Transposed convolution as convolution + pixel shuffle (sub-pixel convolution). Per spatial dimension
+  ``ConvTranspose(k, s, p)`` computes ``y[o] = sum_{i s + j - p = o} x[i] w[j]``; with ``o = s q + r`` and
+  ``c = r + p`` this is ``y[s q + r] = sum_m x[q + c // s - m] w[c % s + s m]`` (``0 <= c % s + s m < k``):
+  for each output phase ``r`` an ordinary correlation of ``x`` over offsets ``d = c // s - m``. One
+  convolution over all offsets ``dmin..dmax`` (zero taps where a phase has none), on ``x`` padded by
+  ``-dmin`` before and ``Q - 1 + dmax - (n - 1)`` after (``Q = ceil(L_out / s)`` rows a phase; ``L_out``
+  includes output_padding), gives all s*s phases as channels; shuffling them back gives ``y`` and
+  ``s Q - L_out`` extra trailing rows, cropped. ReLU is elementwise, so it is fused into the convolution.
+  GG-CNN's convt3 (9x9, stride 3, 16 -> 32 at full resolution, ~80% of the FLOPs) becomes a dense 3x3
+  convolution 16 -> 288 at a third of the resolution; convt2 and convt1 likewise.
+* The four 2x2 heads as one 32 -> 4 convolution, folded with convt3's shuffle (:class:`PhaseHeads`):
+  ``heads(y)[i, j] = sum_{e,f} W_ef y[i + e, j + f]``, so a 1x1 convolution of each phase's 32 channels
+  to the 16 products ``W_ef y`` (before shuffling: a phase of a channels-last tensor is a run of 32 floats),
+  a shuffle of those 16 channels instead of 32, and the sum of the four shifted products.
+* oneDNN's fused convolution + ReLU, channels-last throughout (also for the one-channel input).
+
+Measured at 300x300 on one core of a 2-core AVX2 EPYC beside another job (load average ~2.5): eager 52 ms,
+channels_last 33, this 19 (convt3's convolution 10.3 of it, near the core's FMA peak; heads 4.3, were 6.2 as
+shuffle + 2x2 convolution; conv1-convt2 3.3). Tried and slower there: torch.jit.freeze of this module
+(21-22 ms), optimize_for_inference (35-50), ONNX Runtime on this graph (25), NCHW (30), row strips
+kept in cache, conv1 as space-to-depth + 3x3, grouped per-phase heads. A batch runs an image at a time.
+:func:`fuse` returns None for networks it does not know (GG-CNN2): the Predictor falls back to ``channels_last``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .networks import GGCNN, GGCNNContext, height_context
+
+
+def _phases_1d(k: int, s: int, p: int):
+    """Per phase r: [(offset d, kernel tap j)], and (dmin, dmax) over all phases."""
+    phases = []
+    for r in range(s):
+        c = r + p
+        taps = [(c // s - m, c % s + s * m) for m in range(max(0, math.ceil((k - c % s) / s)))]
+        phases.append(taps)
+    offsets = [d for taps in phases for d, _ in taps]
+    return phases, min(offsets), max(offsets)
+
+
+class FusedConv(nn.Module):
+    """``Conv2d`` (+ ``relu``) through oneDNN's fused convolution + ReLU where it runs (fp32 CPU), else plain torch."""
+
+    def __init__(self, weight, bias, stride=1, padding=0, relu: bool = True):
+        super().__init__()
+        self.weight = nn.Parameter(weight.detach().clone(), requires_grad=False)
+        self.bias = nn.Parameter(bias.detach().clone(), requires_grad=False)
+        self.stride, self.padding, self.relu = _pair(stride), _pair(padding), relu
+
+    @classmethod
+    def of(cls, conv: nn.Conv2d, relu: bool = True) -> FusedConv:
+        if conv.groups != 1 or conv.dilation != (1, 1) or conv.padding_mode != "zeros" or isinstance(conv.padding, str):
+            raise ValueError("FusedConv copies plain convolutions only")
+        bias = conv.bias if conv.bias is not None else conv.weight.new_zeros(conv.out_channels)
+        return cls(conv.weight, bias, conv.stride, conv.padding, relu)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.device.type == "cpu" and x.dtype == torch.float32 and torch.backends.mkldnn.is_available() and not torch.jit.is_tracing():
+            return torch.ops.mkldnn._convolution_pointwise(
+                x, self.weight, self.bias, self.padding, self.stride, [1, 1], 1, "relu" if self.relu else "none", [], ""
+            )
+        x = F.conv2d(x, self.weight, self.bias, self.stride, self.padding)
+        return F.relu(x) if self.relu else x
+
+
+def _pair(v):
+    return list(v) if isinstance(v, (tuple, list)) else [v, v]
+
+
+class SubPixelConvTranspose(nn.Module):
+    """``relu(ConvTranspose2d(x))`` (``relu`` optional) as conv -> relu -> pixel shuffle, exact.
+
+    The convolution's output channels are phase-major (``(r_h * s + r_w) * C_out + c_out``), so the
+    shuffle of a channels-last tensor moves whole C_out-float runs. ``crop``: cut the trailing
+    rows/columns the phases add beyond the transposed convolution's output (False keeps them:
+    ``extra_h``/``extra_w`` at the bottom/right, for a caller that crops later)."""
+
+    def __init__(self, ct: nn.ConvTranspose2d, relu: bool = True, crop: bool = True):
+        super().__init__()
+        (kh, kw), (sh, sw), (ph, pw) = ct.kernel_size, ct.stride, ct.padding
+        if sh != sw or ct.groups != 1 or ct.dilation != (1, 1) or ct.padding_mode != "zeros":
+            raise ValueError("sub-pixel rewrite needs equal strides, groups 1, dilation 1, zero padding")
+        s = self.s = sh
+        (oph, opw) = ct.output_padding
+        w = ct.weight.detach()  # (C_in, C_out, kh, kw)
+        cin, cout = w.shape[:2]
+        self.cout = cout
+        dims = []
+        for k, p, op in ((kh, ph, oph), (kw, pw, opw)):
+            phases, dmin, dmax = _phases_1d(k, s, p)
+            # L_out = (n - 1) s - 2 p + k + op = s n + t; Q = n + ceil(t / s)
+            t = k + op - 2 * p - s
+            e = math.ceil(t / s)
+            dims.append((phases, dmin, dmax, -dmin, e + dmax, s * e - t))  # ..., pad before, pad after, extra rows
+        (phh, dminh, dmaxh, beforeh, afterh, self.extra_h), (phw, dminw, dmaxw, beforew, afterw, self.extra_w) = dims
+        weight = w.new_zeros(s * s * cout, cin, dmaxh - dminh + 1, dmaxw - dminw + 1)
+        for rh in range(s):
+            for rw in range(s):
+                rows = slice((rh * s + rw) * cout, (rh * s + rw + 1) * cout)
+                for dh, jh in phh[rh]:
+                    for dw, jw in phw[rw]:
+                        # correlation tap u = d - dmin reads x[q + d]
+                        weight[rows, :, dh - dminh, dw - dminw] = w[:, :, jh, jw].t()
+        bias = ct.bias.detach() if ct.bias is not None else w.new_zeros(cout)
+        pads = (beforeh, afterh, beforew, afterw)
+        if min(pads) < 0:
+            raise ValueError(f"sub-pixel rewrite: negative padding {pads}")
+        if beforeh == afterh and beforew == afterw:  # the convolution pads itself
+            padding, self.pad = (beforeh, beforew), None
+        else:
+            padding, self.pad = (0, 0), (beforew, afterw, beforeh, afterh)  # F.pad order: last dim first
+        self.conv = FusedConv(weight, bias.repeat(s * s), 1, padding, relu)
+        self.crop = crop
+
+    def phases(self, x: torch.Tensor) -> torch.Tensor:
+        """The (relu'd) output phases, unshuffled: (N, s*s*C_out, Q_h, Q_w), phase-major."""
+        if self.pad is not None:
+            x = F.pad(x, self.pad)
+        return self.conv(x)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = phase_shuffle(self.phases(x), self.s, self.cout)
+        if self.crop and (self.extra_h or self.extra_w):
+            x = x[..., : x.shape[-2] - self.extra_h, : x.shape[-1] - self.extra_w]
+        return x
+
+
+def channels_last(x: torch.Tensor) -> torch.Tensor:
+    """``x`` in channels-last strides, also with one channel (where ``contiguous(memory_format=...)`` keeps
+    NCHW strides and oneDNN then picks its slower plain layout for the first convolution)."""
+    if torch.onnx.is_in_onnx_export():  # layout means nothing to ONNX (and as_strided does not export)
+        return x
+    if x.shape[1] != 1:
+        return x.contiguous(memory_format=torch.channels_last)
+    x = x.contiguous()
+    n, _, h, w = x.shape
+    return x.as_strided(x.shape, (h * w, 1, w, 1))
+
+
+def phase_shuffle(x: torch.Tensor, s: int, c: int) -> torch.Tensor:
+    """(N, s*s*c, H, W), channels phase-major, -> (N, c, s*H, s*W) channels-last: ``PixelShuffle`` for that order."""
+    n, _, h, w = x.shape
+    y = x.permute(0, 2, 3, 1).reshape(n, h, w, s, s, c).permute(0, 1, 3, 2, 4, 5).reshape(n, s * h, s * w, c)
+    return y.permute(0, 3, 1, 2)
+
+
+class PhaseHeads(nn.Module):
+    """``Conv2d(C, H, k)`` (stride 1, no padding) of ``phase_shuffle(z, s, C)``, without shuffling the C channels:
+    ``conv(y)[i, j] = sum_{e,f} W[:, :, e, f] y[i + e, j + f]``, so a 1x1 convolution of every phase's C channels
+    to the k*k*H products ``P_ef = W[:, :, e, f] y`` (one convolution: the phases of a channels-last ``z`` are
+    consecutive runs of C floats), a shuffle of P (k*k*H = 16 channels instead of 32 for GG-CNN), and the sum
+    of the k*k shifted products."""
+
+    def __init__(self, weight: torch.Tensor, bias: torch.Tensor, s: int, c: int):
+        super().__init__()
+        nh, cin, k, k2 = weight.shape
+        if cin != c or k != k2:
+            raise ValueError("PhaseHeads: square kernel over the shuffled channels")
+        self.s, self.c, self.k, self.nh = s, c, k, nh
+        wp = weight.detach().permute(2, 3, 0, 1).reshape(k * k * nh, c, 1, 1)  # channel (e * k + f) * H + head
+        bp = torch.zeros(k * k * nh, dtype=weight.dtype, device=weight.device)
+        bp[:nh] = bias.detach()  # the bias rides on the first tap
+        self.conv = FusedConv(wp, bp, relu=False)
+
+    def forward(self, z: torch.Tensor, h: int, w: int) -> torch.Tensor:
+        """Heads rows 0..h-1, columns 0..w-1 (h + k - 1 <= s * Q_h), (N, H, h, w)."""
+        n, _, qh, qw = z.shape
+        s, c, k, nh = self.s, self.c, self.k, self.nh
+        each = z.permute(0, 2, 3, 1).reshape(n, qh, qw * s * s, c).permute(0, 3, 1, 2)  # every phase its own pixel
+        p = self.conv(each)  # (N, k*k*H, Q_h, Q_w * s * s)
+        p = p.permute(0, 2, 3, 1).reshape(n, qh, qw, s, s, k * k * nh).permute(0, 1, 3, 2, 4, 5).reshape(n, s * qh, s * qw, k * k * nh)
+        terms = [p[:, e : e + h, f : f + w, (e * k + f) * nh : (e * k + f + 1) * nh] for e in range(k) for f in range(k)]
+        if len(terms) == 1 or torch.jit.is_tracing() or torch.onnx.is_in_onnx_export():
+            return sum(terms[1:], terms[0]).permute(0, 3, 1, 2)
+        out = torch.empty(n, nh, h, w, dtype=p.dtype, device=p.device)  # (N, H, h, w) planar, as callers read it
+        acc = out.permute(0, 2, 3, 1)
+        torch.add(terms[0], terms[1], out=acc)
+        for term in terms[2:]:
+            acc += term
+        return out
+
+
+class FusedGGCNN(nn.Module):
+    """GG-CNN (or GG-CNN with the height-context channel) for inference: same heads, fewer and faster ops."""
+
+    def __init__(self, model: GGCNN):
+        super().__init__()
+        self.context_px = model.context_px if isinstance(model, GGCNNContext) else 0
+        self.multiple = model.multiple
+        self.conv1, self.conv2, self.conv3 = (FusedConv.of(getattr(model, n)) for n in ("conv1", "conv2", "conv3"))
+        self.convt1 = SubPixelConvTranspose(model.convt1)
+        self.convt2 = SubPixelConvTranspose(model.convt2)
+        self.convt3 = SubPixelConvTranspose(model.convt3, crop=False)
+        heads = [model.pos_output, model.cos_output, model.sin_output, model.width_output]
+        weight = torch.cat([h.weight.detach() for h in heads])
+        bias = torch.cat([h.bias.detach() for h in heads])
+        self.heads = PhaseHeads(weight, bias, self.convt3.s, self.convt3.cout)
+
+    def forward(self, x: torch.Tensor):
+        """The four heads, as GG-CNN returns them."""
+        x = self.stacked(x)
+        return x[:, 0:1], x[:, 1:2], x[:, 2:3], x[:, 3:4]
+
+    def stacked(self, x: torch.Tensor) -> torch.Tensor:
+        """The heads as one (N, 4, H, W) tensor. A batch runs an image at a time: each image's activations
+        (12 MB at 300x300) stay in cache and in the heap, measured ~20% faster per image than the batch at once."""
+        if not (torch.jit.is_tracing() or torch.onnx.is_in_onnx_export()) and x.shape[0] > 1:
+            return torch.cat([self._stacked(x[i : i + 1]) for i in range(x.shape[0])])
+        return self._stacked(x)
+
+    def _stacked(self, x: torch.Tensor) -> torch.Tensor:
+        h, w = x.shape[-2:]
+        if self.context_px:
+            x = torch.cat([x, height_context(x, self.context_px)], dim=1)
+        x = channels_last(x)
+        x = self.convt2(self.convt1(self.conv3(self.conv2(self.conv1(x)))))
+        return self.heads(self.convt3.phases(x), h, w)
+
+
+def fuse(model: nn.Module) -> FusedGGCNN | None:
+    """The fused inference module of a GG-CNN (or GG-CNN with context), in eval mode on the model's device
+    and dtype; None for any other network (the caller falls back)."""
+    if type(model) not in (GGCNN, GGCNNContext):
+        return None
+    p = next(model.parameters())
+    with torch.no_grad():
+        return FusedGGCNN(model).to(device=p.device, dtype=p.dtype).eval()
