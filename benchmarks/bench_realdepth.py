@@ -112,10 +112,11 @@ def main(argv=None) -> int:
 
     from bingrasp.common.camera import Intrinsics
     from bingrasp.model.depth_io import check_plausible, read_depth
-    from bingrasp.model.engine import cpu_description, set_threads
+    from bingrasp.model.engine import cpu_description, keep_freed_memory, set_threads
     from bingrasp.model.predict import FLIPS, load_predictor, predict_image
 
     set_threads(args.threads)
+    keep_freed_memory()  # as predict does
     pairs = find_images(args.images)
     if not pairs:
         print(f"error: {args.images}: no depth_N.npy/png with a segmask_N.png beside it", file=sys.stderr)

@@ -202,10 +202,11 @@ def _evaluate(args) -> int:
 
 
 def _predict(args) -> int:
-    from .engine import set_threads
+    from .engine import keep_freed_memory, set_threads
     from .predict import FLIPS, Intrinsics, predict_files
 
     set_threads(args.threads)
+    keep_freed_memory()  # a command's own process: activations stay mapped between images (model/engine.py)
     try:
         K = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
     except ValueError as exc:

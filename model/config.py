@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
 from ..scene.sensor_models import SENSOR_NAMES
+from .backends import BACKENDS
 from .balance import BALANCE_MODES
 from .data import POSITIVES, QUALITY_TARGETS
 from .depth_io import NORMALISATIONS
@@ -34,7 +35,8 @@ class TrainConfig:
     batch_size: int = field(default=8, metadata={"help": "crops per optimiser step"})
     lr: float = field(default=1e-3, metadata={"help": "Adam learning rate"})
     weight_decay: float = field(default=0.0, metadata={"help": "Adam weight decay"})
-    lr_schedule: str = field(default="cosine", metadata={"help": "cosine (to 5 % of lr) or constant"})
+    lr_schedule: str = field(default="cosine", metadata={"help": "cosine (to 5 % of lr at the last step) or constant"})
+    warmup_steps: int = field(default=50, metadata={"help": "optimiser steps of linear learning-rate warm-up (0: none)"})
     time_limit_s: float = field(default=0.0, metadata={"help": "stop after the epoch that passes this many seconds (0: no limit)"})
     seed: int = field(default=0, metadata={"help": "run seed: split, weights, augmentation"})
     val_fraction: float = field(default=0.2, metadata={"help": "fraction of scenes held out for validation"})
@@ -105,7 +107,7 @@ class TrainConfig:
     )
     device: str = field(default="auto", metadata={"help": "auto (a CUDA GPU if present), cpu, cuda, cuda:N"})
     threads: int = field(default=0, metadata={"help": "CPU threads (0: all usable cores)"})
-    eval_backend: str = field(default="channels_last", metadata={"help": "inference backend for validation accuracy"})
+    eval_backend: str = field(default="fused", metadata={"help": "inference backend for validation accuracy (model/engine.py)"})
     top_k: int = field(default=5, metadata={"help": "predictions per image for top-k accuracy"})
 
     def __post_init__(self):
@@ -124,7 +126,7 @@ class TrainConfig:
             "sensor": SENSOR_CHOICES,
             "balance": BALANCE_MODES,
             "lr_schedule": ("cosine", "constant"),
-            "eval_backend": ("eager", "channels_last", "bf16", "torchscript", "onnx"),
+            "eval_backend": BACKENDS,
         }
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
@@ -150,6 +152,7 @@ class TrainConfig:
             raise ConfigError(f"train.graded_factor = {self.graded_factor!r}: must be in [0, 1]")
         for name in (
             "weight_decay",
+            "warmup_steps",
             "time_limit_s",
             "metric_offset_m",
             "noise_std_m",
@@ -210,7 +213,7 @@ PRESETS = {
         "quality_target": "quality",
     },
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
-    "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant"},
+    "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant", "warmup_steps": 0},
 }
 
 

@@ -22,9 +22,8 @@ import warnings
 import numpy as np
 import torch
 
+from .backends import BACKENDS
 from .networks import pad_to_multiple
-
-BACKENDS = ("eager", "channels_last", "fused", "bf16", "torchscript", "onnx")
 
 
 def cpu_threads() -> int:
@@ -114,24 +113,19 @@ def keep_freed_memory() -> bool:
 
     By default glibc gives blocks this large to the kernel on free and maps them afresh on the next call, and
     every page of an activation is then faulted in again: for the ``fused`` backend's 12 MB activations at
-    300x300 that was ~6 of ~26 ms a call on one core. Process-wide and once; the price is a process that keeps
-    its peak heap. The ``fused`` backend calls it on the CPU; set MALLOC_MMAP_THRESHOLD_ in the environment to
-    keep your own setting. False where it did nothing (not glibc, or the variable set)."""
-    global _HEAP_KEPT
-    if _HEAP_KEPT is None:
-        _HEAP_KEPT = False
-        if "MALLOC_MMAP_THRESHOLD_" not in os.environ and sys.platform.startswith("linux"):
-            try:
-                import ctypes
+    300x300 that was ~6 of ~26 ms a call on one core. Process-wide, so only commands call it (predict, the
+    benchmarks), never the library on its own; the price is a process that keeps its peak heap. Set
+    MALLOC_MMAP_THRESHOLD_ in the environment to keep your own setting. False where it did nothing
+    (not glibc, or the variable set)."""
+    if "MALLOC_MMAP_THRESHOLD_" in os.environ or not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
 
-                libc = ctypes.CDLL("libc.so.6")
-                _HEAP_KEPT = bool(libc.mallopt(-1, 256 << 20)) and bool(libc.mallopt(-3, 32 << 20))  # M_TRIM_THRESHOLD, M_MMAP_THRESHOLD
-            except (OSError, AttributeError):
-                pass
-    return _HEAP_KEPT
-
-
-_HEAP_KEPT: bool | None = None
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(libc.mallopt(-1, 256 << 20)) and bool(libc.mallopt(-3, 32 << 20))  # M_TRIM_THRESHOLD, M_MMAP_THRESHOLD
+    except (OSError, AttributeError):
+        return False
 
 
 def set_threads(threads: int = 0) -> int:
@@ -177,8 +171,6 @@ class Predictor:
                 self.backend = backend = "channels_last"
             else:
                 model = fused
-                if self.device.type == "cpu":
-                    keep_freed_memory()
         if backend == "channels_last":
             model = model.to(memory_format=torch.channels_last)
         elif backend == "bf16":

@@ -19,11 +19,7 @@ rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). Three 
   a shuffle of those 16 channels instead of 32, and the sum of the four shifted products.
 * oneDNN's fused convolution + ReLU, channels-last throughout (also for the one-channel input).
 
-Measured at 300x300 on one core of a 2-core AVX2 EPYC beside another job (load average ~2.5): eager 52 ms,
-channels_last 33, this 19 (convt3's convolution 10.3 of it, near the core's FMA peak; heads 4.3, were 6.2 as
-shuffle + 2x2 convolution; conv1-convt2 3.3). Tried and slower there: torch.jit.freeze of this module
-(21-22 ms), optimize_for_inference (35-50), ONNX Runtime on this graph (25), NCHW (30), row strips
-kept in cache, conv1 as space-to-depth + 3x3, grouped per-phase heads. A batch runs an image at a time.
+Timings: benchmarks/bench_ggcnn.py (benchmarks/RESULTS.md). A batch runs an image at a time.
 :func:`fuse` returns None for networks it does not know (GG-CNN2): the Predictor falls back to ``channels_last``.
 """
 

@@ -41,6 +41,7 @@ from .splits import SPLIT_NAME, make_split, read_split, write_split
 
 log = logging.getLogger(__name__)
 
+DEAD_SPREAD = 1e-6  # quality-head spread below which the network is taken as dead
 BALANCE_SCENES = 200  # training scenes the crop balance is estimated from
 
 # changing these would make a resumed run a different experiment
@@ -134,11 +135,12 @@ class Trainer:
         self.model = build(cfg.network).to(self.device)
         if self.precision == "bf16" or self.device.type == "cpu":
             self.model = self.model.to(memory_format=torch.channels_last)
+        self.steps_per_epoch = max(cfg.samples_per_epoch // cfg.batch_size, 1)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-        if cfg.lr_schedule == "cosine":
-            self.scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(self.optimizer, T_max=cfg.epochs, eta_min=0.05 * cfg.lr)
-        else:
-            self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda _: 1.0)
+        # stepped once a batch; the total is read from cfg at each step, so --resume with more epochs stretches the schedule
+        self.scheduler = torch.optim.lr_scheduler.LambdaLR(
+            self.optimizer, lambda step: lr_factor(step, cfg.epochs * self.steps_per_epoch, cfg.warmup_steps, cfg.lr_schedule)
+        )
         self.post = PostprocessConfig(top_k=cfg.top_k, jaw_ratio=jaw_ratio(self._train_scenes(50)))
         self.pixel_density = pixel_density(self._train_scenes(50))
         self.balance = balance_report(self._train_scenes(BALANCE_SCENES), cfg.balance)
@@ -195,6 +197,17 @@ class Trainer:
                 total, n = total + float(loss) * len(x), n + len(x)
         return total / n
 
+    def _quality_spread(self, val_batches) -> float | None:
+        """Standard deviation of the quality head over the first validation batch: 0 when the network answers the
+        same everywhere (its ReLUs died), whatever the input."""
+        if not val_batches:
+            return None
+        self.model.eval()
+        mf = torch.channels_last if self.device.type == "cpu" or self.precision == "bf16" else torch.contiguous_format
+        with torch.no_grad(), self._autocast():
+            quality = self.model(val_batches[0][0].to(self.device).contiguous(memory_format=mf))[0]
+        return float(quality.float().std())
+
     def _accuracy(self) -> dict:
         """Top-1 / top-k on the validation scenes (image-wise) and on held-out objects (all scenes)."""
         import copy
@@ -249,8 +262,6 @@ class Trainer:
             self.model.load_state_dict(state["model"])
             self.optimizer.load_state_dict(state["optimizer"])
             self.scheduler.load_state_dict(state["scheduler"])
-            if isinstance(self.scheduler, torch.optim.lr_scheduler.CosineAnnealingLR):
-                self.scheduler.T_max = cfg.epochs  # --resume with more epochs stretches the schedule
             start, finished = int(state["epoch"]) + 1, bool(state.get("finished", False))
             history = (
                 [h for h in json.loads((out / "history.json").read_text()) if h["epoch"] < start]
@@ -279,7 +290,7 @@ class Trainer:
             f"smallest {ratio['grasps']} centred on any grasp, {ratio[cfg.balance]} as trained (balance {cfg.balance})"
         )
         t0 = time.perf_counter()
-        steps = max(cfg.samples_per_epoch // cfg.batch_size, 1)
+        steps = self.steps_per_epoch
         for epoch in range(start, cfg.epochs):
             rng = derive_rng(cfg.seed, "epoch", epoch)
             self.model.train()
@@ -296,6 +307,7 @@ class Trainer:
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 self.optimizer.step()
+                self.scheduler.step()
                 losses.append(float(loss.detach()))
                 seen += len(x)
                 if self.progress:
@@ -303,17 +315,22 @@ class Trainer:
                 if cfg.time_limit_s and time.perf_counter() - t0 > cfg.time_limit_s:
                     break
             train_s = time.perf_counter() - t_epoch
-            self.scheduler.step()
             record = {
                 "epoch": epoch,
                 "train_loss": float(np.mean(losses)),
                 "val_loss": self._val_loss(val_batches),
+                "val_quality_std": self._quality_spread(val_batches),
                 "lr": self.optimizer.param_groups[0]["lr"],
                 "train_images_per_s": seen / max(train_s, 1e-9),
                 **self._accuracy(),
                 "elapsed_s": time.perf_counter() - t0,
             }
             history.append(record)
+            if record["val_quality_std"] is not None and record["val_quality_std"] < DEAD_SPREAD:
+                print(
+                    f"warning: epoch {epoch + 1}: the network's quality map is the same everywhere (its units died); "
+                    f"train again with --restart and a lower --lr (now {cfg.lr:g}) or more --warmup-steps (now {cfg.warmup_steps})"
+                )
             if best is None or _score(record) > _score(best):
                 best = record
                 save_model(out, self.model, self._meta(epoch, record))
@@ -339,6 +356,18 @@ class Trainer:
 
     def _report(self, best, history, skipped: bool = False) -> dict:
         return {"out": str(self.out), "best": best, "epochs_run": len(history), "skipped": skipped, "heldout_objects": list(self.heldout)}
+
+
+def lr_factor(step: int, total_steps: int, warmup_steps: int, schedule: str) -> float:
+    """Learning rate of optimiser step ``step`` (0-based) as a fraction of ``lr``: a linear warm-up over the first
+    ``warmup_steps`` (the early, large Adam steps otherwise switch off most of GG-CNN's ReLUs for good), then
+    constant or a cosine from 1 down to 5 % at ``total_steps``."""
+    if step < warmup_steps:
+        return (step + 1) / warmup_steps
+    if schedule == "constant" or total_steps <= warmup_steps:
+        return 1.0
+    t = min((step - warmup_steps) / (total_steps - warmup_steps), 1.0)
+    return 0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * t))
 
 
 def _score(h: dict) -> tuple:

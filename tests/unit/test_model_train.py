@@ -177,3 +177,27 @@ def test_config_errors_name_the_key(tmp_path):
     )
     with pytest.raises(ConfigError, match="network"):
         load_config("default", None, {"network": "resnet"})
+
+
+def test_learning_rate_warms_up_then_follows_the_schedule():
+    from bingrasp.model.train import lr_factor
+
+    warm = [lr_factor(s, 480, 50, "cosine") for s in range(50)]
+    assert warm[0] == pytest.approx(1 / 50) and warm[-1] == pytest.approx(1.0) and all(np.diff(warm) > 0)
+    cos = [lr_factor(s, 480, 50, "cosine") for s in range(50, 480)]
+    assert cos[0] == pytest.approx(1.0) and all(np.diff(cos) <= 0) and lr_factor(480, 480, 50, "cosine") == pytest.approx(0.05)
+    assert lr_factor(265, 480, 50, "cosine") == pytest.approx(0.525)  # half way down: (1 + 0.05) / 2
+    assert lr_factor(10, 480, 0, "constant") == 1.0 and lr_factor(10, 480, 20, "constant") == pytest.approx(11 / 20)
+
+
+def test_a_dead_network_is_named(dataset, tmp_path):
+    from bingrasp.model.train import DEAD_SPREAD, Trainer, _batch
+
+    trainer = Trainer(dataset, tmp_path / "m", load_config("quick", overrides={"crop_size": 48, "val_samples": 4}), progress=False)
+    val = [_batch(trainer._samples(np.random.default_rng(0), 4, trainer.split["val_scenes"], trainer.eval_cache, augment=False))]
+    assert trainer._quality_spread(val) > DEAD_SPREAD  # a fresh network answers differently per pixel
+    with torch.no_grad():
+        for name, p in trainer.model.named_parameters():
+            if name.endswith("weight"):
+                p.zero_()  # every unit silent: the heads give their biases everywhere
+    assert trainer._quality_spread(val) < DEAD_SPREAD
