@@ -73,7 +73,9 @@ class TrialsConfig:
     max_trials: int = 40
     batch: int = 5  # extra trials per round for uncertain candidates
     confidence: float = 0.95  # of the Wilson interval
-    thresholds: tuple = (0.5, 0.9)  # success-rate levels a candidate is classified against
+    # success-rate levels a candidate is classified against: more trials (``batch`` at a time, up to ``max_trials``)
+    # only while its Wilson interval straddles one, so 10/10 (0.72-1) and 0/10 (0-0.28) get none, 5/10 gets more
+    thresholds: tuple = (0.5,)
     density_kg_m3: tuple = (150.0, 2500.0)  # goods and packaging, foam to glass
     mass_kg: tuple = ()  # optional explicit mass interval, overrides the density range
     force_fraction: tuple = (0.03, 1.0)  # of the gripper's continuous force

@@ -20,6 +20,15 @@ def test_more_trials_only_while_a_threshold_is_straddled():
     assert not needs_more_trials(7, 40, (0.5, 0.9), 0.95, 40)  # cap reached
 
 
+def test_default_thresholds_spend_extra_trials_on_uncertain_candidates_only():
+    from bingrasp.sim.config import TrialsConfig
+
+    t = TrialsConfig()
+    more = lambda k: needs_more_trials(k, 10, t.thresholds, t.confidence, t.max_trials)  # noqa: E731
+    assert not more(10) and not more(0)  # certain to hold, certain to fail
+    assert more(5) and more(7)  # 50 % and 70 %: the interval spans one half
+
+
 def test_robust_grasp_scores_above_one_that_holds_only_when_easy():
     difficulty = np.linspace(0.05, 1.0, 20)
     everywhere = np.ones(20, bool)
