@@ -31,6 +31,7 @@ from ...scene.config import SceneConfig
 from ...scene.sampling import sample_plan
 from ...scene.spawn import pack_release_poses
 from ..bullet import pybullet
+from .bodies import pose_xyzw
 from .objects import sample_objects
 from .plan_bins import (
     T_pick_scene,
@@ -45,11 +46,6 @@ from .plan_bins import (
 from .world import PickingConfig, PickingWorld
 
 GROUND_HALF_M = 2.0  # half size of the ground slab around the carrier
-
-
-def _pose(T: np.ndarray) -> tuple:
-    """(position, quaternion xyzw) of a 4x4 transform, PyBullet's order."""
-    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
 
 
 class PlanWorld(PickingWorld):
@@ -72,7 +68,7 @@ class PlanWorld(PickingWorld):
         """Floor and drafted walls as static boxes (collision), the plan's carrier mesh (what the camera sees), the ground."""
         c, spec = self.client, self.carrier_spec
         boxes = [(size, self.T_pick_scene @ T_scene_box) for size, T_scene_box in carrier_geometry.collision_boxes(spec, self.proxy_m)]
-        poses = [_pose(T) for _, T in boxes]
+        poses = [pose_xyzw(T) for _, T in boxes]
         shapes = c.createCollisionShapeArray(
             shapeTypes=[pybullet.GEOM_BOX] * len(boxes),
             halfExtents=[(np.asarray(s) / 2).tolist() for s, _ in boxes],
@@ -122,7 +118,7 @@ class PlanWorld(PickingWorld):
                 continue
             spec = specs[heldout_index(inst.object_id)]
             T_pick_obj = self.T_pick_scene @ inst.T_world_drop  # the drop pose in the scene frame
-            position, orientation = _pose(T_pick_obj)
+            position, orientation = pose_xyzw(T_pick_obj)
             if spec.urdf:
                 body = self._load_scaled(spec, position, orientation)
             else:

@@ -18,15 +18,12 @@ from scipy.spatial.transform import Rotation
 from ...common.frames import invert, make_transform
 from ..bullet import pybullet
 from ..world import direct_client
+from .bodies import build_classic_carrier, create_object, packed_layout, pose_xyzw, set_mass_properties
 from .objects import ObjectSpec
 from .records import GraspOutcome, PickingConfig  # re-exported: the world's config and outcome
 
 FINGERS = (0, 1)
 G = 9.81
-
-
-def _pose(T):
-    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
 
 
 class PickingWorld:
@@ -63,32 +60,7 @@ class PickingWorld:
 
     # -- scene ---------------------------------------------------------------
     def _build_carrier(self):
-        c, cfg = self.client, self.config
-        L, W, H = cfg.carrier_inner_m
-        t = cfg.wall_m
-        parts = [
-            ((L / 2 + t, W / 2 + t, t / 2), (0, 0, -t / 2)),  # floor, top face at z = 0
-            ((t / 2, W / 2 + t, H / 2), (L / 2 + t / 2, 0, H / 2)),
-            ((t / 2, W / 2 + t, H / 2), (-L / 2 - t / 2, 0, H / 2)),
-            ((L / 2 + t, t / 2, H / 2), (0, W / 2 + t / 2, H / 2)),
-            ((L / 2 + t, t / 2, H / 2), (0, -W / 2 - t / 2, H / 2)),
-        ]
-        shapes = c.createCollisionShapeArray(
-            shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], collisionFramePositions=[p[1] for p in parts]
-        )
-        visual = c.createVisualShapeArray(
-            shapeTypes=[pybullet.GEOM_BOX] * 5, halfExtents=[p[0] for p in parts], visualFramePositions=[p[1] for p in parts]
-        )
-        self.carrier = c.createMultiBody(baseMass=0, baseCollisionShapeIndex=shapes, baseVisualShapeIndex=visual)
-        c.changeDynamics(self.carrier, -1, lateralFriction=cfg.lateral_friction)
-        # the ground the carrier stands on: the camera sees it around the carrier, as in the rendered training scenes
-        ground = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05])
-        self.ground = c.createMultiBody(
-            baseMass=0,
-            baseCollisionShapeIndex=ground,
-            basePosition=[0, 0, -t - 0.05],
-            baseVisualShapeIndex=c.createVisualShape(pybullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05]),
-        )
+        self.carrier, self.ground = build_classic_carrier(self.client, self.config)
 
     def clear_objects(self):
         for body in list(self.objects):
@@ -96,62 +68,14 @@ class PickingWorld:
         self.objects.clear()
 
     def _create(self, spec: ObjectSpec, position, orientation) -> int:
-        c, cfg = self.client, self.config
-        if spec.urdf:
-            body = c.loadURDF(spec.urdf, basePosition=position, baseOrientation=orientation)
-            lo, hi = (np.array(v) for v in c.getAABB(body))
-            extent = hi - lo
-            if min(extent[0], extent[1]) > cfg.fit_width_m:
-                scale = 0.9 * cfg.fit_width_m / min(extent[0], extent[1])
-                c.removeBody(body)
-                body = c.loadURDF(spec.urdf, basePosition=position, baseOrientation=orientation, globalScaling=float(scale))
-                lo, hi = (np.array(v) for v in c.getAABB(body))
-                extent = hi - lo
-        elif spec.primitive == "box":
-            half = [s / 2 for s in spec.size_m]
-            col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
-            vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.8, 0.4, 0.2, 1])
-            body = c.createMultiBody(
-                baseMass=spec.mass_kg,
-                baseCollisionShapeIndex=col,
-                baseVisualShapeIndex=vis,
-                basePosition=position,
-                baseOrientation=orientation,
-            )
-            extent = np.array(spec.size_m)
-        elif spec.primitive == "cylinder":
-            radius, height = spec.size_m
-            col = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height)
-            vis = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height, rgbaColor=[0.2, 0.5, 0.8, 1])
-            body = c.createMultiBody(
-                baseMass=spec.mass_kg,
-                baseCollisionShapeIndex=col,
-                baseVisualShapeIndex=vis,
-                basePosition=position,
-                baseOrientation=orientation,
-            )
-            extent = np.array([2 * radius, 2 * radius, height])
-        else:
-            raise ValueError(f"object {spec.name}: needs a urdf or a primitive ('box' or 'cylinder')")
+        body, extent = create_object(self.client, spec, position, orientation, self.config.fit_width_m)
         self.set_mass_properties(body, spec.mass_kg, extent)
         self.objects[body] = spec
         return body
 
     def set_mass_properties(self, body: int, mass_kg: float, extent_m) -> None:
-        """Realistic mass properties: a solid box of the object's extents (m; random_urdfs' own inertias are not),
-        the benchmark's friction."""
-        ex, ey, ez = np.maximum(np.asarray(extent_m, dtype=float), 1e-3)
-        m = mass_kg
-        inertia = [m * (ey * ey + ez * ez) / 12, m * (ex * ex + ez * ez) / 12, m * (ex * ex + ey * ey) / 12]
-        self.client.changeDynamics(
-            body,
-            -1,
-            mass=m,
-            localInertiaDiagonal=inertia,
-            lateralFriction=self.config.lateral_friction,
-            spinningFriction=0.001,
-            rollingFriction=0.0,
-        )
+        """A solid box of the object's extents (m), the benchmark's friction (bodies.set_mass_properties)."""
+        set_mass_properties(self.client, body, mass_kg, extent_m, self.config.lateral_friction)
 
     def settle(self, max_steps: int | None = None, speed_m_s: float = 0.01):
         """Step until every object moves slower than ``speed_m_s`` (or the step cap)."""
@@ -181,38 +105,17 @@ class PickingWorld:
     def _pack(self, specs: list, rng: np.random.Generator):
         """Stand the objects upright side by side in rows, ``packed_gap_m`` apart, as a person packs a carrier.
 
-        Each object gets a random yaw; its footprint (world AABB) sets its place in the row,
-        the rows are stacked along y, and the block sits near the carrier's centre.
+        Each object gets a random yaw; its footprint (world AABB) sets its place in the row
+        (bodies.packed_layout), the rows are stacked along y, and the block sits near the carrier's centre.
         """
-        cfg = self.config
-        L, W, _ = cfg.carrier_inner_m
         bodies = []
         for k, spec in enumerate(specs):
             yaw = rng.uniform(-math.pi, math.pi)
             bodies.append(self._create(spec, [0.0, 0.0, 1.0 + 0.3 * k], Rotation.from_euler("z", yaw).as_quat().tolist()))
         boxes = [tuple(np.array(v) for v in self.client.getAABB(b)) for b in bodies]
-        n = len(bodies)
-        cols = max(1, int(round(math.sqrt(n * L / W))))
-        rows = [list(range(r, min(r + cols, n))) for r in range(0, n, cols)]
-        gap = lambda: float(rng.uniform(*cfg.packed_gap_m))  # noqa: E731
-        placed = {}  # body index -> (x_min, y_min) of its footprint in the block
-        y = 0.0
-        for row in rows:
-            x = 0.0
-            for i in row:
-                placed[i] = (x, y)
-                x += (boxes[i][1] - boxes[i][0])[0] + gap()
-            y += max((boxes[i][1] - boxes[i][0])[1] for i in row) + gap()
-        lo = np.min([[placed[i][0], placed[i][1]] for i in placed], axis=0)
-        hi = np.max(
-            [[placed[i][0] + (boxes[i][1] - boxes[i][0])[0], placed[i][1] + (boxes[i][1] - boxes[i][0])[1]] for i in placed], axis=0
-        )
-        slack = np.maximum(np.array([L, W]) - 0.02 - (hi - lo), 0.0) / 2
-        shift = -(lo + hi) / 2 + rng.uniform(-1, 1, 2) * np.minimum(slack, cfg.packed_offset_m)
-        for i, body in enumerate(bodies):
-            box_lo, box_hi = boxes[i]
+        for body, (box_lo, _), (x_min, y_min) in zip(bodies, boxes, packed_layout(boxes, self.config, rng)):
             pos, orn = self.client.getBasePositionAndOrientation(body)
-            target_lo = np.array([placed[i][0] + shift[0], placed[i][1] + shift[1], 0.002])
+            target_lo = np.array([x_min, y_min, 0.002])
             self.client.resetBasePositionAndOrientation(body, (np.array(pos) + target_lo - box_lo).tolist(), orn)
         self.settle()
 
@@ -278,7 +181,7 @@ class PickingWorld:
 
     # -- grasping --------------------------------------------------------------
     def _hand_target(self, T_world_hand, max_force=200.0):
-        pos, orn = _pose(T_world_hand)
+        pos, orn = pose_xyzw(T_world_hand)
         self.client.changeConstraint(self.hand_cid, pos, orn, maxForce=max_force)
 
     def _move(self, T_from, T_to, seconds: float, watch=None, guard_n: float = 0.0) -> np.ndarray:
@@ -350,7 +253,7 @@ class PickingWorld:
         T_start = T_pre.copy()
         T_start[2, 3] = max(T_pre[2, 3], cfg.carrier_inner_m[2] + 0.25)
         q_open = min(gripper.stroke_m, max(width_m + cfg.opening_margin_m, cfg.min_opening_m)) / 2
-        pos, orn = _pose(T_start)
+        pos, orn = pose_xyzw(T_start)
         c.resetBasePositionAndOrientation(self.hand, pos, orn)
         c.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
         for j in FINGERS:
@@ -417,6 +320,6 @@ class PickingWorld:
             c.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
             c.resetJointState(self.hand, j, self.config.gripper.stroke_m / 2, 0.0)
         T = make_transform(translation=[0, 0, 2.0])
-        pos, orn = _pose(T)
+        pos, orn = pose_xyzw(T)
         c.resetBasePositionAndOrientation(self.hand, pos, orn)
         self._hand_target(T)
