@@ -14,7 +14,10 @@ Tables (one row per ...; every table has ``scene_id``; ``*_json`` columns keep t
 annotation's own sub-document, so nothing the writer recorded is lost):
 
 ``scenes``      scene: index, seeds, counts (instances, objects, packaging, grasps,
-                reachable grasps), render engine and samples, library path.
+                reachable grasps), render engine and samples, library path, and the
+                annotation's ``fill`` block (scene/fill.py): ``fill_volume_fraction``,
+                ``fill_height_fraction``, ``fill_packaging_volume_fraction``,
+                ``fill_target_volume_fraction`` (NULL where the annotation has none).
 ``cameras``     camera of a scene: K (fx, fy, cx, cy), size, preset, position in the
                 world (m), distance to the world origin, ``tilt_rad`` (angle between the
                 optical axis and straight down, world -z), ``azimuth_rad`` of the camera
@@ -61,7 +64,7 @@ from pathlib import Path
 from . import dataset_index_rows as rows
 from .dataset_index_rows import camera_angles  # noqa: F401  (part of this module's API)
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: the scenes' fill columns
 INDEX_NAME = "index.sqlite"
 SCENES_DIR = "scenes"
 ANNOTATION_NAME = "annotation.json"
@@ -84,7 +87,11 @@ CREATE TABLE IF NOT EXISTS scenes (
     library_path TEXT,
     annotation_path TEXT,
     versions_json TEXT,
-    render_json TEXT
+    render_json TEXT,
+    fill_volume_fraction REAL,
+    fill_height_fraction REAL,
+    fill_packaging_volume_fraction REAL,
+    fill_target_volume_fraction REAL
 );
 CREATE TABLE IF NOT EXISTS cameras (
     scene_id TEXT NOT NULL,
@@ -186,6 +193,10 @@ class DatasetIndexError(RuntimeError):
     """The index file cannot be used (other schema version, not SQLite); the message says what to do."""
 
 
+class IndexVersionError(DatasetIndexError):
+    """The index was written with another schema version (it is derived data: rebuild it from the annotations)."""
+
+
 def open_index(path: str | os.PathLike, timeout_s: float = 60.0) -> sqlite3.Connection:
     """Open (creating if needed) the scene index at ``path``; rows come back as ``sqlite3.Row``."""
     path = Path(path)
@@ -202,7 +213,7 @@ def open_index(path: str | os.PathLike, timeout_s: float = 60.0) -> sqlite3.Conn
         ) from None
     if has_tables and version != SCHEMA_VERSION:
         conn.close()
-        raise DatasetIndexError(
+        raise IndexVersionError(
             f"{path}: scene index schema version {version}, this bingrasp writes {SCHEMA_VERSION}; rebuild it with `python -m bingrasp.dataset index DATASET`"
         )
     with conn:

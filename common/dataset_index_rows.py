@@ -83,8 +83,9 @@ def insert_scene(conn, sid, doc, annotation_path):
     library = doc.get("library")
     library_path = library.get("path") if isinstance(library, dict) else (library if isinstance(library, str) else None)
     cam = doc.get("camera", {})
+    fill = doc.get("fill") if isinstance(doc.get("fill"), dict) else {}
     conn.execute(
-        "INSERT INTO scenes VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+        "INSERT INTO scenes VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
         (
             sid,
             doc.get("scene_index"),
@@ -103,6 +104,10 @@ def insert_scene(conn, sid, doc, annotation_path):
             annotation_path,
             _dump(doc.get("versions")),
             _dump(render or None),
+            _num(fill.get("volume_fraction")),
+            _num(fill.get("height_fraction")),
+            _num(fill.get("packaging_volume_fraction")),
+            _num(fill.get("target_volume_fraction")),
         ),
     )
 

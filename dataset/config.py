@@ -60,10 +60,11 @@ class StatsConfig:
     overrepresentation: float = 2.0  # ... or more than this times its share of instances
     parallel_face_share: float = 0.8  # warn when more reachable grasps than this close on parallel faces
     parallel_face_deg: float = 10.0  # contact normals within this of opposite count as parallel faces
+    sparse_fill: float = 0.1  # warn "bins are sparse" when no scene's objects fill this share of the carrier's inner volume
     rebuild_index: bool = False  # rebuild index.sqlite from the annotations first
 
     def __post_init__(self):
-        for name in ("object_dominance", "parallel_face_share"):
+        for name in ("object_dominance", "parallel_face_share", "sparse_fill"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ConfigError(f"stats.{name} = {getattr(self, name)}: must be in (0, 1]")
         if self.overrepresentation <= 1.0:

@@ -159,6 +159,24 @@ def _summary_rows(s: dict) -> list[tuple[str, str]]:
     return rows
 
 
+FILL_ROWS = (
+    ("fill_volume_fraction", "objects' volume / inner volume"),
+    ("fill_height_fraction", "highest object / inner height"),
+    ("fill_packaging_volume_fraction", "packaging volume / inner volume"),
+    ("fill_target_volume_fraction", "target volume fraction ([objects] fill_fraction)"),
+)
+
+
+def fill_rows(s: dict) -> list[tuple[str, str, str, str, str]]:
+    """The fill table: (quantity, scenes, min, median, max) of each fill column with values (annotation fill blocks)."""
+    out = []
+    for key, name in FILL_ROWS:
+        v = np.asarray(s.get(key, ()), float)
+        if len(v):
+            out.append((name, str(len(v)), f"{v.min():.3f}", f"{np.median(v):.3f}", f"{v.max():.3f}"))
+    return out
+
+
 SECTIONS = (
     ("Camera pose", "camera"),
     ("Lights", "lights"),
@@ -196,6 +214,12 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     md += [f"- **{w}**" for w in warnings] or ["- none"]
     if s.get("library_note"):
         md += ["", f"_Note: {s['library_note']}_"]
+    fills = fill_rows(s)
+    md += ["", "## Fill", ""]
+    if fills:
+        md += ["| | scenes | min | median | max |", "|---|---|---|---|---|"] + [f"| {' | '.join(r)} |" for r in fills]
+    else:
+        md += ["_No scene has a fill block (annotations of an older bingrasp, or objects on a plane)._"]
     for heading, key in SECTIONS:
         md += ["", f"## {heading}", "", f"![{heading}]({files[key]})"]
     md += ["", "## Contact sheet", ""]
@@ -207,7 +231,12 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     body = [f"<h1>{esc(title)}</h1>", f"<p>Dataset <code>{esc(str(dataset.root))}</code>, {esc(when)}.</p>", "<table>"]
     body += [f"<tr><th>{esc(k)}</th><td>{esc(v)}</td></tr>" for k, v in rows] + ["</table>", "<h2>Bias warnings</h2><ul>"]
     body += [f'<li class="warn">{esc(w)}</li>' for w in warnings] or ["<li>none</li>"]
-    body.append("</ul>")
+    body.append("</ul><h2>Fill</h2>")
+    if fills:
+        body.append("<table><tr><th></th><th>scenes</th><th>min</th><th>median</th><th>max</th></tr>")
+        body += ["<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in fills] + ["</table>"]
+    else:
+        body.append("<p>No scene has a fill block.</p>")
     for heading, key in SECTIONS:
         body.append(f'<h2>{esc(heading)}</h2><img src="{esc(files[key])}" alt="{esc(heading)}">')
     body.append(f'<h2>Contact sheet</h2><img src="{esc(sheet_rel)}" alt="contact sheet (run the pictures command)">')

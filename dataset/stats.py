@@ -2,7 +2,7 @@
 
 :func:`collect` reads the index into plain arrays and counts; :func:`warnings_for`
 turns them into bias warnings (one object or one shape holding the grasps, parallel-face
-grasps, low diversity of camera, light, carrier and packaging); :func:`write_report`
+grasps, low diversity of camera, light, carrier and packaging, sparse bins); :func:`write_report`
 writes plots and report.md / report.html / stats.json (dataset/report.py).
 
 Grasp geometry comes from the grasp library when the dataset names one: a grasp
@@ -49,6 +49,10 @@ def ensure_index(dataset: Dataset, rebuild: bool = False) -> Path:
         summary = dataset_index.rebuild_index(dataset.root)
         dataset.errors.extend(summary["skipped"])
     return path
+
+
+FILL_COLUMNS = ("volume_fraction", "height_fraction", "packaging_volume_fraction", "target_volume_fraction")
+"""The scenes' fill columns (index ``fill_<name>``, the annotation's fill block, scene/fill.py); NULLs are left out."""
 
 
 def _column(conn, sql, params=()) -> np.ndarray:
@@ -113,6 +117,8 @@ def collect(dataset: Dataset, cfg: StatsConfig) -> dict:
             r[0] for r in conn.execute("SELECT object_id FROM instances WHERE category = 'object' AND object_id IS NOT NULL")
         )
         s["visible_fraction"] = _column(conn, "SELECT visible_fraction FROM instances WHERE category = 'object'")
+        for key in FILL_COLUMNS:
+            s[f"fill_{key}"] = _column(conn, f"SELECT fill_{key} FROM scenes")
         rows = conn.execute("SELECT object_id, grasp_id, quality, reachable, reason, approach_tilt_rad, angle_rad FROM grasps").fetchall()
     finally:
         conn.close()
@@ -198,6 +204,12 @@ def warnings_for(s: dict, cfg: StatsConfig) -> list[str]:
         out.append(f"low diversity: one carrier kind only ({next(iter(s['carrier_kinds']))})")
     if s["n_scenes"] >= 2 and not s["packaging_kinds"]:
         out.append("no packaging material in any scene")
+    fill = s.get("fill_volume_fraction")
+    if fill is not None and len(fill) and float(fill.max()) < cfg.sparse_fill:
+        out.append(
+            f"bins are sparse: the objects fill at most {fill.max():.1%} of the carrier's inner volume over {len(fill)} scenes "
+            f"(median {np.median(fill):.1%}, threshold {cfg.sparse_fill:.0%}); raise [objects] total_count or fill_fraction"
+        )
     return out
 
 

@@ -107,6 +107,15 @@ class ObjectsConfig:
     count_per_object: tuple = int_interval((0, 3), lo=0, hi=200, help="instances of each object")
     counts: dict = table_of_int_intervals("per-object overrides: object_id = [low, high]")
     total_count: tuple = int_interval((1, 12), lo=1, hi=500, help="instances in the scene in all")
+    fill_fraction: tuple = interval(
+        (0.0, 0.0),
+        lo=0.0,
+        hi=1.0,
+        help="target fill: the objects' mesh volume over the carrier's inner volume (floor to rim), drawn per scene; "
+        "with a high end > 0 objects are added one at a time (drawn uniformly, each up to its counts / "
+        "count_per_object high end) until the target or total_count's high end is reached; [0, 0]: the count rule. "
+        "Each annotation's fill block reports the reached fractions (scene/fill.py)",
+    )
     drop_height_m: tuple = interval((0.03, 0.25), lo=0.0, hi=2.0, help="release height above the rim ([physics] spawn = 'above_rim' only)")
     orientation: str = choice("random", ("random", "upright"))
     density_kg_m3: tuple = interval((300.0, 1200.0), lo=1.0, hi=30000.0)

@@ -134,8 +134,14 @@ class DatasetStore:
             conn.close()
 
     def sync_index(self) -> int:
-        """Add complete scenes missing from the index (a run killed between rename and insert); returns how many."""
-        conn = dataset_index.open_index(self.root / INDEX_NAME)
+        """Add complete scenes missing from the index (a run killed between rename and insert); returns how many.
+
+        An index of another schema version (an older bingrasp's) is rebuilt from the annotations first."""
+        try:
+            conn = dataset_index.open_index(self.root / INDEX_NAME)
+        except dataset_index.IndexVersionError:
+            dataset_index.rebuild_index(self.root)
+            conn = dataset_index.open_index(self.root / INDEX_NAME)
         try:
             have = {row[0] for row in conn.execute("SELECT scene_id FROM scenes")}
             added = 0

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import carrier_geometry, shapes, surroundings
+from . import carrier_geometry, fill, shapes, surroundings
 from .config import SceneConfig
 from .library import CARRIER_CLASS, PACKAGING_CLASS
 from .plan import CameraSpec, InstanceSpec, LightSpec, ScenePlan
@@ -61,8 +61,15 @@ def _jitter_color(colors, value_jitter, rng) -> tuple:
     return tuple(float(c) for c in np.clip(base * rng.uniform(*value_jitter), 0.0, 1.0))
 
 
-def sample_counts(cfg, objects, rng) -> list:
-    """Instance count per scene object, within the per-object ranges and the total range."""
+def sample_counts(cfg, objects, rng, fill_volume_m3: float | None = None) -> list:
+    """Instance count per scene object, within the per-object ranges and the total range.
+
+    ``fill_volume_m3`` (``[objects] fill_fraction`` times the carrier's inner volume, see :mod:`.fill`): start from
+    each object's low end and add one instance at a time, of an object drawn uniformly among those below their high
+    end, until the objects' mesh volume reaches it (and the total its low end) or the total reaches its high end.
+    """
+    if fill_volume_m3 is not None:
+        return _fill_counts(cfg, objects, rng, float(fill_volume_m3))
     counts = []
     for obj in objects:
         lo, hi = cfg.counts.get(obj.object_id, cfg.count_per_object)
@@ -74,6 +81,21 @@ def sample_counts(cfg, objects, rng) -> list:
         counts[k] -= 1
     while counts.sum() < lo_total:  # add random instances up to the minimum
         counts[rng.integers(len(counts))] += 1
+    return counts.tolist()
+
+
+def _fill_counts(cfg, objects, rng, volume_m3: float) -> list:
+    ranges = np.array([cfg.counts.get(obj.object_id, cfg.count_per_object) for obj in objects], dtype=int).reshape(-1, 2)
+    counts, highs = ranges[:, 0].copy(), ranges[:, 1]
+    volumes = np.array([fill.body_volume(obj.vertices, obj.faces) for obj in objects], dtype=float)
+    lo_total, hi_total = cfg.total_count
+    while counts.sum() > hi_total:  # the low ends alone are too many: drop random instances until the total fits
+        counts[rng.choice(np.flatnonzero(counts > 0))] -= 1
+    while counts.sum() < hi_total and (counts @ volumes < volume_m3 or counts.sum() < lo_total):
+        free = np.flatnonzero(counts < highs)
+        if not len(free):
+            break
+        counts[rng.choice(free)] += 1
     return counts.tolist()
 
 
@@ -96,11 +118,15 @@ def _drop_poses(bodies, carrier, drop_height, upright, rng):
         body.T_world_drop = T
 
 
-def sample_instances(config: SceneConfig, objects, carrier, rng, extra_bodies=()) -> list:
-    """Object and packaging instances (and ``extra_bodies``, e.g. inside distractors) with masses, materials and drop poses."""
+def sample_instances(config: SceneConfig, objects, carrier, rng, extra_bodies=(), fill_target: float | None = None) -> list:
+    """Object and packaging instances (and ``extra_bodies``, e.g. inside distractors) with masses, materials and drop poses.
+
+    ``fill_target``: a drawn target volume fraction (:func:`.fill.draw_target`): objects are added until they fill it.
+    """
     oc, pc = config.objects, config.packaging
     bodies = []
-    for obj, n in zip(objects, sample_counts(oc, objects, rng)):
+    fill_volume = None if fill_target is None else fill_target * fill.inner_volume(carrier)
+    for obj, n in zip(objects, sample_counts(oc, objects, rng, fill_volume)):
         for _ in range(n):
             bodies.append(
                 InstanceSpec(
@@ -322,7 +348,8 @@ def sample_plan(
     if distractor_class is None:
         distractor_class = max((o.class_id for o in objects), default=2) + 1
     inside = surroundings.make_distractors(dc, distractor_class, rng, "inside", distractor_meshes)
-    instances = sample_instances(config, objects, carrier, rng, extra_bodies=inside)
+    fill_target = fill.draw_target(config.objects, rng)  # None, and nothing drawn, without [objects] fill_fraction
+    instances = sample_instances(config, objects, carrier, rng, extra_bodies=inside, fill_target=fill_target)
     lights = sample_lights(config, carrier, rng)
     camera = sample_camera(config, carrier, rng)
     ambient = float(rng.uniform(*config.lights.ambient))
@@ -341,13 +368,16 @@ def sample_plan(
             "outside_placed": len(placed),
         }
     }
+    if fill_target is not None:
+        sampled["fill"] = {"target_volume_fraction": fill_target}
     return ScenePlan(
         carrier, carrier_inst, instances, lights, camera, ambient, ground, attempt, table=table, surroundings=placed, sampled=sampled
     )
 
 
 def plan_metadata(plan: ScenePlan) -> dict:
-    """Annotation blocks of what the plan sampled beyond the camera, carrier and lights: the table and the distractors."""
+    """Annotation blocks of what the plan sampled beyond the camera, carrier and lights: the table, the distractors and
+    the fill (:func:`.fill.fill_report`, from the poses the plan holds: call it after settling)."""
     items = [
         {
             "instance_id": int(i.instance_id),
@@ -359,4 +389,4 @@ def plan_metadata(plan: ScenePlan) -> dict:
         if i.category == "distractor"
     ]
     table = plan.table.to_dict() if plan.table is not None else {"enabled": False}
-    return {"table": table, "distractors": dict(plan.sampled.get("distractors", {}), items=items)}
+    return {"table": table, "distractors": dict(plan.sampled.get("distractors", {}), items=items), "fill": fill.fill_report(plan)}

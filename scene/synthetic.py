@@ -36,6 +36,7 @@ from ..common.seeding import derive_int_seed, derive_rng
 from ..common.version import __version__
 from . import annotation as ann
 from .dataset_writer import DatasetStore
+from .fill import fill_block
 from .labels import label_executable
 from .plan import CameraSpec, InstanceSpec
 from .reachability import Verdict
@@ -232,8 +233,16 @@ def scene_annotation(run: _Run, index: int, sc: dict, depth, ids, instances, cam
         instances=instances,
         stats=stats,
         grasps=grasps,
-        extra={"labels": labels},
+        extra={"labels": labels, **_fill(sc, instances)},
     )
+
+
+def _fill(sc: dict, instances) -> dict:
+    """The fill block of a tray scene (its box inner volume, floor at z = 0); none on a plane (no carrier)."""
+    if sc.get("inner") is None:
+        return {}
+    ix, iy, iz = sc["inner"]
+    return {"fill": fill_block(instances, ix * iy * iz, 0.0, iz)}
 
 
 def _versions() -> dict:

@@ -58,6 +58,9 @@ def test_upright_cubes_reachable_grasp_centre_is_on_its_mask_and_depth_matches(t
         scene = tmp_path / "ds" / "scenes" / f"scene_{index:06d}"
         doc = load_annotation(scene)
         schemas.validate(doc, schemas.SCENE_ANNOTATION, str(scene))
+        fill = doc["fill"]  # from the settled poses: released above the rim, the cubes now lie inside
+        assert fill["objects"] == 3 and 0.0 < fill["height_fraction"] < 1.0 and "target_volume_fraction" not in fill
+        assert fill["volume_fraction"] == pytest.approx(3 * CUBE**3 / fill["inner_volume_m3"], rel=1e-6)
         depth = load_depth(scene, doc)
         mask = png.read_png(scene / "instances.png")
         for g in doc["grasps"]:

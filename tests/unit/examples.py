@@ -96,6 +96,15 @@ def scene_annotation():
             "class_mask": "classes.png",
         },
         "camera": {"K": K, "width": 640, "height": 480, "T_world_cam": IDENTITY, "preset": None},
+        "fill": {
+            "objects": 1,
+            "volume_fraction": 0.0012,
+            "height_fraction": 0.25,
+            "packaging_volume_fraction": 0.0,
+            "object_volume_m3": 6.4e-5,
+            "inner_volume_m3": 0.0533,
+            "target_volume_fraction": 0.1,
+        },
         "classes": [
             {"id": 0, "name": "background"},
             {"id": 1, "name": "carrier"},

@@ -108,3 +108,42 @@ def test_not_sqlite_is_refused(tmp_path):
     (tmp_path / "i.sqlite").write_text("hello, not a database" * 100)
     with pytest.raises(dataset_index.DatasetIndexError, match="not an SQLite"):
         dataset_index.open_index(tmp_path / "i.sqlite")
+
+
+def test_fill_columns_hold_the_fill_block_or_null(dataset, tmp_path):
+    ann = _annotation(dataset)
+    conn = dataset_index.open_index(tmp_path / "index.sqlite")
+    dataset_index.add_scene(conn, ann)
+    row = conn.execute(
+        "SELECT fill_volume_fraction, fill_height_fraction, fill_packaging_volume_fraction, fill_target_volume_fraction FROM scenes"
+    ).fetchone()
+    f = ann["fill"]
+    assert list(row[:3]) == pytest.approx([f["volume_fraction"], f["height_fraction"], f["packaging_volume_fraction"]])
+    assert row[3] is None  # the synthetic maker draws no target
+    older = copy.deepcopy(ann)
+    del older["fill"]
+    older["scene_id"] = "scene_older"
+    dataset_index.add_scene(conn, older)
+    row = conn.execute("SELECT fill_volume_fraction, fill_height_fraction FROM scenes WHERE scene_id = 'scene_older'").fetchone()
+    assert tuple(row) == (None, None)
+    conn.close()
+
+
+def test_an_index_of_another_version_is_rebuilt_by_the_store(dataset, tmp_path):
+    import shutil
+
+    from bingrasp.scene.dataset_writer import DatasetStore
+
+    copy_dir = tmp_path / "ds"
+    shutil.copytree(dataset, copy_dir)
+    conn = dataset_index.open_index(copy_dir / "index.sqlite")
+    conn.execute("PRAGMA user_version = 1")
+    conn.commit()
+    conn.close()
+    with pytest.raises(dataset_index.IndexVersionError):
+        dataset_index.open_index(copy_dir / "index.sqlite")
+    assert DatasetStore(copy_dir).sync_index() == 0  # rebuilt: every scene is in it again
+    conn = dataset_index.open_index(copy_dir / "index.sqlite")
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == dataset_index.SCHEMA_VERSION
+    assert conn.execute("SELECT count(*) FROM scenes WHERE fill_volume_fraction IS NOT NULL").fetchone()[0] == 3
+    conn.close()

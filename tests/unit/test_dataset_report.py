@@ -69,6 +69,36 @@ def test_stale_index_is_rebuilt(root, tmp_path):
     assert collect(Dataset(copy_dir), StatsConfig())["n_scenes"] == 3
 
 
+def test_fill_table_and_sparse_bins_warning(root, tmp_path):
+    anns = [sc.annotation for sc in Dataset(root).scenes()]
+    s = collect(Dataset(root), StatsConfig())
+    assert sorted(s["fill_volume_fraction"]) == pytest.approx(sorted(a["fill"]["volume_fraction"] for a in anns))
+    assert len(s["fill_target_volume_fraction"]) == 0  # no target drawn: left out of the table
+    out = write_report(Dataset(root), tmp_path / "report", StatsConfig())
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "## Fill" in text and "| objects' volume / inner volume | 4 |" in text and "target volume" not in text
+    assert "<h2>Fill</h2>" in (tmp_path / "report" / "report.html").read_text()
+    sparse = max(a["fill"]["volume_fraction"] for a in anns) < 0.1
+    assert any("bins are sparse" in w for w in out["warnings"]) == sparse
+    copy_dir = tmp_path / "ds"
+    shutil.copytree(root, copy_dir)
+    for k, ann_path in enumerate(sorted((copy_dir / "scenes").glob("*/annotation.json"))):
+        doc = json.loads(ann_path.read_text())
+        if k == 0:
+            del doc["fill"]  # an older annotation: NULL in the index, left out of the table
+        else:
+            doc["fill"]["volume_fraction"] = 0.01 * k
+        ann_path.write_text(json.dumps(doc))
+    dataset_index.rebuild_index(copy_dir)
+    out = write_report(Dataset(copy_dir), copy_dir / "report", StatsConfig())
+    warning = next(w for w in out["warnings"] if "bins are sparse" in w)
+    assert "at most 3.0%" in warning and "over 3 scenes" in warning and "fill_fraction" in warning
+    assert "| objects' volume / inner volume | 3 | 0.010 | 0.020 | 0.030 |" in (copy_dir / "report" / "report.md").read_text()
+    assert not any(
+        "bins are sparse" in w for w in write_report(Dataset(copy_dir), copy_dir / "r2", StatsConfig(sparse_fill=0.02))["warnings"]
+    )
+
+
 def test_low_diversity_warnings():
     s = {
         "reachable_per_object": {},
