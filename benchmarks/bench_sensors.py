@@ -5,7 +5,8 @@
 
 The scene is built in numpy (no Blender): a carrier floor 0.8 m below a top-down camera
 (640x480, f = 500 px) on a table, its 15 cm walls, two boxes, a lying cylinder and a sphere,
-ray cast analytically. Cost: ``apply_sensor`` on one training
+ray cast analytically. Cost: the sensor step of training (the scene's angle of incidence warped to the
+crop, then ``apply_sensor``) on one training
 crop (144 px, the quick preset's, and 300 px) times the batch of 8, against one fp32 training
 step (forward, backward, Adam) of GG-CNN on that batch, in the same run.
 """
@@ -18,12 +19,13 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # a checkout without the editable install
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bingrasp.scene.sensor_models import SENSOR_MODELS, apply_sensor  # noqa: E402
+from bingrasp.scene.sensor_models import SENSOR_MODELS, apply_sensor, incidence_angle  # noqa: E402
 
 F, W, H = 500.0, 640, 480
 
@@ -134,8 +136,15 @@ def cost(depth: np.ndarray, reps: int, threads: int) -> list[str]:
     for size in (144, 300):
         crop = np.ascontiguousarray(depth[H // 2 - size // 2 : H // 2 + size // 2, W // 2 - size // 2 : W // 2 + size // 2])
         per, med = {}, {}
+        scene_incidence = incidence_angle(depth, F)  # training works it out once per scene and warps it to each crop
+        B = np.array([[1.0, 0.0, -(W // 2 - size // 2)], [0.0, 1.0, -(H // 2 - size // 2)]])
+
+        def sensor_step(m):
+            theta = cv2.warpAffine(scene_incidence, B, (size, size), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            return apply_sensor(crop, m, rng, focal_px=F, incidence=theta)
+
         for name, m in SENSOR_MODELS.items():
-            per[name] = _time(lambda m=m: apply_sensor(crop, m, rng, focal_px=F), reps)
+            per[name] = _time(lambda m=m: sensor_step(m), reps)
             med[name] = _time.last_median
         torch.manual_seed(0)
         net = build("ggcnn").to(memory_format=torch.channels_last)
@@ -153,8 +162,8 @@ def cost(depth: np.ndarray, reps: int, threads: int) -> list[str]:
         step_med = _time.last_median
         mean_crop, mean_med = float(np.mean(list(per.values()))), float(np.mean(list(med.values())))
         lines.append(
-            f"crop {size}x{size}: apply_sensor ms per crop, fastest (median) of {reps}: "
-            + ", ".join(f"{n} {1000 * s:.2f} ({1000 * med[n]:.2f})" for n, s in per.items())
+            f"crop {size}x{size}: sensor model ms per crop (the scene's incidence warped to the crop + apply_sensor, as training "
+            f"runs it), fastest (median) of {reps}: " + ", ".join(f"{n} {1000 * s:.2f} ({1000 * med[n]:.2f})" for n, s in per.items())
         )
         lines.append(
             f"crop {size}x{size}: training step (batch 8, fp32 channels-last, {torch.get_num_threads()} threads) fastest {1000 * step_s:.1f} ms "

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..common.rects import as_rects, wrap_half_pi
-from ..scene.sensor_models import SENSOR_NAMES, apply_sensor, sensor_model, sensors_for_depth
+from ..scene.sensor_models import SENSOR_NAMES, apply_sensor, incidence_angle, sensor_model, sensors_for_depth
 from .balance import BALANCE_MODES, grasp_weights
 from .data import Scene
 from .depth_io import Normaliser, fill_holes
@@ -125,10 +125,16 @@ def _cv_matrix(A: np.ndarray) -> np.ndarray:
 
 
 def sensor_effects(
-    rng: np.random.Generator, depth: np.ndarray, cfg: AugmentConfig, focal_px: float | None = None, principal=None
+    rng: np.random.Generator,
+    depth: np.ndarray,
+    cfg: AugmentConfig,
+    focal_px: float | None = None,
+    principal=None,
+    incidence: np.ndarray | None = None,
 ) -> np.ndarray:
     """Depth as a sensor reads it (holes are 0): the sensor model of ``cfg.sensor`` at the crop's ``focal_px`` and
-    principal point (or, for "none", generic noise and lost edge pixels), then elliptical holes."""
+    principal point (or, for "none", generic noise and lost edge pixels), then elliptical holes. ``incidence``: the
+    crop's angle of incidence (rad) when known (else the sensor model works it out from ``depth``)."""
     import cv2
 
     name = cfg.sensor
@@ -138,7 +144,7 @@ def sensor_effects(
         name = candidates[int(rng.integers(len(candidates)))]
     if name != "none":
         cx, cy = (None, None) if principal is None else principal
-        d = apply_sensor(depth, sensor_model(name), rng, focal_px=focal_px, cx=cx, cy=cy)
+        d = apply_sensor(depth, sensor_model(name), rng, focal_px=focal_px, cx=cx, cy=cy, incidence=incidence)
     else:
         d = depth + rng.standard_normal(depth.shape).astype(np.float32) * (cfg.noise_std_m + cfg.noise_quadratic * depth**2)
     holes = np.zeros(depth.shape, np.uint8)
@@ -153,6 +159,14 @@ def sensor_effects(
         holes |= (edge & (rng.random(depth.shape) < cfg.edge_dropout)).astype(np.uint8)
     d[holes.astype(bool)] = 0.0
     return d
+
+
+def _incidence(scene: Scene, filled: np.ndarray) -> np.ndarray:
+    """The scene's angle of incidence (rad) on its hole-filled depth, computed once per scene."""
+    if "incidence" not in scene.cache:
+        K = scene.K
+        scene.cache["incidence"] = incidence_angle(filled, float(np.sqrt(K[0, 0] * K[1, 1])), float(K[0, 2]), float(K[1, 2]))
+    return scene.cache["incidence"]
 
 
 def _prepared(scene: Scene, normaliser: Normaliser):
@@ -185,7 +199,10 @@ def make_sample(
         zoom = float(np.sqrt(abs(np.linalg.det(A[:, :2]))))
         focal = float(np.sqrt(scene.K[0, 0] * scene.K[1, 1])) * zoom
         principal = A[:, :2] @ np.array([scene.K[0, 2], scene.K[1, 2]]) + A[:, 2]
-        depth = fill_holes(sensor_effects(rng, depth, cfg, focal, principal))
+        incidence = None
+        if cfg.sensor != "none":  # the same rays meet the same surfaces in the crop: warp the scene's angles
+            incidence = cv2.warpAffine(_incidence(scene, filled), B, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        depth = fill_holes(sensor_effects(rng, depth, cfg, focal, principal, incidence))
     x = normaliser.apply(depth, params)
     rects = warp_rects(scene.rects, A)
     inside = (rects[:, 0] >= 0) & (rects[:, 0] < s) & (rects[:, 1] >= 0) & (rects[:, 1] < s)

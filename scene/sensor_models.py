@@ -76,17 +76,19 @@ def shadow_mask(depth: np.ndarray, focal_px: float, baseline_m: float, baseline_
 
 def _gradient(z: np.ndarray, axis: int) -> np.ndarray:
     """Central differences along ``axis``; one-sided beside a pixel without depth (0) or the image border, 0 between two."""
-    n = z.shape[axis]
-    pad = [(0, 0), (0, 0)]
-    pad[axis] = (1, 1)
-    p = np.pad(z, pad)
-    sl = lambda a, b: tuple(slice(a, b) if i == axis else slice(None) for i in range(2))  # noqa: E731
-    prev, nxt = p[sl(0, n)], p[sl(2, n + 2)]
+    zt = z if axis == 1 else z.T
+    g = np.zeros_like(zt)
+    prev, mid, nxt = zt[:, :-2], zt[:, 1:-1], zt[:, 2:]
     has_prev, has_next = prev > 0, nxt > 0
-    central = (nxt - prev) * np.float32(0.5)
-    fwd, bwd = nxt - z, z - prev
-    g = np.where(has_prev & has_next, central, np.where(has_next, fwd, np.where(has_prev, bwd, 0)))
-    return np.where(z > 0, g, 0).astype(np.float32)
+    inner = np.where(has_next, nxt - mid, 0)  # one-sided forward, replaced below where both sides or only prev
+    np.copyto(inner, mid - prev, where=has_prev & ~has_next)
+    np.copyto(inner, (nxt - prev) * np.float32(0.5), where=has_prev & has_next)
+    g[:, 1:-1] = inner
+    if zt.shape[1] > 1:
+        g[:, 0] = np.where(zt[:, 1] > 0, zt[:, 1] - zt[:, 0], 0)  # the border: one-sided inwards
+        g[:, -1] = np.where(zt[:, -2] > 0, zt[:, -1] - zt[:, -2], 0)
+    g[zt <= 0] = 0
+    return (g if axis == 1 else g.T).astype(np.float32, copy=False)
 
 
 def incidence_angle(depth: np.ndarray, focal_px: float, cx: float | None = None, cy: float | None = None) -> np.ndarray:
@@ -180,9 +182,11 @@ def flying_pixels(depth: np.ndarray, p: float, rng: np.random.Generator, thresho
     if p <= 0:
         return z.copy()
     lo, hi = _neighbour_range(z)
-    edge = (z > 0) & (hi - lo > threshold_m) & (rng.random(z.shape) < p)
-    t = rng.random(z.shape, dtype=np.float32)
-    return np.where(edge, lo + t * (hi - lo), z).astype(np.float32)
+    edge = (z > 0) & (hi - lo > threshold_m) & (rng.random(z.shape, dtype=np.float32) < np.float32(p))
+    out = z.copy()
+    t = rng.random(int(edge.sum()), dtype=np.float32)  # a mix only where a pixel flies
+    out[edge] = lo[edge] + t * (hi[edge] - lo[edge])
+    return out
 
 
 def apply_sensor(
@@ -194,12 +198,16 @@ def apply_sensor(
     cy: float | None = None,
     albedo: np.ndarray | None = None,
     specular: np.ndarray | None = None,
+    incidence: np.ndarray | None = None,
 ) -> np.ndarray:
     """What sensor ``model`` reports for exact z-depth ``depth`` (H, W) in metres (0 = no reading); float32, 0 where invalid.
 
     ``focal_px``: the focal length of ``depth``'s own pixels (default the sensor's native one); shadows and
     lateral noise are in those pixels, axial noise and quantisation follow the sensor. ``albedo`` (H, W) in
-    [0, 1] and ``specular`` (H, W) bool add dropout on dark and specular surfaces.
+    [0, 1] and ``specular`` (H, W) bool add dropout on dark and specular surfaces. ``incidence`` (H, W):
+    the angle of incidence (rad) when the caller has it (training warps the scene's once per crop: a
+    pixel's ray and the surface it meets do not change when the image is rotated, zoomed or cropped);
+    default :func:`incidence_angle` of ``depth``.
     """
     m = sensor_model(model) if isinstance(model, str) else model
     z0 = np.asarray(depth, dtype=np.float32)
@@ -209,7 +217,7 @@ def apply_sensor(
     valid0 = z0 > 0
     z = lateral_jitter(z0, m.lateral_px * f / m.native_focal_px, rng)
     z = flying_pixels(z, m.flying_p, rng)
-    theta = incidence_angle(z0, f, cx, cy)
+    theta = incidence_angle(z0, f, cx, cy) if incidence is None else np.asarray(incidence, np.float32)
     z = z + rng.standard_normal(z.shape, dtype=np.float32) * axial_sigma(m, z, theta if m.noise_model == "nguyen2012" else None)
     z = quantise(m, np.where(valid0 & (z > 0), z, 0))
     lost = shadow_mask(z0, f, m.baseline_m, m.baseline_dir)

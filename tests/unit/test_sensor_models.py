@@ -249,3 +249,27 @@ def test_written_sensor_readings_are_seeded_by_scene_and_sensor():
     reading = a["kinect_v1"]
     err = np.abs(reading[reading > 0] - depth[reading > 0])
     assert (reading == 0).any() and 0 < np.median(err) < 0.01  # holes, noise of millimetres (edges may read the other side)
+
+
+def test_the_scenes_incidence_warped_to_a_crop_is_the_crops_own():
+    """Training works the angle of incidence out once per scene and warps it to each rotated, zoomed crop."""
+    import cv2
+
+    from bingrasp.model.augment import _cv_matrix
+
+    f, cx, cy = 400.0, 160.0, 120.0
+    v, u = np.mgrid[0:240, 0:320] + 0.5
+    z = (1.0 / (0.3 * (u - cx) / f + 0.1 * (v - cy) / f + 1.0)).astype(np.float32)  # a tilted plane
+    c, s = np.cos(np.radians(30)) * 1.2, np.sin(np.radians(30)) * 1.2
+    L = np.array([[c, -s], [s, c]])
+    A = np.hstack([L, (np.array([50.0, 50.0]) - L @ np.array([160.0, 120.0]))[:, None]])
+    B = _cv_matrix(A)
+    crop = cv2.warpAffine(z, B, (100, 100), flags=cv2.INTER_LINEAR)
+    warped = cv2.warpAffine(incidence_angle(z, f, cx, cy), B, (100, 100), flags=cv2.INTER_LINEAR)
+    principal = A[:, :2] @ np.array([cx, cy]) + A[:, 2]
+    own = incidence_angle(crop, f * 1.2, *principal)
+    assert np.degrees(np.abs(own - warped)[2:-2, 2:-2]).max() < 0.5 and np.degrees(own).mean() > 10
+    m = sensor_model("kinect_v1")
+    a = apply_sensor(crop, m, np.random.default_rng(1), focal_px=f * 1.2, cx=principal[0], cy=principal[1])
+    b = apply_sensor(crop, m, np.random.default_rng(1), focal_px=f * 1.2, cx=principal[0], cy=principal[1], incidence=own)
+    np.testing.assert_array_equal(a, b)  # given or worked out, the same angles give the same reading
