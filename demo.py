@@ -228,7 +228,7 @@ def figures(out: Path) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bingrasp", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    # 72 shallow-carrier scenes: the executable grasps a network can learn from within the demo's time
+    # 72 shallow-carrier scenes: enough top-down grasps (about 5,800) for the network to learn from within the demo's time
     parser.add_argument("--scenes", type=int, default=72, help="scenes to render (default: 72)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
