@@ -52,6 +52,28 @@ def _trials(library: Path) -> int:
     return sum(json.loads(p.read_text())["summary"]["num_trials"] for p in (library / "objects").glob("*.json"))
 
 
+def _outcomes(library: Path) -> dict:
+    """{(object, grasp id): [trial successes]} of a library."""
+    out = {}
+    for path in (library / "objects").glob("*.json"):
+        for g in json.loads(path.read_text())["grasps"]:
+            out[(path.stem, g["grasp_id"])] = [t["success"] for t in g["trials"]]
+    return out
+
+
+def _agreement(plain: Path, ray: Path) -> str:
+    """How many candidates' trial outcomes differ between the two libraries (0: the same library)."""
+    a, b = _outcomes(plain), _outcomes(ray)
+    differ = sorted(k for k in a if a[k] != b.get(k))
+    trials = sum(len(v) for v in a.values())
+    if not differ and a.keys() == b.keys():
+        return "the same trials and outcomes as the plain command"
+    return (
+        f"DIFFERS from the plain command: {len(differ)} of {len(a)} candidates ({trials} trials) have other outcomes, "
+        f"e.g. {', '.join('/'.join(k) for k in differ[:3])}"
+    )
+
+
 def bench_sim(work: Path, objects: list[str]) -> list[str]:
     sources = [f"builtin:{name}" for name in objects]
     stdout, wall = _run(
@@ -71,7 +93,7 @@ def bench_sim(work: Path, objects: list[str]) -> list[str]:
     )
     plain_s = json.loads(stdout.strip().splitlines()[-1])["seconds"]  # the run's own clock, after the imports
     trials = _trials(work / "plain")
-    rows = {}
+    rows, agreement = {}, {}
     for cpus in (1, 2):
         summary = work / f"ray{cpus}.json"
         _, ray_wall = _run(
@@ -94,7 +116,7 @@ def bench_sim(work: Path, objects: list[str]) -> list[str]:
             ]
         )
         doc = json.loads(summary.read_text())
-        assert _trials(work / f"ray{cpus}") == trials, "the Ray library has other trials than the plain one"
+        agreement[cpus] = _agreement(work / "plain", work / f"ray{cpus}")
         rows[cpus] = (doc["seconds"], doc["tasks"], ray_wall, doc["task_seconds"])
     (r1, tasks1, wall1, inside1), (r2, _, wall2, _) = rows[1], rows[2]
     overhead = (r1 - plain_s) / plain_s
@@ -108,6 +130,8 @@ def bench_sim(work: Path, objects: list[str]) -> list[str]:
         f"{1000 * (r1 - plain_s) / tasks1:+.1f} ms per task (target < 5 %)",
         f"  Ray, 1 worker: the tasks computed {inside1:.1f} s of its {r1:.1f} s; scheduling, transfer and the driver's "
         f"writes: {100 * (r1 - inside1) / r1:.1f} %, {1000 * (r1 - inside1) / tasks1:.1f} ms per task",
+        f"  library through Ray, 1 worker: {agreement[1]}",
+        f"  library through Ray, 2 workers: {agreement[2]}",
     ]
 
 
