@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..common import schemas
 from ..common.seeding import derive_rng
@@ -248,8 +249,15 @@ def prepare_job(
 ) -> tuple[str, Prepared | str | None]:
     """One object up to its trials: ("skipped", None), ("ready", Prepared) or ("failed", reason).
 
-    Shared by ``run`` and the Ray tasks of farm/, so both skip, prepare and fail alike.
+    Shared by ``run`` and the Ray tasks of farm/, so both skip, prepare and fail alike. The linear algebra runs on
+    one BLAS thread: with more, the rounding of the skeleton, k-means and mass properties depends on the thread
+    count, and so would the library (Ray workers run with OMP_NUM_THREADS=1; a plain run had all cores).
     """
+    with threadpool_limits(limits=1):
+        return _prepare_job(job, cfg, root, cache_dir, seed, urdf, force, on_prepare)
+
+
+def _prepare_job(job, cfg, root, cache_dir, seed, urdf, force, on_prepare):
     try:
         obj = load_job_mesh(job, cfg)
         if not force and is_complete(root, job, obj, cfg, seed):

@@ -117,3 +117,29 @@ def test_cli_progress_json_and_report(tmp_path):
     assert bad.returncode == 2 and "at least 10" in bad.stderr
     listing = subprocess.run([sys.executable, "-m", "bingrasp.sim", "builtins"], capture_output=True, text=True, timeout=120, check=True)
     assert "pyramid" in listing.stdout and "ring" in listing.stdout
+
+
+def test_object_preparation_does_not_depend_on_the_blas_thread_count(tmp_path, tiny_config, monkeypatch):
+    """The skeleton, k-means and mass properties round alike on one BLAS thread or several (Ray workers run with
+    OMP_NUM_THREADS=1, a plain run with every core): the same candidates, so the same library."""
+    from threadpoolctl import threadpool_limits
+
+    from bingrasp.sim import pipeline
+    from bingrasp.sim.gripper import write_urdf
+
+    urdf = write_urdf(tiny_config.gripper, tmp_path / "gripper")
+    job = make_jobs(["builtin:box"], None, None)[0]
+
+    def prepared(threads: int, folder: str):
+        with threadpool_limits(limits=threads):
+            status, prep = pipeline.prepare_job(job, tiny_config, tmp_path / folder, tmp_path / folder / "cache", 0, urdf)
+        assert status == "ready", prep
+        return prep
+
+    one, several = prepared(1, "one"), prepared(4, "several")
+    assert len(one.candidates) == len(several.candidates) > 0
+    for a, b in zip(one.candidates, several.candidates):  # grasp id, pose, opening and contacts, to the bit
+        assert a.grasp_id == b.grasp_id and np.array_equal(a.T_obj_grasp, b.T_obj_grasp) and a.width_m == b.width_m
+        assert np.array_equal(a.contact_points, b.contact_points)
+    a, b = one.task_base["body"], several.task_base["body"]
+    assert np.array_equal(a.T_obj_com, b.T_obj_com) and a.inertia_per_kg == b.inertia_per_kg
