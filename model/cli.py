@@ -11,9 +11,10 @@ import logging
 import sys
 from pathlib import Path
 
+from .backends import BACKENDS
 from .config import PRESETS, ConfigError, add_config_arguments, load_config, overrides_from_args
 
-BACKEND_CHOICES = ("eager", "channels_last", "fused", "bf16", "torchscript", "onnx")
+BACKEND_CHOICES = BACKENDS
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -39,7 +40,9 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--split", default="val", choices=["val", "train", "all"], help="scenes for the image-wise figure")
     e.add_argument("--out", type=Path, help="report folder (default MODEL/evaluation, MODEL/evaluation_<split> for other splits)")
     e.add_argument("--top-k", type=int, default=5)
-    e.add_argument("--backend", default="channels_last", choices=BACKEND_CHOICES)
+    e.add_argument(
+        "--backend", default="fused", choices=BACKEND_CHOICES, help="fused: exact fp32 (channels_last for networks other than GG-CNN)"
+    )
     e.add_argument("--compare-backend", choices=BACKEND_CHOICES, help="also evaluate with this backend and print the difference")
     e.add_argument("--device", default="auto", help="auto: a CUDA GPU when there is one, else the CPU")
     e.add_argument("--threads", type=int, default=0)
