@@ -2,7 +2,7 @@
 
 Fractions are of the carrier's inner volume: the drafted inner walls integrated from the
 inner floor (``floor_z``) to the rim (``rim_z``). A body's volume is its closed mesh's
-(:func:`bingrasp.scene.shapes.signed_volume`; a mesh without a volume counts its bounding
+(:func:`bingrasp.scene.shapes.body_volume`; a mesh without a volume counts its bounding
 box, as :class:`bingrasp.scene.library.SceneObject` does). Overlaps between bodies and parts
 above the rim are not subtracted: ``volume_fraction`` is the objects' material over the
 space they were dropped into, so it can pass 1 only in a heap above the rim.
@@ -15,15 +15,6 @@ import numpy as np
 from . import shapes
 
 FILL_KEYS = ("objects", "volume_fraction", "height_fraction", "packaging_volume_fraction")
-
-
-def body_volume(vertices, faces) -> float:
-    """Volume (m^3) of a closed mesh; its bounding box when the mesh encloses none."""
-    v = np.asarray(vertices, dtype=float)
-    if not len(v):
-        return 0.0
-    vol = abs(shapes.signed_volume(v, np.asarray(faces)))
-    return float(vol) if vol > 0 else float(np.prod(v.max(axis=0) - v.min(axis=0)))
 
 
 def inner_volume(carrier) -> float:
@@ -52,8 +43,8 @@ def fill_block(instances, inner_volume_m3: float, floor_z: float, inner_height_m
     of ``inner_volume_m3`` whose inner floor is at ``floor_z`` and ``inner_height_m`` below the rim."""
     objects = [i for i in instances if i.category == "object"]
     packaging = [i for i in instances if i.category == "packaging"]
-    vol_obj = sum(body_volume(i.vertices, i.faces) for i in objects)
-    vol_pack = sum(body_volume(i.vertices, i.faces) for i in packaging)
+    vol_obj = sum(shapes.body_volume(i.vertices, i.faces) for i in objects)
+    vol_pack = sum(shapes.body_volume(i.vertices, i.faces) for i in packaging)
     top = max((float(i.world_vertices()[:, 2].max()) for i in objects), default=floor_z)
     inner_volume_m3 = max(float(inner_volume_m3), 1e-12)
     block = {

@@ -46,8 +46,7 @@ class SceneObject:
 
     @property
     def volume(self) -> float:
-        vol = abs(shapes.signed_volume(self.vertices, self.faces))
-        return vol if vol > 0 else float(np.prod(self.extents))
+        return shapes.body_volume(self.vertices, self.faces)
 
 
 PLAIN_MESH_SUFFIXES = (".obj", ".stl", ".ply")

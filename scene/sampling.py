@@ -87,7 +87,7 @@ def sample_counts(cfg, objects, rng, fill_volume_m3: float | None = None) -> lis
 def _fill_counts(cfg, objects, rng, volume_m3: float) -> list:
     ranges = np.array([cfg.counts.get(obj.object_id, cfg.count_per_object) for obj in objects], dtype=int).reshape(-1, 2)
     counts, highs = ranges[:, 0].copy(), ranges[:, 1]
-    volumes = np.array([fill.body_volume(obj.vertices, obj.faces) for obj in objects], dtype=float)
+    volumes = np.array([obj.volume for obj in objects], dtype=float)
     lo_total, hi_total = cfg.total_count
     while counts.sum() > hi_total:  # the low ends alone are too many: drop random instances until the total fits
         counts[rng.choice(np.flatnonzero(counts > 0))] -= 1

@@ -160,6 +160,15 @@ def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
 
 
+def body_volume(vertices, faces) -> float:
+    """Volume (m^3) of a closed mesh; its bounding box when the mesh encloses none (0 without vertices)."""
+    v = np.asarray(vertices, dtype=float)
+    if not len(v):
+        return 0.0
+    vol = abs(signed_volume(v, np.asarray(faces)))
+    return float(vol) if vol > 0 else float(np.prod(v.max(axis=0) - v.min(axis=0)))
+
+
 def extrude(polygon_xy, height: float) -> tuple[np.ndarray, np.ndarray]:
     """A closed prism: the counter-clockwise polygon ``polygon_xy`` (K, 2), star-shaped from its first vertex, from z = 0 to ``height``."""
     p = np.asarray(polygon_xy, dtype=float)
