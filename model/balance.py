@@ -44,14 +44,14 @@ def crop_shares(scenes, mode: str) -> dict[str, float]:
 
 def imbalance(shares: dict[str, float]) -> float:
     """Largest over smallest share (1 = even; inf when an object gets none)."""
-    values = [v for v in shares.values()]
+    values = list(shares.values())
     if not values:
         return float("nan")
     return max(values) / min(values) if min(values) > 0 else float("inf")
 
 
 def balance_report(scenes, mode: str) -> dict:
-    """What model.json keeps (``balance``): the crop share per object id of ``scenes`` (model/data.Scene), centred on
+    """What model.json keeps (``balance``): the crop share per object id of ``scenes`` (model/data.Scene, any iterable), centred on
     any grasp alike and as ``mode`` draws them, and the largest over the smallest share of each (None: an object gets none)."""
     pairs = [(s.instance_ids, s.object_ids) for s in scenes]
     before, after = crop_shares(pairs, "grasps"), crop_shares(pairs, mode)

@@ -145,18 +145,22 @@ class Trainer:
         self.pixel_density = pixel_density(self._train_scenes(50))
         self.balance = balance_report(self._train_scenes(BALANCE_SCENES), cfg.balance)
 
-    def _train_scenes(self, limit: int) -> list:
-        """The first ``limit`` readable training scenes (an unreadable one is named and left out of training)."""
-        scenes = []
+    def _train_scenes(self, limit: int):
+        """The first ``limit`` readable training scenes, one at a time through the bounded cache (an unreadable one
+        is named and left out of training)."""
         for sid in self.split["train_scenes"][:limit]:
             if sid in self.bad_scenes:
                 continue
             try:
-                scenes.append(self.train_cache.get(sid))
+                yield self.train_cache.get(sid)
             except DatasetError as err:
                 log.warning("leaving scene %s out of training: %s", sid, err)
                 self.bad_scenes.add(sid)
-        return scenes
+
+    def _network_input(self, x: torch.Tensor) -> torch.Tensor:
+        """A batch on the device in the network's memory layout (channels-last on the CPU and for bf16)."""
+        mf = torch.channels_last if self.device.type == "cpu" or self.precision == "bf16" else torch.contiguous_format
+        return x.to(self.device).contiguous(memory_format=mf)
 
     def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
         out = []
@@ -180,8 +184,7 @@ class Trainer:
         return torch.autocast(self.device.type, enabled=False)
 
     def _forward(self, x, y, w):
-        mf = torch.channels_last if self.device.type == "cpu" or self.precision == "bf16" else torch.contiguous_format
-        x, y, w = x.to(self.device).contiguous(memory_format=mf), y.to(self.device), w.to(self.device)
+        x, y, w = self._network_input(x), y.to(self.device), w.to(self.device)
         with self._autocast():
             outputs = self.model(x)
         return compute_loss(outputs, y, w)
@@ -203,9 +206,8 @@ class Trainer:
         if not val_batches:
             return None
         self.model.eval()
-        mf = torch.channels_last if self.device.type == "cpu" or self.precision == "bf16" else torch.contiguous_format
         with torch.no_grad(), self._autocast():
-            quality = self.model(val_batches[0][0].to(self.device).contiguous(memory_format=mf))[0]
+            quality = self.model(self._network_input(val_batches[0][0]))[0]
         return float(quality.float().std())
 
     def _accuracy(self) -> dict:
