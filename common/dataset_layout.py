@@ -66,15 +66,20 @@ def load_annotation(scene_dir: str | Path) -> dict:
 
 def scene_file(scene_dir: str | Path, annotation: dict, key: str) -> Path:
     """The checked path of file ``key`` (rgb, depth, instance_mask, ...) of a scene."""
-    scene_dir = Path(scene_dir).resolve()
     name = annotation.get("files", {}).get(key)
     if not name:
-        raise DatasetError(f"{scene_dir / ANNOTATION_NAME}: no '{key}' file listed")
+        raise DatasetError(f"{Path(scene_dir).resolve() / ANNOTATION_NAME}: no '{key}' file listed")
+    return _checked_file(scene_dir, name, key, annotation.get("scene_id"))
+
+
+def _checked_file(scene_dir: str | Path, name: str, key: str, scene_id) -> Path:
+    """``scene_dir / name``, refused when it leaves the scene folder or is missing (``key``: what the annotation calls it)."""
+    scene_dir = Path(scene_dir).resolve()
     path = (scene_dir / name).resolve()
     if path.parent != scene_dir:
         raise DatasetError(f"{scene_dir / ANNOTATION_NAME}: file {name!r} for '{key}' is outside the scene folder; refusing it")
     if not path.is_file():
-        raise DatasetError(f"{path}: missing ('{key}' of scene {annotation.get('scene_id')}); rerun the generator for this scene")
+        raise DatasetError(f"{path}: missing ('{key}' of scene {scene_id}); rerun the generator for this scene")
     return path
 
 
@@ -92,7 +97,7 @@ def load_depth(scene_dir: str | Path, annotation: dict, sensor: str | None = Non
                 f"{Path(scene_dir) / ANNOTATION_NAME}: no reading of sensor {sensor!r} written (has: {', '.join(written) or 'none'}); "
                 "generate with [camera] sensor_depth = [...] naming it"
             )
-        path = scene_file(scene_dir, {"files": {"depth": written[sensor]}, "scene_id": annotation.get("scene_id")}, "depth")
+        path = _checked_file(scene_dir, written[sensor], f"sensor_depth {sensor}", annotation.get("scene_id"))
     if path.suffix != ".npy":
         raise DatasetError(f"{path}: lossless depth is read from .npy here; regenerate the scene with depth_format = 'npy'")
     depth = np.load(path, allow_pickle=False)
