@@ -102,11 +102,9 @@ class DatasetStore:
         """depth.npy (float32 m), depth_mm.png, instances.png and classes.png (16-bit) into ``tmp``;
         ``sensor_depths`` ({file name: float32 (H, W) m}) beside them (scene/sensor_depth.py)."""
         depth = np.asarray(depth_m, dtype=np.float32)
-        with open(tmp / "depth.npy", "wb") as handle:
-            np.save(handle, depth, allow_pickle=False)
-        for name, reading in (sensor_depths or {}).items():
+        for name, array in {"depth.npy": depth, **(sensor_depths or {})}.items():
             with open(tmp / name, "wb") as handle:
-                np.save(handle, np.asarray(reading, dtype=np.float32), allow_pickle=False)
+                np.save(handle, np.asarray(array, dtype=np.float32), allow_pickle=False)
         write_bytes_atomic(tmp / "depth_mm.png", png.encode_png(encode_depth_mm(depth, depth_scale_m), level))
         write_bytes_atomic(tmp / "instances.png", png.encode_png(np.asarray(instance_mask).astype(np.uint16), level))
         write_bytes_atomic(tmp / "classes.png", png.encode_png(np.asarray(class_mask).astype(np.uint16), level))
