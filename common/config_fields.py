@@ -1,9 +1,12 @@
 """Typed config fields for dataclass sections, read from TOML tables, and a TOML writer (no bpy).
 
-A section is a dataclass whose fields are declared with the helpers here
-(:func:`interval`, :func:`number`, :func:`choice`, ...). :func:`build_section` turns a
-TOML table into the dataclass, checks every key and value, and raises
-:class:`ConfigError` naming the section, the key and what is allowed.
+The one config machinery of bingrasp (scene, simulation, training and dataset commands). A
+section is a dataclass whose fields are declared with the helpers here (:func:`interval`,
+:func:`number`, :func:`choice`, ...). :func:`build_section` turns a TOML table into the
+dataclass, checks every key and value, and raises :class:`ConfigError` naming the section,
+the key and what is allowed. A section that derives from :class:`Section` is checked the same
+way when code makes it directly. Layers (preset, TOML file, ``--set``, command-line flags)
+are in :mod:`.config_layers`.
 """
 
 from __future__ import annotations
@@ -11,7 +14,9 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import tomllib
 from dataclasses import field
+from typing import ClassVar
 
 
 class ConfigError(ValueError):
@@ -32,8 +37,9 @@ def int_interval(default, lo=None, hi=None, help=""):
     return field(default=tuple(int(x) for x in default), metadata=_meta("int_interval", help, lo=lo, hi=hi))
 
 
-def number(default, lo=None, hi=None, help=""):
-    return field(default=float(default), metadata=_meta("number", help, lo=lo, hi=hi))
+def number(default, lo=None, hi=None, gt=None, help=""):
+    """A float in ``[lo, hi]`` (``gt``: strictly above it)."""
+    return field(default=float(default), metadata=_meta("number", help, lo=lo, hi=hi, gt=gt))
 
 
 def integer(default, lo=None, hi=None, help=""):
@@ -58,6 +64,16 @@ def choices(default, options, help=""):
     return field(default=tuple(default), metadata=_meta("choices", help, options=tuple(options)))
 
 
+def numbers(default, lo=None, hi=None, min_len=0, help=""):
+    """A list of numbers (any length from ``min_len``), each within ``[lo, hi]``."""
+    return field(default=tuple(float(x) for x in default), metadata=_meta("numbers", help, lo=lo, hi=hi, min_len=min_len))
+
+
+def optional_interval(default=(), lo=None, hi=None, help=""):
+    """A float interval ``[low, high]``, or ``[]`` for none."""
+    return field(default=tuple(float(x) for x in default), metadata=_meta("interval", help, lo=lo, hi=hi, optional=True))
+
+
 def vectors(default, dim, lo=None, hi=None, help=""):
     """A non-empty choice list of ``dim``-vectors (colours, footprints)."""
     value = tuple(tuple(float(x) for x in v) for v in default)
@@ -77,7 +93,30 @@ def _is_number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(float(x))
 
 
-def _check_range(where, x, lo, hi):
+_NUMERIC = {"interval", "int_interval", "number", "integer", "numbers"}
+
+
+def _from_text(kind: str, value):
+    """A command-line string as the TOML value it spells (``3e-3``, ``[0.2, 0.8]``, ``0.2,0.8``, ``yes``)."""
+    if kind == "flag":
+        words = {"true": True, "false": False, "yes": True, "no": False, "1": True, "0": False}
+        return words.get(value.strip().lower(), value)
+    if kind in ("strings", "choices"):
+        return [v.strip() for v in value.split(",") if v.strip()]
+    if kind in _NUMERIC:
+        text = value.strip()
+        if "," in text and not text.startswith("["):
+            text = f"[{text}]"
+        try:
+            return tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            return value
+    return value
+
+
+def _check_range(where, x, lo, hi, gt=None):
+    if gt is not None and x <= gt:
+        raise ConfigError(f"{where}: {x} must be above {gt}")
     if lo is not None and x < lo:
         raise ConfigError(f"{where}: {x} is below the minimum {lo}")
     if hi is not None and x > hi:
@@ -85,10 +124,15 @@ def _check_range(where, x, lo, hi):
 
 
 def _convert(where, meta, value):
+    """``value`` checked against the field declaration ``meta`` and in its canonical type (tuples, floats)."""
     kind = meta["kind"]
     lo, hi = meta.get("lo"), meta.get("hi")
+    if isinstance(value, str) and kind not in ("text", "choice"):
+        value = _from_text(kind, value)
     if kind in ("interval", "int_interval"):
         want_int = kind == "int_interval"
+        if meta.get("optional") and isinstance(value, (list, tuple)) and len(value) == 0:
+            return ()
         if _is_number(value):
             value = [value, value]
         if not isinstance(value, (list, tuple)) or len(value) != 2 or not all(_is_number(v) for v in value):
@@ -110,7 +154,7 @@ def _convert(where, meta, value):
             value = int(value)
         else:
             value = float(value)
-        _check_range(where, value, lo, hi)
+        _check_range(where, value, lo, hi, meta.get("gt"))
         return value
     if kind == "flag":
         if not isinstance(value, bool):
@@ -134,6 +178,14 @@ def _convert(where, meta, value):
         if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
             raise ConfigError(f"{where}: expected a list of strings, got {value!r}")
         return tuple(value)
+    if kind == "numbers":
+        if not isinstance(value, (list, tuple)) or not all(_is_number(v) for v in value):
+            raise ConfigError(f"{where}: expected a list of numbers, got {value!r}")
+        if len(value) < meta.get("min_len", 0):
+            raise ConfigError(f"{where}: expected at least {meta['min_len']} number(s), got {list(value)!r}")
+        for v in value:
+            _check_range(where, float(v), lo, hi)
+        return tuple(float(v) for v in value)
     if kind == "vectors":
         dim = meta["dim"]
         if not isinstance(value, (list, tuple)) or not value:
@@ -153,20 +205,42 @@ def _convert(where, meta, value):
     raise AssertionError(kind)
 
 
-def build_section(cls, table: dict | None, section: str):
-    """The dataclass ``cls`` from the TOML ``table`` of ``[section]``, every key checked."""
-    table = dict(table or {})
+class Section:
+    """Base of a section dataclass: making one (directly, by :func:`build_section` or by
+    ``dataclasses.replace``) checks every declared field, stores it in its canonical type, then
+    runs :meth:`validate`. ``section`` names it in errors (``[section] key``)."""
+
+    section: ClassVar[str] = ""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if "kind" in f.metadata:
+                object.__setattr__(self, f.name, _convert(f"[{self.section}] {f.name}", f.metadata, getattr(self, f.name)))
+        self.validate()
+
+    def validate(self) -> None:
+        """Checks across fields; raise :class:`ConfigError` naming the keys."""
+
+
+def convert_table(cls, table: dict | None, section: str) -> dict:
+    """The TOML ``table`` of ``[section]`` with every key known to ``cls`` and every value checked and converted."""
     known = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in table.items():
+    out = {}
+    for key, value in dict(table or {}).items():
         if key not in known:
             close = difflib.get_close_matches(key, known, n=1)
             hint = f"; did you mean '{close[0]}'?" if close else f"; known keys: {', '.join(sorted(known))}"
             raise ConfigError(f"[{section}] {key}: unknown key{hint}")
-        kwargs[key] = _convert(f"[{section}] {key}", known[key].metadata, value)
-    obj = cls(**kwargs)
+        meta = known[key].metadata
+        out[key] = _convert(f"[{section}] {key}", meta, value) if "kind" in meta else value
+    return out
+
+
+def build_section(cls, table: dict | None, section: str):
+    """The dataclass ``cls`` from the TOML ``table`` of ``[section]``, every key checked."""
+    obj = cls(**convert_table(cls, table, section))
     check = getattr(obj, "validate", None)
-    if check is not None:
+    if check is not None and not isinstance(obj, Section):  # a Section validated itself
         check()
     return obj
 
@@ -215,18 +289,3 @@ def dumps_toml(sections: dict, header: str = "") -> str:
         for key, value in table.items():
             lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
     return "\n".join(lines) + "\n"
-
-
-def parse_override(text_value: str) -> tuple[str, str, object]:
-    """``section.key=value`` (value in TOML syntax; bare words are strings) -> (section, key, value)."""
-    import tomllib
-
-    if "=" not in text_value or "." not in text_value.split("=", 1)[0]:
-        raise ConfigError(f"--set {text_value!r}: write section.key=value, e.g. --set render.samples=8")
-    lhs, rhs = text_value.split("=", 1)
-    section, key = (p.strip() for p in lhs.split(".", 1))
-    try:
-        value = tomllib.loads(f"v = {rhs.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = rhs.strip()
-    return section, key, value

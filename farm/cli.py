@@ -120,7 +120,8 @@ def _generate_value(extra: list[str], option: str) -> str | None:
 
 
 def _run_sim(args) -> int:
-    from ..sim.cli import parse_set, report_library_state, source_sha256
+    from ..common.config_layers import set_tables
+    from ..sim.cli import report_library_state, source_sha256
     from ..sim.config import UNITS, ConfigError, build_config, preset_objects
     from ..sim.library_writer import id_clashes
     from ..sim.pipeline import make_jobs
@@ -136,7 +137,7 @@ def _run_sim(args) -> int:
     if args.unit and args.unit not in UNITS:
         raise FarmError(f"--unit {args.unit}: use one of {', '.join(sorted(UNITS))}")
     try:
-        overrides = parse_set(args.set)
+        overrides = set_tables(args.set)
         if args.unit:
             overrides.setdefault("objects", {})["unit"] = args.unit
         cfg = build_config(args.preset, args.config, overrides)

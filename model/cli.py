@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from .backends import BACKENDS
-from .config import PRESETS, ConfigError, add_config_arguments, load_config, overrides_from_args
+from .config import PRESETS, ConfigError, TrainConfig, add_config_arguments, load_config, overrides_from_args
 
 BACKEND_CHOICES = BACKENDS
 
@@ -128,28 +128,25 @@ def _evaluate(args) -> int:
     import dataclasses
 
     from .checkpoint import load_model
-    from .data import GraspFilter, SceneCache, list_scenes
+    from .data import SceneCache, list_scenes
     from .depth_io import Normaliser
     from .engine import Predictor, set_threads
     from .evaluate import evaluate_scenes, format_summary, write_report
     from .postprocess import PostprocessConfig
     from .splits import read_split
+    from .train import grasp_filter
 
     set_threads(args.threads)
     model, meta = load_model(args.model)
     folder = args.model if args.model.is_dir() else args.model.parent
     split = read_split(folder)
     dataset = args.dataset or Path(meta["dataset"])
-    tc = meta.get("train", {})
-    filt = GraspFilter(
-        reachable_only=tc.get("reachable_only", True) and not args.all_grasps,
-        min_quality=tc.get("min_quality", 0.0) if args.min_quality is None else args.min_quality,
-        quality_target=tc.get("quality_target", "one"),
-        objects=tuple(tc.get("objects", ())),
-        positives=tc.get("positives", "reachable"),
-        max_approach_deg=tc.get("max_approach_deg", 45.0),
-        exec_depth_m=tc.get("exec_depth_m", 0.025),
-        graded_factor=tc.get("graded_factor", 0.5),
+    trained = TrainConfig.from_saved(meta.get("train", {}), str(folder / "model.json"))
+    filt = grasp_filter(trained)
+    filt = dataclasses.replace(
+        filt,
+        reachable_only=filt.reachable_only and not args.all_grasps,
+        min_quality=filt.min_quality if args.min_quality is None else args.min_quality,
     )
     infos = list_scenes(dataset)
     ids = {s.scene_id for s in infos}

@@ -24,11 +24,10 @@ from ..common.config_fields import (
     flag,
     integer,
     number,
-    parse_override,
     section_to_dict,
     vectors,
 )
-from ..common.toml_files import read_toml
+from ..common.config_layers import read_tables, set_tables
 from .config_sections import (  # noqa: F401  (the sections are part of this module's API)
     CARRIER_COLORS,
     DISTRACTOR_INSIDE_SHAPES,
@@ -184,17 +183,15 @@ def load_config(path: str | Path | None = None, overrides=(), preset: str | None
         if scene_preset not in SCENE_PRESETS:
             raise ConfigError(f"scene preset {scene_preset!r}: choose one of {', '.join(SCENE_PRESETS)}")
         tables = {name: dict(table) for name, table in SCENE_PRESETS[scene_preset].items()}
+    layers = []
     if path:
         path = Path(path).expanduser()
         source = str(path)
-        for name, table in read_toml(path, ConfigError).items():
-            tables[name] = {**tables.get(name, {}), **table} if isinstance(table, dict) and isinstance(tables.get(name), dict) else table
-    for item in overrides:
-        section, key, value = parse_override(item)
-        tables.setdefault(section, {})
-        if not isinstance(tables[section], dict):
-            raise ConfigError(f"--set {item}: {section} is not a section")
-        tables[section][key] = value
+        layers.append(read_tables(path))
+    layers.append(set_tables(overrides))
+    for layer in layers:
+        for name, table in layer.items():
+            tables[name] = {**tables.get(name, {}), **table}
     if preset:
         tables.setdefault("render", {})["preset"] = preset
     return config_from_dict(tables, source)

@@ -5,27 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tomllib
 from pathlib import Path
 
 from ..common.atomic import write_json_atomic
+from ..common.config_layers import set_tables
 from .builtins import BUILTINS
 from .config import UNITS, ConfigError, build_config, preset_objects
-
-
-def parse_set(items: list[str]) -> dict:
-    overrides: dict = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        section, dot, name = key.partition(".")
-        if not sep or not dot:
-            raise ConfigError(f"--set {item!r}: expected SECTION.KEY=VALUE, e.g. --set trials.max_trials=30")
-        try:
-            parsed = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            parsed = value
-        overrides.setdefault(section, {})[name] = parsed
-    return overrides
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -135,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed < 0:
         error(f"--seed {args.seed}: must be >= 0 (the run seed is written into the library)")
     try:
-        overrides = parse_set(args.set)
+        overrides = set_tables(args.set)
         if args.unit:
             overrides.setdefault("objects", {})["unit"] = args.unit
         cfg = build_config(args.preset, args.config, overrides)

@@ -10,12 +10,21 @@ Units: metres, kilograms, newtons, seconds, radians (degrees only where a key sa
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..common.config_fields import ConfigError  # noqa: F401  (the one ConfigError, re-exported)
-from ..common.toml_files import read_toml
+from ..common.config_fields import (  # noqa: F401  (ConfigError: the one ConfigError, re-exported)
+    ConfigError,
+    Section,
+    choice,
+    flag,
+    integer,
+    interval,
+    number,
+    numbers,
+    optional_interval,
+)
+from ..common.config_layers import file_layer, merge_layers
 from .gripper import GripperSpec, gripper_from_config
 
 DISTRIBUTIONS = ("log-uniform", "uniform")
@@ -23,89 +32,112 @@ UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
 @dataclass(frozen=True)
-class ObjectsConfig:
-    unit: str = "m"  # unit of the input meshes (m, cm, mm, in, ft)
-    max_size_factor: float = 4.0  # refuse objects whose smallest extent exceeds this many strokes
-    min_size_m: float = 0.004
-    fill_holes_max_faces: int = 64  # only holes bounded by few edges are filled
-    decompose: str = "coacd"  # coacd | vhacd | hull
-    decompose_threshold: float = 0.08  # CoACD concavity threshold
-    decompose_resolution: int = 1000  # CoACD sampling resolution
-    decompose_mcts_iterations: int = 80  # CoACD search effort (its default 150 is several times slower)
-    convex_ratio: float = 0.97  # volume / hull volume above which an object counts as convex
-    max_parts: int = 16
-    max_hull_vertices: int = 24  # per convex part: fewer vertices, faster contacts
+class ObjectsConfig(Section):
+    section = "objects"
+    unit: str = choice("m", tuple(UNITS), help="unit of the input meshes")
+    max_size_factor: float = number(4.0, gt=0.0, help="refuse objects whose smallest extent exceeds this many strokes")
+    min_size_m: float = number(0.004, lo=0.0)
+    fill_holes_max_faces: int = integer(64, lo=0, help="only holes bounded by this few edges are filled")
+    decompose: str = choice("coacd", ("coacd", "vhacd", "hull"))
+    decompose_threshold: float = number(0.08, gt=0.0, hi=1.0, help="CoACD concavity threshold")
+    decompose_resolution: int = integer(1000, lo=1, help="CoACD sampling resolution")
+    decompose_mcts_iterations: int = integer(80, lo=1, help="CoACD search effort (its default 150 is several times slower)")
+    convex_ratio: float = number(0.97, lo=0.0, hi=1.0, help="volume / hull volume above which an object counts as convex")
+    max_parts: int = integer(16, lo=1)
+    max_hull_vertices: int = integer(24, lo=4, help="per convex part: fewer vertices, faster contacts")
 
 
 @dataclass(frozen=True)
-class SkeletonConfig:
-    target_vertices: int = 1500  # the mesh is resampled to about this many vertices before contraction
-    iterations: int = 30
-    contraction_gain: float = 2.0  # s_L of Au et al. 2008 (they suggest 3; 2 stops closer to the curve)
-    initial_contraction_weight: float = 0.01  # W_L0 over the square root of the mean face area (unit-size mesh)
-    attraction_weight: float = 1.0  # W_H0
-    stop_area_ratio: float = 0.08  # stop once the area has shrunk below this fraction
-    num_points: int = 300  # skeleton points kept for display
-    n_clusters: int = 0  # 0: from the object size and the finger width
-    cluster_radius_m: float = 0.0  # 0: the gripper's finger width
-    max_clusters: int = 12
+class SkeletonConfig(Section):
+    section = "skeleton"
+    target_vertices: int = integer(1500, lo=1, help="the mesh is resampled to about this many vertices before contraction")
+    iterations: int = integer(30, lo=1)
+    contraction_gain: float = number(2.0, gt=0.0, help="s_L of Au et al. 2008 (they suggest 3; 2 stops closer to the curve)")
+    initial_contraction_weight: float = number(0.01, gt=0.0, help="W_L0 over the square root of the mean face area (unit-size mesh)")
+    attraction_weight: float = number(1.0, gt=0.0, help="W_H0")
+    stop_area_ratio: float = number(0.08, gt=0.0, hi=1.0, help="stop once the area has shrunk below this fraction")
+    num_points: int = integer(300, lo=1, help="skeleton points kept for display")
+    n_clusters: int = integer(0, lo=0, help="0: from the object size and the finger width")
+    cluster_radius_m: float = number(0.0, lo=0.0, help="0: the gripper's finger width")
+    max_clusters: int = integer(12, lo=1)
 
 
 @dataclass(frozen=True)
-class CandidatesConfig:
-    n_azimuth: int = 12
-    n_elevation: int = 7  # elevations from -90 to +90 degrees, poles counted once
-    n_roll: int = 4  # jaw rolls in [0, 180) degrees
-    depth_offsets_m: tuple = (0.0, 0.006, 0.012)  # back-offs along -approach tried in order
-    clearance_m: float = 0.005  # pre-grasp opening per side beyond the object
-    min_width_m: float = 0.003
-    max_candidates: int = 400  # per object, a seeded subsample above this
-    stable_poses: int = 8  # top-down approaches in up to this many likely resting poses (0: none)
-    stable_cumulative: float = 0.9  # ... or fewer, once their probabilities add up to this
-    stable_rolls: int = 6  # jaw rolls in [0, 180) degrees of those approaches
-    max_stable_candidates: int = 96  # per object, a seeded subsample above this
-    pad_rays: int = 5  # rays per pad side (pad_rays x pad_rays per finger)
+class CandidatesConfig(Section):
+    section = "candidates"
+    n_azimuth: int = integer(12, lo=1)
+    n_elevation: int = integer(7, lo=1, help="elevations from -90 to +90 degrees, poles counted once")
+    n_roll: int = integer(4, lo=1, help="jaw rolls in [0, 180) degrees")
+    depth_offsets_m: tuple = numbers((0.0, 0.006, 0.012), lo=0.0, min_len=1, help="back-offs along -approach tried in order")
+    clearance_m: float = number(0.005, lo=0.0, help="pre-grasp opening per side beyond the object")
+    min_width_m: float = number(0.003, lo=0.0)
+    max_candidates: int = integer(400, lo=1, help="per object, a seeded subsample above this")
+    stable_poses: int = integer(8, lo=0, help="top-down approaches in up to this many likely resting poses (0: none)")
+    stable_cumulative: float = number(0.9, gt=0.0, hi=1.0, help="... or fewer, once their probabilities add up to this")
+    stable_rolls: int = integer(6, lo=1, help="jaw rolls in [0, 180) degrees of those approaches")
+    max_stable_candidates: int = integer(96, lo=0, help="per object, a seeded subsample above this")
+    pad_rays: int = integer(5, lo=1, help="rays per pad side (pad_rays x pad_rays per finger)")
 
 
 @dataclass(frozen=True)
-class TrialsConfig:
-    min_trials: int = 10
-    max_trials: int = 40
-    batch: int = 5  # extra trials per round for uncertain candidates
-    confidence: float = 0.95  # of the Wilson interval
+class TrialsConfig(Section):
+    section = "trials"
+    min_trials: int = integer(10, lo=1)
+    max_trials: int = integer(40, lo=1)
+    batch: int = integer(5, lo=1, help="extra trials per round for uncertain candidates")
+    confidence: float = number(0.95, gt=0.0, hi=0.999999, help="of the Wilson interval")
     # success-rate levels a candidate is classified against: more trials (``batch`` at a time, up to ``max_trials``)
     # only while its Wilson interval straddles one, so 10/10 (0.72-1) and 0/10 (0-0.28) get none, 5/10 gets more
-    thresholds: tuple = (0.5,)
-    density_kg_m3: tuple = (150.0, 2500.0)  # goods and packaging, foam to glass
-    mass_kg: tuple = ()  # optional explicit mass interval, overrides the density range
-    force_fraction: tuple = (0.03, 1.0)  # of the gripper's continuous force
-    mass_distribution: str = "log-uniform"  # or "uniform"
-    force_distribution: str = "log-uniform"  # or "uniform"
-    lateral_friction: tuple = (0.15, 0.9)  # object-pad friction: smooth plastic to rubber on cardboard
-    spinning_friction: tuple = (0.0, 0.002)  # torsional friction (m)
-    pose_error_m: float = 0.002  # gripper position error, uniform in +-, per axis of the grasp frame
-    pose_error_deg: float = 2.0  # gripper orientation error, uniform in +-, per axis
+    thresholds: tuple = numbers((0.5,), lo=0.0, hi=1.0, help="success-rate levels that uncertain candidates get more trials about")
+    density_kg_m3: tuple = interval((150.0, 2500.0), lo=0.0, help="goods and packaging, foam to glass")
+    mass_kg: tuple = optional_interval((), lo=0.0, help="optional explicit mass interval, overrides the density range")
+    force_fraction: tuple = interval((0.03, 1.0), lo=0.0, help="of the gripper's continuous force")
+    mass_distribution: str = choice("log-uniform", DISTRIBUTIONS)
+    force_distribution: str = choice("log-uniform", DISTRIBUTIONS)
+    lateral_friction: tuple = interval((0.15, 0.9), lo=0.0, help="object-pad friction: smooth plastic to rubber on cardboard")
+    spinning_friction: tuple = interval((0.0, 0.002), lo=0.0, help="torsional friction (m)")
+    pose_error_m: float = number(0.002, lo=0.0, help="gripper position error, uniform in +-, per axis of the grasp frame")
+    pose_error_deg: float = number(2.0, lo=0.0, help="gripper orientation error, uniform in +-, per axis")
+
+    def validate(self) -> None:
+        if self.min_trials < 10:
+            raise ConfigError(f"[trials] min_trials = {self.min_trials}: the method needs at least 10 trials per candidate")
+        if self.max_trials < self.min_trials:
+            raise ConfigError(f"[trials] max_trials = {self.max_trials}: must be >= min_trials ({self.min_trials})")
+        if not all(0 < v < 1 for v in self.thresholds):
+            raise ConfigError(f"[trials] thresholds = {list(self.thresholds)}: each must be in (0, 1)")
 
 
 @dataclass(frozen=True)
-class PhysicsConfig:
-    hz: float = 60.0  # physics rate of lift, shake and hold
-    close_hz: float = 240.0  # physics rate while the jaw closes and the force ramps up (at least hz)
-    solver_iterations: int = 50
-    solver_residual: float = 1e-4  # the solver stops early below this residual (PyBullet's default 1e-7 never does here)
-    align_s: float = 0.03  # fingers keep closing at speed after both touch, so the object settles onto the pads
-    settle_s: float = 0.05  # force ramp and hold after that, before gravity
-    rate_transition_s: float = 0.06  # the lift starts at close_hz, halving the rate every this many s down to hz
-    shake_rate_hz: float = 120.0  # physics rate during the shake (at least hz): its vertical half runs at 2 x shake_hz, which 60 Hz samples only 10 times a cycle
-    lift_m: float = 0.1
-    lift_s: float = 0.25
-    shake_amplitude_m: float = 0.015
-    shake_hz: float = 3.0
-    shake_cycles: float = 1.0
-    hold_s: float = 0.1
-    check_every: int = 5  # steps between early drop checks
-    hand_max_force_n: float = 2000.0
-    sat_contacts: bool = True  # full polyhedral contact manifolds (separating axis test) instead of GJK/EPA
+class PhysicsConfig(Section):
+    section = "physics"
+    hz: float = number(60.0, gt=0.0, help="physics rate of lift, shake and hold")
+    close_hz: float = number(240.0, gt=0.0, help="physics rate while the jaw closes and the force ramps up (at least hz)")
+    solver_iterations: int = integer(50, lo=1)
+    solver_residual: float = number(
+        1e-4, lo=0.0, help="the solver stops early below this residual (PyBullet's default 1e-7 never does here; 0: every iteration)"
+    )
+    align_s: float = number(0.03, lo=0.0, help="fingers keep closing at speed after both touch, so the object settles onto the pads")
+    settle_s: float = number(0.05, lo=0.0, help="force ramp and hold after that, before gravity")
+    rate_transition_s: float = number(0.06, lo=0.0, help="the lift starts at close_hz, halving the rate every this many s down to hz")
+    shake_rate_hz: float = number(
+        120.0,
+        gt=0.0,
+        help="physics rate during the shake (at least hz): its vertical half runs at 2 x shake_hz, which 60 Hz samples only 10 times a cycle",
+    )
+    lift_m: float = number(0.1, lo=0.0)
+    lift_s: float = number(0.25, gt=0.0)
+    shake_amplitude_m: float = number(0.015, lo=0.0)
+    shake_hz: float = number(3.0, lo=0.0)
+    shake_cycles: float = number(1.0, lo=0.0)
+    hold_s: float = number(0.1, lo=0.0)
+    check_every: int = integer(5, lo=1, help="steps between early drop checks")
+    hand_max_force_n: float = number(2000.0, gt=0.0)
+    sat_contacts: bool = flag(True, help="full polyhedral contact manifolds (separating axis test) instead of GJK/EPA")
+
+    def validate(self) -> None:
+        if self.hz < 30:
+            raise ConfigError(f"[physics] hz = {self.hz}: below 30 Hz PyBullet grasps are not reliable; use 60 or more")
 
 
 SECTIONS = {
@@ -161,137 +193,22 @@ def _plain(value):
     return value
 
 
-def _coerce(section: str, f: dataclasses.Field, value):
-    where = f"[{section}] {f.name}"
-    default = f.default if f.default is not dataclasses.MISSING else None
-    try:
-        if isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise TypeError
-            return value
-        if isinstance(default, int):
-            if isinstance(value, bool) or not float(value).is_integer():
-                raise TypeError
-            return int(value)
-        if isinstance(default, float):
-            if isinstance(value, bool):
-                raise TypeError
-            v = float(value)
-            if not math.isfinite(v):
-                raise TypeError
-            return v
-        if isinstance(default, str):
-            if not isinstance(value, str):
-                raise TypeError
-            return value
-        if isinstance(default, tuple):
-            if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
-                raise TypeError
-            return tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where} = {value!r}: expected {type(default).__name__} like {default!r}") from None
-    return value
-
-
-def _check_interval(where: str, values: tuple, low: float = 0.0, allow_empty: bool = False):
-    if allow_empty and len(values) == 0:
-        return
-    if len(values) != 2 or not (low <= values[0] <= values[1]):
-        raise ConfigError(f"{where} = {list(values)!r}: expected an interval [low, high] with {low} <= low <= high")
-
-
-def _validate(cfg: SimConfig) -> None:
-    o, s, c, t, p = cfg.objects, cfg.skeleton, cfg.candidates, cfg.trials, cfg.physics
-    if o.unit not in UNITS:
-        raise ConfigError(f"[objects] unit = {o.unit!r}: expected one of {', '.join(UNITS)}")
-    for name in ("mass_distribution", "force_distribution"):
-        if getattr(t, name) not in DISTRIBUTIONS:
-            raise ConfigError(f"[trials] {name} = {getattr(t, name)!r}: expected one of {', '.join(DISTRIBUTIONS)}")
-    if o.decompose not in ("coacd", "vhacd", "hull"):
-        raise ConfigError(f"[objects] decompose = {o.decompose!r}: expected coacd, vhacd or hull")
-    positive = {
-        "[skeleton] target_vertices": s.target_vertices,
-        "[skeleton] iterations": s.iterations,
-        "[skeleton] num_points": s.num_points,
-        "[skeleton] max_clusters": s.max_clusters,
-        "[candidates] n_azimuth": c.n_azimuth,
-        "[candidates] n_elevation": c.n_elevation,
-        "[candidates] n_roll": c.n_roll,
-        "[candidates] max_candidates": c.max_candidates,
-        "[candidates] pad_rays": c.pad_rays,
-        "[candidates] stable_rolls": c.stable_rolls,
-        "[trials] min_trials": t.min_trials,
-        "[trials] batch": t.batch,
-        "[physics] hz": p.hz,
-        "[physics] shake_rate_hz": p.shake_rate_hz,
-        "[physics] solver_iterations": p.solver_iterations,
-        "[physics] check_every": p.check_every,
-        "[objects] max_parts": o.max_parts,
-    }
-    for where, value in positive.items():
-        if value <= 0:
-            raise ConfigError(f"{where} = {value}: must be positive")
-    if t.min_trials < 10:
-        raise ConfigError(f"[trials] min_trials = {t.min_trials}: the method needs at least 10 trials per candidate")
-    if t.max_trials < t.min_trials:
-        raise ConfigError(f"[trials] max_trials = {t.max_trials}: must be >= min_trials ({t.min_trials})")
-    if not 0 < t.confidence < 1:
-        raise ConfigError(f"[trials] confidence = {t.confidence}: must be in (0, 1)")
-    if not all(0 < v < 1 for v in t.thresholds):
-        raise ConfigError(f"[trials] thresholds = {list(t.thresholds)}: each must be in (0, 1)")
-    for name in ("density_kg_m3", "force_fraction", "lateral_friction", "spinning_friction"):
-        _check_interval(f"[trials] {name}", getattr(t, name))
-    _check_interval("[trials] mass_kg", t.mass_kg, allow_empty=True)
-    if t.force_fraction[1] > cfg.gripper.force_peak_n / cfg.gripper.force_continuous_n + 1e-9:
-        raise ConfigError(f"[trials] force_fraction = {list(t.force_fraction)}: above the gripper's peak force")
-    if p.solver_residual < 0:
-        raise ConfigError(f"[physics] solver_residual = {p.solver_residual}: must be 0 (run every iteration) or more")
-    if p.hz < 30:
-        raise ConfigError(f"[physics] hz = {p.hz}: below 30 Hz PyBullet grasps are not reliable; use 60 or more")
-    if c.stable_poses < 0 or c.max_stable_candidates < 0:
-        raise ConfigError("[candidates] stable_poses and max_stable_candidates must be 0 (none) or more")
-    if not 0 < c.stable_cumulative <= 1:
-        raise ConfigError(f"[candidates] stable_cumulative = {c.stable_cumulative}: must be in (0, 1]")
-    if not c.depth_offsets_m:
-        raise ConfigError("[candidates] depth_offsets_m must list at least one offset (0.0)")
-
-
-def _apply(cfg: SimConfig, section: str, values: dict, origin: str) -> SimConfig:
-    if section == "gripper":
-        try:
-            return dataclasses.replace(cfg, gripper=gripper_from_config(values))
-        except (TypeError, ValueError) as err:
-            raise ConfigError(f"{origin}: {err}") from None
-    if section not in SECTIONS:
-        raise ConfigError(f"{origin}: unknown section [{section}]; known: {', '.join([*SECTIONS, 'gripper'])}")
-    current = getattr(cfg, section)
-    known = {f.name: f for f in fields(current)}
-    changes = {}
-    for key, value in values.items():
-        if key not in known:
-            raise ConfigError(f"{origin}: unknown key {key!r} in [{section}]; known: {', '.join(sorted(known))}")
-        changes[key] = _coerce(section, known[key], value)
-    return dataclasses.replace(cfg, **{section: dataclasses.replace(current, **changes)})
-
-
 def build_config(preset: str = "full", toml_path: str | Path | None = None, overrides: dict | None = None) -> SimConfig:
     """Preset, then the TOML file, then ``overrides`` ({section: {key: value}}), validated."""
     if preset not in PRESETS:
         raise ConfigError(f"preset {preset!r} is unknown; known: {', '.join(PRESETS)}")
-    cfg = SimConfig(preset=preset)
-    for section, values in PRESETS[preset].items():
-        if section in SECTIONS:
-            cfg = _apply(cfg, section, values, f"preset {preset}")
-    if toml_path is not None:
-        path = Path(toml_path)
-        data = read_toml(path, ConfigError)
-        for section, values in data.items():
-            if not isinstance(values, dict):
-                raise ConfigError(f"{path}: top-level key {section!r} must be a [section] table")
-            cfg = _apply(cfg, section, values, str(path))
-    for section, values in (overrides or {}).items():
-        cfg = _apply(cfg, section, values, "command line")
-    _validate(cfg)
+    preset_tables = {k: v for k, v in PRESETS[preset].items() if k in SECTIONS}
+    layers = [(f"preset {preset}", preset_tables), *file_layer(toml_path), ("command line", overrides or {})]
+    merged = merge_layers(SECTIONS, layers, passthrough=("gripper",))
+    sections = {name: cls(**merged[name]) for name, cls in SECTIONS.items()}
+    try:
+        gripper = gripper_from_config(merged["gripper"])
+    except (TypeError, ValueError) as err:
+        raise ConfigError(str(err)) from None
+    cfg = SimConfig(**sections, gripper=gripper, preset=preset)
+    t = cfg.trials
+    if t.force_fraction[1] > gripper.force_peak_n / gripper.force_continuous_n + 1e-9:
+        raise ConfigError(f"[trials] force_fraction = {list(t.force_fraction)}: above the gripper's peak force")
     return cfg
 
 

@@ -230,7 +230,7 @@ def test_training_hook_applies_the_sensor_model():
         AugmentConfig(sensor="kinect_v9")
     assert TrainConfig().sensor == "mix"
     assert load_config("quick", None, {"sensor": "none"}).sensor == "none"
-    with pytest.raises(ConfigError, match="train.sensor"):
+    with pytest.raises(ConfigError, match=r"\[train\] sensor"):
         TrainConfig(sensor="kinect_v9")
 
 

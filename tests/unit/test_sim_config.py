@@ -22,7 +22,7 @@ def test_presets_and_overrides(tmp_path):
 @pytest.mark.parametrize(
     "overrides, message",
     [
-        ({"trials": {"max_trial": 3}}, "unknown key 'max_trial'"),
+        ({"trials": {"max_trial": 3}}, "[trials] max_trial: unknown key; did you mean 'max_trials'?"),
         ({"trials": {"min_trials": 5}}, "at least 10"),
         ({"trials": {"lateral_friction": [0.9, 0.1]}}, "lateral_friction"),
         ({"physics": {"hz": "fast"}}, "[physics] hz"),

@@ -35,5 +35,5 @@ def test_intervals_follow_the_object_and_the_gripper():
 
 
 def test_unknown_distribution_is_refused_with_the_choices():
-    with pytest.raises(ConfigError, match="force_distribution.*log-uniform, uniform"):
+    with pytest.raises(ConfigError, match="force_distribution.*log-uniform.*uniform"):
         build_config("full", overrides={"trials": {"force_distribution": "gaussian"}})
