@@ -6,12 +6,15 @@ random_urdfs ending in 0 and primitives of new sizes) and emptied by the planner
 ``--bins scene`` (default) draws the carrier, the layout and the camera height with the
 scene sampler, as the training bins are drawn (sim/picking/plan_view.py); ``--bins
 classic`` keeps the benchmark's own carrier, heap and packed rows (sim/picking/world.py).
+In scene bins ``--clutter plan`` (default) also builds the plan's packaging material and
+the distractors inside the carrier (not scored; a grasp that carries one out is a failure,
+"picked clutter"); ``--clutter none`` leaves them out, as the scene bins were before.
 Depth comes from PyBullet's renderer with the intrinsics of the training dataset
 (``--dataset``) or ``--intrinsics fx,fy,cx,cy,width,height``. Every planner's grasp is
 executed by the same hand (force-guarded descent, close, lift); a planner named with
 ``+clearance`` first checks its proposals against the depth image for room for the hand.
 results.md also counts what happened to the attempts (picked, hand hit the carrier,
-landed on an object, closed on nothing, slipped on lift, ...) and why rounds ended.
+landed on an object, closed on nothing, slipped on lift, picked clutter, ...) and why rounds ended.
 """
 
 from __future__ import annotations
@@ -114,7 +117,7 @@ def scene_bins(args):
         raise SystemExit(
             f"--bins scene: {path}: only the procedural carrier is built in PyBullet; use --bins classic or [carrier] source = 'procedural'"
         )
-    return SceneBins(config, source=str(path) if path else f"scene preset {DEFAULT_SCENE_PRESET}")
+    return SceneBins(config, source=str(path) if path else f"scene preset {DEFAULT_SCENE_PRESET}", clutter=args.clutter)
 
 
 def bench(args) -> int:
@@ -161,6 +164,7 @@ def bench(args) -> int:
         "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")},
         "seconds": time.monotonic() - start,
         "bins": args.bins,
+        "clutter": args.clutter,
         "scene_bins": bins.describe() if bins is not None else None,
     }
     meta["seconds_per_round"] = meta["seconds"] / total
@@ -171,7 +175,9 @@ def bench(args) -> int:
     print(paired)
     print(outcome_table(results))
     groups = ", ".join(f"{p}/{m} {s['seconds_per_round']:.1f}" for (p, m), s in results.items())
-    print(f"bins: {args.bins}, {meta['seconds_per_round']:.2f} s per round ({total} rounds; per planner and mode: {groups})")
+    print(
+        f"bins: {args.bins}, clutter: {args.clutter}, {meta['seconds_per_round']:.2f} s per round ({total} rounds; per planner and mode: {groups})"
+    )
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
     return 0
 
@@ -218,8 +224,17 @@ def main(argv=None) -> int:
         "--scene-config",
         help="scene config TOML the scene bins are drawn from (default: the --dataset's config.toml, else the shallow scene preset)",
     )
+    b.add_argument(
+        "--clutter",
+        choices=["plan", "none"],
+        help="scene bins: plan builds the plan's packaging and the distractors inside the carrier (not scored; a grasp that "
+        "carries one out fails as 'picked clutter'); none leaves them out, as before (default: plan; classic bins: none)",
+    )
     b.add_argument("--out", default="outputs/picking")
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.objects < 1:
         parser.error("--rounds and --objects must be at least 1")
+    if args.bins == "classic" and args.clutter == "plan":
+        parser.error("--clutter plan needs --bins scene: the classic world has no scene plan")
+    args.clutter = args.clutter or ("plan" if args.bins == "scene" else "none")
     return bench(args)

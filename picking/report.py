@@ -58,7 +58,11 @@ def bins_line(meta: dict) -> str:
     bins = meta.get("bins")
     if bins == "scene":
         source = (meta.get("scene_bins") or {}).get("source", "")
-        return f"Bins: scene (drawn by the scene sampler from {source}; sim/picking/plan_view.py)\n\n"
+        clutter = {
+            "plan": "; clutter: the plan's packaging and the distractors inside the carrier, not scored",
+            "none": "; clutter: none",
+        }.get(meta.get("clutter"), "")
+        return f"Bins: scene (drawn by the scene sampler from {source}{clutter}; sim/picking/plan_view.py)\n\n"
     if bins == "classic":
         return "Bins: classic (the benchmark's own 560 x 360 x 120 mm carrier, heap and packed rows; sim/picking/world.py)\n\n"
     return ""

@@ -1,4 +1,5 @@
-"""One triangle mesh from a URDF's links (visual geometry, the true surface; else collision), in metres.
+"""One triangle mesh from a URDF's links, in metres: by default the visual geometry (the true surface; else the
+collision geometry), or only the collision geometry (what PyBullet collides with: the picking benchmark's objects).
 
 Handles ``<mesh filename scale>``, ``<box>``, ``<cylinder>``, ``<sphere>`` with
 their ``<origin>``; joints are taken at zero. ``package://`` and relative file
@@ -56,10 +57,20 @@ def _geometry(urdf: Path, geom) -> trimesh.Trimesh | None:
     return None
 
 
-def load_urdf_mesh(path: str | Path) -> trimesh.Trimesh:
-    """All links' geometry of the URDF at ``path`` joined into one mesh (metres)."""
+GEOMETRY_TAGS = ("visual", "collision")
+
+
+def load_urdf_mesh(path: str | Path, geometry: tuple = GEOMETRY_TAGS) -> trimesh.Trimesh:
+    """All links' geometry of the URDF at ``path`` joined into one mesh (metres, each part in its link frame: scale, then origin).
+
+    ``geometry``: the tags read, in order; per link the first tag it has wins: ("visual", "collision") the true
+    surface (the library's objects), ("collision",) what PyBullet collides with (sim/picking/plan_bins.py).
+    """
     from .meshes import MeshError
 
+    unknown = [tag for tag in geometry if tag not in GEOMETRY_TAGS]
+    if unknown or not geometry:
+        raise ValueError(f"geometry {tuple(geometry)!r}: name one or both of {GEOMETRY_TAGS}")
     path = Path(path)
     try:
         root = ET.parse(path).getroot()
@@ -67,7 +78,7 @@ def load_urdf_mesh(path: str | Path) -> trimesh.Trimesh:
         raise MeshError(f"{path}: not valid URDF XML ({err})") from None
     parts = []
     for link in root.iter("link"):
-        for tag in ("visual", "collision"):
+        for tag in geometry:
             elements = link.findall(tag)
             found = []
             for el in elements:
@@ -85,5 +96,5 @@ def load_urdf_mesh(path: str | Path) -> trimesh.Trimesh:
                 parts.extend(found)
                 break
     if not parts:
-        raise MeshError(f"{path}: the URDF has no mesh, box, cylinder or sphere geometry")
+        raise MeshError(f"{path}: the URDF has no {' or '.join(geometry)} mesh, box, cylinder or sphere geometry")
     return trimesh.util.concatenate(parts)

@@ -1,4 +1,4 @@
-"""The benchmark's bins drawn by the scene sampler (numpy only; the PyBullet view is plan_view.py).
+"""The benchmark's bins drawn by the scene sampler (numpy; sim/urdf_mesh.py reads the URDFs; the PyBullet view is plan_view.py).
 
 The benchmark keeps its held-out objects (objects.py) and its two modes; what the
 sampler draws is the rest of the bin: the carrier (footprint, height, walls, floor,
@@ -13,8 +13,12 @@ sizes. The modes map onto the sampler's own spawn options:
   standing in their own upright frame at a random yaw, each placed at the lowest free
   spot a few millimetres above the floor or what is already there (scene/spawn.py).
 
-Packaging material and distractors are left out (a round ends when the held-out
-objects are gone); their counts are set to zero, so the sampler still draws the same way.
+Clutter (:data:`CLUTTER_MODES`): "plan" keeps the config's packaging material and the
+distractors inside the carrier, so the bins hold what the network learned from; they are
+built in PyBullet from the plan's meshes and poses (clutter.py), are not scored (a round
+ends when the held-out objects are gone) and a grasp that carries one out is a failure.
+"none" sets their counts to zero (the bins before clutter came in). The distractors
+around the carrier are always left out: the benchmark works inside the carrier.
 
 Frames: the sampler's world ("scene": z up, the carrier's outer bottom at z = 0) and the
 benchmark's world ("pick": z up, the carrier floor's top face at z = 0) differ only by
@@ -24,7 +28,6 @@ the floor thickness; :func:`T_pick_scene` is the one place that converts.
 from __future__ import annotations
 
 import dataclasses
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +41,7 @@ from .objects import ObjectSpec
 
 # benchmark mode -> (the sampler's [physics] spawn, its [objects] orientation)
 MODE_SPAWN = {"pile": ("above_rim", "random"), "packed": ("packed", "upright")}
+CLUTTER_MODES = ("plan", "none")  # the plan's packaging and inside distractors, or none (the bins before clutter came in)
 DEFAULT_SCENE_PRESET = "shallow"  # what the demo renders for training: Euro containers 100-160 mm high
 
 
@@ -61,23 +65,27 @@ def hand_footprints(footprints_m, palm_length_m: float) -> tuple:
     return fits or (max(footprints_m, key=lambda f: f[0] * f[1]),)
 
 
-def bench_scene_config(base: SceneConfig, mode: str, count: int, palm_length_m: float = 0.204) -> SceneConfig:
-    """``base`` with exactly ``count`` objects (one per held-out object), the spawn of ``mode``, no packaging, no distractors,
-    and only the carriers a top-down Panda palm (``palm_length_m``) can work in (:func:`hand_footprints`)."""
+def bench_scene_config(base: SceneConfig, mode: str, count: int, palm_length_m: float = 0.204, clutter: str = "plan") -> SceneConfig:
+    """``base`` with exactly ``count`` objects (one per held-out object), the spawn of ``mode``, the packaging and inside
+    distractors of ``base`` (``clutter`` "plan") or none ("none"), never the distractors around the carrier, and only the
+    carriers a top-down Panda palm (``palm_length_m``) can work in (:func:`hand_footprints`)."""
     if mode not in MODE_SPAWN:
         raise ValueError(f"mode {mode!r}: use one of {', '.join(MODE_SPAWN)}")
+    if clutter not in CLUTTER_MODES:
+        raise ValueError(f"clutter {clutter!r}: use one of {', '.join(CLUTTER_MODES)}")
     if base.carrier.source != "procedural":
         raise ValueError("scene bins: only the procedural carrier is built in PyBullet ([carrier] source = 'procedural')")
     spawn, orientation = MODE_SPAWN[mode]
+    inside = base.distractors.inside_count if clutter == "plan" else (0, 0)
     changes = {
         "objects": dataclasses.replace(
             base.objects, object_ids=(), count_per_object=(1, 1), counts={}, total_count=(count, count), orientation=orientation
         ),
         "physics": dataclasses.replace(base.physics, spawn=spawn),
-        "packaging": dataclasses.replace(base.packaging, flips_count=(0, 0), crumpled_count=(0, 0)),
+        "distractors": dataclasses.replace(base.distractors, inside_count=inside, outside_count=(0, 0)),
     }
-    if hasattr(base, "distractors"):  # a section newer configs have
-        changes["distractors"] = dataclasses.replace(base.distractors, inside_count=(0, 0), outside_count=(0, 0))
+    if clutter == "none":
+        changes["packaging"] = dataclasses.replace(base.packaging, flips_count=(0, 0), crumpled_count=(0, 0))
     carrier = dataclasses.replace(base.carrier, footprints_m=hand_footprints(base.carrier.footprints_m, palm_length_m))
     if hasattr(carrier, "tray_probability"):  # the benchmark's bins are always carriers, never the training scenes' low trays
         carrier = dataclasses.replace(carrier, tray_probability=0.0)
@@ -85,32 +93,17 @@ def bench_scene_config(base: SceneConfig, mode: str, count: int, palm_length_m: 
     return dataclasses.replace(base, **changes)
 
 
-def _urdf_mesh(urdf: str) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (m, link frame) and faces of a URDF's first collision mesh (its scale and origin applied)."""
-    root = ET.parse(urdf).getroot()
-    collision = root.find("./link/collision")
-    mesh = collision.find("./geometry/mesh") if collision is not None else None
-    if mesh is None:
-        raise ValueError(f"{urdf}: no collision mesh")
-    vertices, faces = shapes.read_obj(Path(urdf).parent / mesh.get("filename"))
-    vertices = vertices * np.array([float(s) for s in mesh.get("scale", "1 1 1").split()])
-    origin = collision.find("./origin")
-    if origin is not None:
-        from scipy.spatial.transform import Rotation
-
-        rpy = [float(a) for a in origin.get("rpy", "0 0 0").split()]
-        T = make_transform(Rotation.from_euler("xyz", rpy).as_matrix(), [float(a) for a in origin.get("xyz", "0 0 0").split()])
-        vertices = transform_points(T, vertices)
-    return np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)
-
-
 BULLET_HULL_MARGIN_M = 0.003  # PyBullet's bounding box of a URDF mesh's convex hull: its local box grown by this, then turned
 
 
 def object_mesh(spec: ObjectSpec) -> tuple[np.ndarray, np.ndarray]:
-    """A held-out object's mesh in metres, in its body frame (a URDF's collision mesh at scale 1, or the primitive)."""
+    """A held-out object's mesh in metres, in its body frame: a URDF's collision geometry at global scale 1 (its
+    ``<mesh scale>`` and ``<origin>`` applied; sim/urdf_mesh.py), or the primitive."""
     if spec.urdf:
-        return _urdf_mesh(spec.urdf)
+        from ..urdf_mesh import load_urdf_mesh  # the one URDF reader (trimesh); its collision geometry, as PyBullet loads it
+
+        mesh = load_urdf_mesh(spec.urdf, geometry=("collision",))
+        return np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int64)
     if spec.primitive == "box":
         return shapes.box(spec.size_m)
     if spec.primitive == "cylinder":

@@ -70,12 +70,18 @@ class GraspOutcome:
     between_fingers: tuple  # bodies touched by both fingers after closing
     opening_closed_m: float  # jaw opening after closing (0: closed on nothing)
     pushed_m: float  # largest horizontal displacement of an object left in the carrier
+    held_clutter: tuple = ()  # packaging or distractor bodies carried out between the fingers (removed; no success)
 
     @property
     def reason(self) -> str:
-        """One failure class (the first that applies), or "picked"."""
+        """One failure class (the first that applies), or "picked".
+
+        "picked clutter": no object but a packaging piece or a distractor was held after the lift (a failure).
+        """
         if self.success:
             return "picked"
+        if self.held_clutter:
+            return "picked clutter"
         if self.hand_error_m > 0.01:  # the guarded descent stopped short of the grasp pose
             return "hand hit the carrier" if self.hit_carrier else "landed on an object"
         if self.between_fingers:

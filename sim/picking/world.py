@@ -51,7 +51,8 @@ class PickingWorld:
         self.hand_cid = c.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 2.0])
         gear = c.createConstraint(self.hand, FINGERS[0], self.hand, FINGERS[1], pybullet.JOINT_GEAR, [0, 1, 0], [0, 0, 0], [0, 0, 0])
         c.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=2 * config.gripper.force_peak_n)
-        self.objects: dict = {}  # body id -> ObjectSpec
+        self.objects: dict = {}  # body id -> ObjectSpec: the scored objects
+        self.clutter: dict = {}  # body id -> the plan's InstanceSpec: packaging and distractors, not scored (plan_view.py)
 
     def close(self):
         if self.client is not None:
@@ -63,9 +64,15 @@ class PickingWorld:
         self.carrier, self.ground = build_classic_carrier(self.client, self.config)
 
     def clear_objects(self):
-        for body in list(self.objects):
+        """Remove the objects and the clutter."""
+        for body in [*self.objects, *self.clutter]:
             self.client.removeBody(body)
         self.objects.clear()
+        self.clutter.clear()
+
+    def moving_bodies(self) -> list:
+        """The bodies that settle: the objects, then the dynamic clutter."""
+        return [*self.objects, *(b for b, inst in self.clutter.items() if inst.dynamic)]
 
     def _create(self, spec: ObjectSpec, position, orientation) -> int:
         body, extent = create_object(self.client, spec, position, orientation, self.config.fit_width_m)
@@ -78,11 +85,11 @@ class PickingWorld:
         set_mass_properties(self.client, body, mass_kg, extent_m, self.config.lateral_friction)
 
     def settle(self, max_steps: int | None = None, speed_m_s: float = 0.01):
-        """Step until every object moves slower than ``speed_m_s`` (or the step cap)."""
+        """Step until every object and dynamic clutter body moves slower than ``speed_m_s`` (or the step cap)."""
         c = self.client
         for step in range(max_steps or self.config.settle_steps):
             c.stepSimulation()
-            if step % 24 == 23 and all(np.linalg.norm(c.getBaseVelocity(b)[0]) < speed_m_s for b in self.objects):
+            if step % 24 == 23 and all(np.linalg.norm(c.getBaseVelocity(b)[0]) < speed_m_s for b in self.moving_bodies()):
                 break
 
     def fill(self, specs: list, mode: str, rng: np.random.Generator):
@@ -239,7 +246,8 @@ class PickingWorld:
     def grasp(self, T_world_grasp: np.ndarray, width_m: float) -> GraspOutcome:
         """Approach from above with the jaw opened to ``width_m`` + margin, close, lift; what happened, phase by phase.
 
-        Success: after the lift an object is held between both fingers, above the rim.
+        Success: after the lift an object is held between both fingers, above the rim. Clutter held so is carried
+        out too (removed, as a robot would drop it elsewhere) but is no success (``GraspOutcome.held_clutter``).
         """
         c, cfg, gripper = self.client, self.config, self.config.gripper
         # a guarded descent: the controller stops the pads just above the carrier floor
@@ -278,6 +286,7 @@ class PickingWorld:
         for _ in range(int(0.25 * cfg.hz)):
             c.stepSimulation()
         held = self.held_bodies()
+        held_clutter = self.held_bodies(self.clutter)
         self._park()
         moved = {
             b: float(np.linalg.norm(np.array(c.getBasePositionAndOrientation(b)[0][:2]) - p[:2]))
@@ -293,15 +302,19 @@ class PickingWorld:
             between_fingers=tuple(int(b) for b in between),
             opening_closed_m=opening_closed,
             pushed_m=max(moved.values(), default=0.0),
+            held_clutter=tuple(int(b) for b in held_clutter),
         )
         if held:
             c.removeBody(held[0])
             del self.objects[held[0]]
+        for b in held_clutter:
+            c.removeBody(b)
+            del self.clutter[b]
         self.settle(max_steps=240)
         return outcome
 
-    def held_bodies(self) -> list:
-        """Objects that touch both finger pads with their centre of mass above the carrier's rim.
+    def held_bodies(self, bodies=None) -> list:
+        """Objects (or ``bodies``) that touch both finger pads with their centre of mass above the carrier's rim.
 
         Held however they hang: an object pinched off its centre that swings in the jaw still
         touches both pads, and a robot would carry it out of the carrier.
@@ -309,7 +322,7 @@ class PickingWorld:
         rim_z = self.config.carrier_inner_m[2]  # world frame, metres
         return [
             b
-            for b in self.objects
+            for b in (self.objects if bodies is None else bodies)
             if self._touching(0, b) and self._touching(1, b) and self.client.getBasePositionAndOrientation(b)[0][2] > rim_z
         ]
 

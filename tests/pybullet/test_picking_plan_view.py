@@ -60,10 +60,17 @@ def test_carrier_floor_walls_and_rim_match_the_plan(tmp_path):
 def test_modes_map_onto_the_samplers_spawn_options():
     base = load_scene_config()
     for mode, (spawn, orientation) in MODE_SPAWN.items():
-        cfg = bench_scene_config(base, mode, 4)
+        cfg = bench_scene_config(base, mode, 4, clutter="none")
         assert (cfg.physics.spawn, cfg.objects.orientation) == (spawn, orientation)
         assert cfg.objects.total_count == (4, 4) and cfg.objects.count_per_object == (1, 1)
         assert cfg.packaging.flips_count == (0, 0) and cfg.packaging.crumpled_count == (0, 0)
+        assert cfg.distractors.inside_count == (0, 0) and cfg.distractors.outside_count == (0, 0)
+        plan = bench_scene_config(base, mode, 4)  # clutter "plan": the base's packaging and inside distractors, none around
+        assert plan.packaging == base.packaging and plan.distractors.inside_count == base.distractors.inside_count
+        assert (
+            plan.distractors.outside_count == (0, 0)
+            and dataclasses.replace(plan, packaging=cfg.packaging, distractors=cfg.distractors) == cfg
+        )
         assert cfg.carrier.tray_probability == 0.0  # always a carrier, never a training scene's low tray
         assert (
             cfg.carrier == dataclasses.replace(base.carrier, tray_probability=0.0, footprints_m=((0.6, 0.4),)) and cfg.camera == base.camera
@@ -73,6 +80,35 @@ def test_modes_map_onto_the_samplers_spawn_options():
     assert hand_footprints(((0.3, 0.2), (0.4, 0.3)), 0.204) == ((0.4, 0.3),)
     with pytest.raises(ValueError):
         bench_scene_config(base, "heap", 4)
+    with pytest.raises(ValueError, match="clutter 'some'"):
+        bench_scene_config(base, "pile", 4, clutter="some")
+
+
+def test_held_out_urdfs_are_read_by_the_one_urdf_reader_as_pybullet_loads_them(tmp_path):
+    """object_mesh (sim/urdf_mesh.py, the collision geometry) gives the OBJ's own vertices times the URDF's scale, then its origin."""
+    from scipy.spatial.transform import Rotation
+
+    from bingrasp.scene import shapes
+    from bingrasp.sim.picking.objects import ObjectSpec, random_urdf_test_split
+    from bingrasp.sim.picking.plan_bins import object_mesh
+
+    for urdf in random_urdf_test_split()[::25]:
+        vertices, faces = object_mesh(ObjectSpec("u", urdf=urdf))
+        name = urdf.rsplit("/", 1)[1].replace(".urdf", ".obj")
+        raw, raw_faces = shapes.read_obj(urdf.rsplit("/", 1)[0] + "/" + name)
+        assert np.array_equal(vertices, raw * 0.015) and np.array_equal(faces, raw_faces)  # random_urdfs: scale 0.015, no offset
+    box_v, box_f = shapes.box((0.02, 0.04, 0.06))
+    (tmp_path / "part.obj").write_text(shapes.obj_text(box_v, box_f))
+    (tmp_path / "part.urdf").write_text(
+        '<robot name="r"><link name="l">'
+        '<visual><geometry><sphere radius="0.3"/></geometry></visual>'  # the visual is not what collides
+        '<collision><origin xyz="0.1 -0.2 0.05" rpy="0.3 0 1.2"/><geometry><mesh filename="part.obj" scale="2 1 0.5"/></geometry></collision>'
+        "</link></robot>"
+    )
+    vertices, faces = object_mesh(ObjectSpec("part", urdf=str(tmp_path / "part.urdf")))
+    R = Rotation.from_euler("xyz", [0.3, 0.0, 1.2]).as_matrix()
+    expected = np.round(box_v, 6) * [2.0, 1.0, 0.5] @ R.T + [0.1, -0.2, 0.05]  # scale first, then the origin
+    assert np.allclose(vertices, expected, atol=1e-12) and np.array_equal(faces, box_f)
 
 
 def test_urdfs_are_fitted_to_the_stroke_as_the_classic_world_fits_them(tmp_path):
@@ -216,5 +252,13 @@ def test_bench_records_the_bins(tmp_path):
         meta = json.loads((out / "results.json").read_text())["meta"]
         assert meta["bins"] == bins and meta["seconds_per_round"] > 0
         assert (meta["scene_bins"] is None) == (bins == "classic")
+        assert meta["clutter"] == ("plan" if bins == "scene" else "none")  # the default of each
         assert all(row["seconds_per_round"] > 0 for row in json.loads((out / "results.json").read_text())["results"])
         assert f"Bins: {bins}" in (out / "results.md").read_text()
+
+
+def test_bench_refuses_clutter_in_classic_bins():
+    from bingrasp.picking.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["bench", "--planners", "highest", "--bins", "classic", "--clutter", "plan"])
