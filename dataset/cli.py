@@ -1,4 +1,7 @@
-"""``python -m bingrasp.dataset``: export, stats, pictures, report, index, check, synthetic, rescore.
+"""``python -m bingrasp.dataset``: export, stats, pictures, report, index, check, synthetic, rescore, merge.
+
+``stats`` and ``report`` also write the rebalance config (dataset/rebalance.py; options in the
+``[balance]`` section of ``--config``) and print its path; ``merge SRC DST`` copies SRC's scenes into DST.
 
 Every command takes ``--config FILE.toml`` (sections [export], [stats], [pictures],
 [synthetic]); flags override the file. A scene or library object that cannot be read
@@ -15,9 +18,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..common.config_layers import add_section_arguments, given_arguments
 from ..common.dataset_layout import DatasetError
 from ..common.library import LibraryError
-from .config import FORMATS, ConfigError, ExportConfig, PicturesConfig, StatsConfig, build, read_section
+from .config import ConfigError, ExportConfig, PicturesConfig, StatsConfig, build
 
 
 def _progress(desc):
@@ -42,17 +46,8 @@ def _parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("export", help="export to COCO, BOP, Jacquard or Cornell")
     e.add_argument("dataset")
-    e.add_argument("--format", dest="format", choices=FORMATS, default=None)
     e.add_argument("out")
-    _flag(e, "--include-packaging", bool, "COCO: add a 'packaging' category")
-    _flag(e, "--min-visible-px", int, "COCO: leave out instances with fewer visible pixels")
-    _flag(e, "--link-images", bool, "hard-link RGB files instead of copying")
-    _flag(e, "--bop-split", str, "BOP split folder name (train_pbr)")
-    _flag(e, "--bop-images-per-scene", int, "BOP: bingrasp scenes per BOP scene (1000)")
-    _flag(e, "--depth-scale", float, "BOP: millimetres per depth PNG count (0.1)")
-    _flag(e, "--positive-min-quality", float, "Jacquard/Cornell: minimum quality of a positive grasp")
-    _flag(e, "--negative-max-quality", float, "Cornell: quality below which a grasp is negative")
-    _flag(e, "--decimals", int, "decimals in grasp text files")
+    add_section_arguments(e, ExportConfig, "export options (override --config)")
     e.add_argument(
         "--strict",
         action="store_true",
@@ -62,11 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("stats", help="bias report from the SQLite index (plots + report.md/html)")
     s.add_argument("dataset")
     s.add_argument("--out", default=None, help="report folder (DATASET/report)")
-    _flag(s, "--object-dominance", float, "warn when one object holds more of the reachable grasps")
-    _flag(s, "--overrepresentation", float, "warn when an object's grasp share exceeds this times its instance share")
-    _flag(s, "--parallel-face-share", float, "warn when more reachable grasps close on parallel faces")
-    _flag(s, "--parallel-face-deg", float, "tolerance of 'parallel faces' in degrees")
-    _flag(s, "--rebuild-index", bool, "rebuild index.sqlite from the annotations first")
+    add_section_arguments(s, StatsConfig, "report options (override --config)")
 
     for name, help_text in (
         ("pictures", "grasp overlays per scene and a contact sheet"),
@@ -75,14 +66,9 @@ def _parser() -> argparse.ArgumentParser:
         q = sub.add_parser(name, help=help_text)
         q.add_argument("dataset")
         q.add_argument("--out", default=None, help="output folder (DATASET/pictures or DATASET/report)")
-        _flag(q, "--max-scenes", int, "overlays for at most this many scenes (0 = all)")
-        _flag(q, "--sheet-scenes", int, "scenes on the contact sheet")
-        _flag(q, "--sheet-columns", int, "contact sheet columns")
-        _flag(q, "--thumb-width", int, "contact sheet thumbnail width in pixels")
-        _flag(q, "--show-rejected", bool, "draw rejected grasps (faint, with their reason)")
-        _flag(q, "--max-grasps", int, "grasps drawn per scene, best first")
+        add_section_arguments(q, PicturesConfig, "picture options (override --config)")
         if name == "report":
-            _flag(q, "--rebuild-index", bool, "rebuild index.sqlite from the annotations first")
+            add_section_arguments(q, StatsConfig, "report options (override --config)")
 
     i = sub.add_parser("index", help="rebuild DATASET/index.sqlite from the annotations")
     i.add_argument("dataset")
@@ -96,6 +82,16 @@ def _parser() -> argparse.ArgumentParser:
     _flag(y, "--height", int, "image height (240)")
     _flag(y, "--carrier", str, "tray (default) or plane")
     _flag(y, "--object-set", str, "boxes (default), cylinders or mixed")
+    _flag(y, "--start", int, "index of the first scene (0), e.g. extra scenes to merge into a dataset")
+    y.add_argument(
+        "--scene-config",
+        default=None,
+        help="scene config TOML (e.g. a report's rebalance.toml) whose object, camera, light, carrier and packaging keys "
+        "steer the draws (scene/synthetic_scene.py)",
+    )
+    m = sub.add_parser("merge", help="copy the complete scenes of dataset SRC into dataset DST and index them (dataset/merge.py)")
+    m.add_argument("src")
+    m.add_argument("dst")
     r = sub.add_parser("rescore", help="score every scene grasp again from the library's trials with another quality index")
     r.add_argument("dataset")
     r.add_argument("--library", default=None, help="grasp library folder (default: the one the dataset names)")
@@ -110,19 +106,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _values(args, cls) -> dict:
-    from dataclasses import fields
-
-    return {f.name: getattr(args, f.name) for f in fields(cls) if hasattr(args, f.name)}
-
-
-def _build(cls, toml_values: dict, cli_values: dict, source: str):
-    """``config.build`` whose every error names where the bad value came from (the TOML file or the command line)."""
-    try:
-        return build(cls, toml_values, cli_values, source)
-    except ValueError as err:
-        text = str(err)
-        raise ConfigError(text if text.startswith(source) else f"{source}: {text}; correct the value there") from None
+def _build(cls, section: str, args):
+    """``cls`` from ``[section]`` of ``--config`` and the command line's flags."""
+    return build(cls, section, args.config, given_arguments(args, cls))
 
 
 def _report_errors(errors) -> int:
@@ -148,13 +134,19 @@ def _run(args) -> int:
         from ..scene.synthetic import SyntheticConfig, make_dataset
 
         try:
-            cfg = _build(
-                SyntheticConfig, read_section(args.config, "synthetic"), _values(args, SyntheticConfig), args.config or "command line"
-            )
-            out = make_dataset(args.out, cfg, progress=_progress("synthetic"))
+            cfg = _build(SyntheticConfig, "synthetic", args)
+            out = make_dataset(args.out, cfg, progress=_progress("synthetic"), scene=_scene_config(args.scene_config))
         except (ValueError, DatasetStoreError) as err:
             raise ConfigError(str(err)) from None
-        print(f"synthetic dataset: {out} ({cfg.scenes} scenes)")
+        print(f"synthetic dataset: {out} ({cfg.scenes} scenes from scene {cfg.start})")
+        return 0
+    if args.command == "merge":
+        from .merge import merge_datasets
+
+        result = merge_datasets(args.src, args.dst)
+        print(
+            f"merge: {result['copied']} scene(s) copied, {result['skipped']} already there -> {args.dst} ({result['scene_count']} scenes)"
+        )
         return 0
     if args.command == "index":
         from ..common.dataset_index import rebuild_index
@@ -174,7 +166,7 @@ def _run(args) -> int:
     if args.command == "export":
         from .export import export
 
-        cfg = _build(ExportConfig, read_section(args.config, "export"), _values(args, ExportConfig), args.config or "command line")
+        cfg = _build(ExportConfig, "export", args)
         summary = export(dataset, args.out, cfg, progress=_progress(f"export {cfg.format}"), strict=args.strict)
         print(f"{cfg.format}: " + ", ".join(f"{k} {v}" for k, v in summary.items() if k not in ("errors", "skipped_objects")))
         if summary["skipped_objects"]:
@@ -187,13 +179,11 @@ def _run(args) -> int:
     if args.command == "stats":
         from .stats import write_report
 
-        cfg = _build(StatsConfig, read_section(args.config, "stats"), _values(args, StatsConfig), args.config or "command line")
-        result = write_report(dataset, Path(args.out) if args.out else dataset.root / "report", cfg)
-        for warning in result["warnings"]:
-            print(f"bias warning: {warning}")
-        print(f"report: {result['markdown']}")
+        cfg = _build(StatsConfig, "stats", args)
+        result = write_report(dataset, Path(args.out) if args.out else dataset.root / "report", cfg, balance=_balance(args.config))
+        _print_report(result)
         return _report_errors(dataset.errors)
-    pcfg = _build(PicturesConfig, read_section(args.config, "pictures"), _values(args, PicturesConfig), args.config or "command line")
+    pcfg = _build(PicturesConfig, "pictures", args)
     from .pictures import write_pictures
 
     if args.command == "pictures":
@@ -203,15 +193,40 @@ def _run(args) -> int:
         return _report_errors(dataset.errors + result["errors"])
     from .stats import write_report
 
-    scfg = _build(StatsConfig, read_section(args.config, "stats"), {"rebuild_index": args.rebuild_index}, args.config or "command line")
+    scfg = _build(StatsConfig, "stats", args)
     folder = Path(args.out) if args.out else dataset.root / "report"
     pictures = write_pictures(dataset, folder / "pictures", pcfg, progress=_progress("pictures"))
-    result = write_report(dataset, folder, scfg, contact_sheet=pictures["contact_sheet"])
-    for warning in result["warnings"]:
-        print(f"bias warning: {warning}")
-    print(f"report: {result['markdown']}")
+    result = write_report(dataset, folder, scfg, contact_sheet=pictures["contact_sheet"], balance=_balance(args.config))
+    _print_report(result)
     print(f"contact sheet: {pictures['contact_sheet']}")
     return _report_errors(dataset.errors + pictures["errors"])
+
+
+def _scene_config(path):
+    """The scene config at ``path`` (scene/config.py load_config), None without one."""
+    from ..scene.config import load_config
+
+    return load_config(path) if path else None
+
+
+def _balance(path):
+    """The ``[balance]`` section of the TOML file at ``path`` (dataset/balance.py BalanceConfig; defaults without one)."""
+    from ..common.config_layers import file_layer, merge_layers
+    from .balance import BalanceConfig
+
+    return BalanceConfig(**merge_layers({"balance": BalanceConfig}, file_layer(path, only=("balance",)))["balance"])
+
+
+def _print_report(result: dict) -> None:
+    for warning in result["warnings"]:
+        print(f"bias warning: {warning}")
+    for row in result["imbalance"]:
+        ratio = "inf" if row["ratio"] is None else f"{row['ratio']:.2f}"
+        print(f"imbalance: {row['name']}: distance from even {row['distance']:.3f}, largest/smallest share {ratio}")
+    print(f"report: {result['markdown']}")
+    if result["rebalance_note"]:
+        print(f"note: {result['rebalance_note']}")
+    print(f"rebalance config: {result['rebalance']} (extra scenes that fill what is under-represented; see its header)")
 
 
 def _rescore(args) -> int:

@@ -180,8 +180,10 @@ def test_cli_commands(root, tmp_path, capsys):
     assert main(["export", ds, "--config", str(tmp_path / "bad.toml"), str(tmp_path / "x")]) == 1
     assert "no_such_option" in capsys.readouterr().err
     assert main(["export", str(tmp_path / "nowhere"), str(tmp_path / "y")]) == 1
-    with pytest.raises(SystemExit):
-        main(["export", ds, "--format", "yolo", str(tmp_path / "z")])
+    capsys.readouterr()
+    assert main(["export", ds, "--format", "yolo", str(tmp_path / "z")]) == 1
+    assert "command line: [export] format: 'yolo' is not one of 'coco'" in capsys.readouterr().err
+    assert not (tmp_path / "z").exists()
 
 
 def test_bad_scene_is_reported_and_the_rest_exported(root, tmp_path, capsys):
