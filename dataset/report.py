@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..common.atomic import write_bytes_atomic, write_json_atomic, write_text_atomic
+from .balance import table_rows
 from .config import to_toml
 
 
@@ -199,8 +200,19 @@ def _jsonable(value):
     return value
 
 
-def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact_sheet: str | None) -> dict:
+BALANCE_INTRO = (
+    "Counts over fixed bins of the scene config's range (dataset/balance.py): largest / smallest share of a bin "
+    "(1 = even, inf = a bin is empty) and the distance from even (0.5 * sum |share - 1 / bins|, 0 = even)."
+)
+
+
+def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact_sheet: str | None, balance: dict | None = None) -> dict:
+    """report.md, report.html, stats.json and the plots under ``out``; ``balance``: {"figures": histograms, "rebalance": the
+    written rebalance config (dataset/rebalance.py)} or None."""
     out.mkdir(parents=True, exist_ok=True)
+    balance = balance or {"figures": [], "rebalance": None}
+    brows, written = table_rows(balance["figures"]), balance["rebalance"]
+    rebalance_rel = os.path.relpath(written["path"], out) if written else None
     files = plot_all(s, out)
     title = f"bingrasp dataset report: {dataset.root.name}"
     when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -214,6 +226,15 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     md += [f"- **{w}**" for w in warnings] or ["- none"]
     if s.get("library_note"):
         md += ["", f"_Note: {s['library_note']}_"]
+    md += ["", "## Balance", "", BALANCE_INTRO, ""]
+    md += ["| | bins | largest / smallest share | empty bins | distance from even |", "|---|---|---|---|---|"]
+    md += [f"| {' | '.join(r)} |" for r in brows]
+    if written:
+        md += [
+            "",
+            f"Rebalance config: [`{rebalance_rel}`]({rebalance_rel}), a scene config whose extra scenes fill the under-represented bins (see its header).",
+        ]
+        md += [f"_Note: {written['note']}_"] if written["note"] else []
     fills = fill_rows(s)
     md += ["", "## Fill", ""]
     if fills:
@@ -231,7 +252,13 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     body = [f"<h1>{esc(title)}</h1>", f"<p>Dataset <code>{esc(str(dataset.root))}</code>, {esc(when)}.</p>", "<table>"]
     body += [f"<tr><th>{esc(k)}</th><td>{esc(v)}</td></tr>" for k, v in rows] + ["</table>", "<h2>Bias warnings</h2><ul>"]
     body += [f'<li class="warn">{esc(w)}</li>' for w in warnings] or ["<li>none</li>"]
-    body.append("</ul><h2>Fill</h2>")
+    body.append(f"</ul><h2>Balance</h2><p>{esc(BALANCE_INTRO)}</p><table>")
+    body.append("<tr><th></th><th>bins</th><th>largest / smallest share</th><th>empty bins</th><th>distance from even</th></tr>")
+    body += ["<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in brows] + ["</table>"]
+    if written:
+        body.append(f'<p>Rebalance config: <a href="{esc(rebalance_rel)}"><code>{esc(rebalance_rel)}</code></a> (see its header).</p>')
+        body += [f'<p class="warn">{esc(written["note"])}</p>'] if written["note"] else []
+    body.append("<h2>Fill</h2>")
     if fills:
         body.append("<table><tr><th></th><th>scenes</th><th>min</th><th>median</th><th>max</th></tr>")
         body += ["<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in fills] + ["</table>"]
@@ -246,6 +273,16 @@ def render_report(dataset, out: Path, s: dict, warnings: list[str], cfg, contact
     html_path = write_text_atomic(
         out / "report.html", f"<!doctype html><meta charset=utf-8><title>{esc(title)}</title><style>{style}</style>" + "".join(body)
     )
-    write_json_atomic(out / "stats.json", {"warnings": warnings, **{k: _jsonable(v) for k, v in s.items()}})
+    imbalance = [h.row() for h in balance["figures"]]
+    doc = {"warnings": warnings, "imbalance": imbalance, "rebalance": written, **{k: _jsonable(v) for k, v in s.items()}}
+    write_json_atomic(out / "stats.json", doc)
     write_text_atomic(out / "stats_config.toml", to_toml("stats", cfg))
-    return {"markdown": str(md_path), "html": str(html_path), "warnings": warnings, "plots": [str(out / f) for f in files.values()]}
+    return {
+        "markdown": str(md_path),
+        "html": str(html_path),
+        "warnings": warnings,
+        "plots": [str(out / f) for f in files.values()],
+        "imbalance": imbalance,
+        "rebalance": written["path"] if written else None,
+        "rebalance_note": written["note"] if written else None,
+    }

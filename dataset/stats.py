@@ -110,6 +110,13 @@ def collect(dataset: Dataset, cfg: StatsConfig) -> dict:
         s["carrier_colors"] = np.array(
             [list(r) for r in conn.execute("SELECT color_r, color_g, color_b FROM carriers WHERE color_r IS NOT NULL")], float
         ).reshape(-1, 3)
+        s["carrier_outer_m"] = np.array(
+            [
+                sorted((r[0] + 2 * (r[2] or 0.0), r[1] + 2 * (r[2] or 0.0)), reverse=True)
+                for r in conn.execute("SELECT size_x_m, size_y_m, wall_m FROM carriers WHERE size_x_m IS NOT NULL AND size_y_m IS NOT NULL")
+            ],
+            float,
+        ).reshape(-1, 2)  # outer length x width (inner size + two walls), as [carrier] footprints_m names them
         s["packaging_kinds"] = Counter(r[0] or "unknown" for r in conn.execute("SELECT kind FROM packaging WHERE coalesce(count, 1) > 0"))
         s["packaging_per_scene"] = _column(conn, "SELECT n_packaging FROM scenes")
         s["objects_per_scene"] = _column(conn, "SELECT n_objects FROM scenes")
@@ -213,10 +220,19 @@ def warnings_for(s: dict, cfg: StatsConfig) -> list[str]:
     return out
 
 
-def write_report(dataset: Dataset, out: Path, cfg: StatsConfig, contact_sheet: str | None = None) -> dict:
-    """Collect, warn, plot and write the report under ``out``; returns paths and warnings."""
+def write_report(dataset: Dataset, out: Path, cfg: StatsConfig, contact_sheet: str | None = None, balance=None) -> dict:
+    """Collect, warn, plot and write the report under ``out`` with its imbalance figures and rebalance config
+    (dataset/balance.py, dataset/rebalance.py; ``balance``: a BalanceConfig or None for the defaults);
+    returns paths, warnings, the figures and the rebalance config's path."""
+    from . import rebalance
+    from .balance import BalanceConfig, figures
     from .report import render_report
 
+    balance = balance or BalanceConfig()
     s = collect(dataset, cfg)
     warnings = warnings_for(s, cfg)
-    return render_report(dataset, Path(out), s, warnings, cfg, contact_sheet)
+    base, base_source = rebalance.dataset_scene_config(dataset.root)
+    hists = figures(s, base, balance)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    written = rebalance.write_for_report(dataset, Path(out), s, hists, base, base_source, balance)
+    return render_report(dataset, Path(out), s, warnings, cfg, contact_sheet, {"figures": hists, "rebalance": written})

@@ -67,10 +67,13 @@ class SyntheticConfig:
     stacking: bool = True  # objects may rest on others (else a crowded object is left out)
     camera_distance_m: tuple = (0.55, 0.75)
     camera_tilt_deg: tuple = (0.0, 20.0)
+    start: int = 0  # index of the first scene (scenes start .. start + scenes - 1), e.g. extra scenes to merge into a dataset
 
     def __post_init__(self):
         if self.scenes < 1:
             raise ValueError(f"synthetic.scenes = {self.scenes}: must be at least 1")
+        if self.start < 0:
+            raise ValueError(f"synthetic.start = {self.start}: must be >= 0 (the index of the first scene)")
         if self.width < 16 or self.height < 16:
             raise ValueError(f"synthetic image size {self.width}x{self.height}: at least 16x16")
         for name in ("objects", "packaging", "camera_distance_m", "camera_tilt_deg"):
@@ -115,9 +118,16 @@ def top_down_plane(**overrides) -> SyntheticConfig:
     return replace(SyntheticConfig(**TOP_DOWN_PLANE), **overrides)
 
 
-def config_toml(cfg: SyntheticConfig) -> str:
-    """The ``[synthetic]`` section written as the run's config.toml."""
-    return dumps_toml({"synthetic": section_to_dict(cfg)}, header="bingrasp synthetic dataset config (scene/synthetic.py)")
+def config_toml(cfg: SyntheticConfig, scene=None) -> str:
+    """The ``[synthetic]`` section (``start`` only when > 0) written as the run's config.toml; a steering scene config
+    (scene/synthetic_scene.py) follows as ``[scene.<section>]`` tables."""
+    table = section_to_dict(cfg)
+    if not cfg.start:
+        del table["start"]
+    sections = {"synthetic": table}
+    if scene is not None:
+        sections.update({f"scene.{name}": values for name, values in scene.to_dict().items()})
+    return dumps_toml(sections, header="bingrasp synthetic dataset config (scene/synthetic.py)")
 
 
 @dataclass(frozen=True)
@@ -127,6 +137,7 @@ class _Run:
     objects: dict  # object id -> library document
     class_names: list
     library_info: dict
+    scene: object = None  # None or the SceneConfig steering the draws (scene/synthetic_scene.py)
 
 
 def _material(name, color, roughness=0.5) -> dict:
@@ -253,7 +264,7 @@ def write_scene(store: DatasetStore, run: _Run, index: int) -> Path:
     """Draw, ray cast and write scene ``index`` through the store (renamed into place complete)."""
     cfg = run.cfg
     rng = derive_rng(cfg.seed, "scene", index)
-    sc = compose_scene(rng, cfg, run.specs)
+    sc = compose_scene(rng, cfg, run.specs, run.scene)
     instances = _instance_specs(run, sc)
     camera = _camera(run, sc)
     depth, ids, normals = cast(camera.T_world_cam, camera.K, cfg.width, cfg.height, sc["shapes"], **sc["ground"])
@@ -275,7 +286,7 @@ def write_scene(store: DatasetStore, run: _Run, index: int) -> Path:
         raise
 
 
-def _open(store: DatasetStore, cfg: SyntheticConfig) -> tuple[_Run, str]:
+def _open(store: DatasetStore, cfg: SyntheticConfig, scene=None) -> tuple[_Run, str]:
     specs = {s.object_id: s for s in OBJECT_SETS[cfg.object_set]}
     lib_dir = store.root / LIBRARY_DIR
     if not (lib_dir / "index.json").is_file():
@@ -287,32 +298,34 @@ def _open(store: DatasetStore, cfg: SyntheticConfig) -> tuple[_Run, str]:
     class_names = ["background", *sorted(objects), "packaging", "carrier"]
     digest = hashlib.sha256((lib_dir / "index.json").read_bytes()).hexdigest()
     library_info = {"path": LIBRARY_DIR, "objects": {oid: objects[oid]["mesh"]["sha256"] for oid in sorted(objects)}}
-    return _Run(cfg, specs, objects, class_names, library_info), digest
+    return _Run(cfg, specs, objects, class_names, library_info, scene), digest
 
 
-def make_dataset(out: str | Path, cfg: SyntheticConfig = SyntheticConfig(), progress=None) -> Path:
-    """Write a synthetic dataset of ``cfg.scenes`` scenes under ``out``; reruns skip finished scenes.
+def make_dataset(out: str | Path, cfg: SyntheticConfig = SyntheticConfig(), progress=None, scene=None) -> Path:
+    """Write scenes ``cfg.start`` .. ``cfg.start + cfg.scenes - 1`` of a synthetic dataset under ``out``; reruns skip finished scenes.
 
-    ``progress``: None or a callable wrapping an iterable (e.g. ``tqdm``). A folder holding a
-    dataset of another seed or config is refused (:class:`~bingrasp.scene.dataset_writer.DatasetStoreError`).
+    ``progress``: None or a callable wrapping an iterable (e.g. ``tqdm``). ``scene``: None or a
+    :class:`~bingrasp.scene.config.SceneConfig` whose keys listed in scene/synthetic_scene.py
+    replace the synthetic draws. A folder holding a dataset of another seed or config is refused
+    (:class:`~bingrasp.scene.dataset_writer.DatasetStoreError`).
     """
     store = DatasetStore(out)
     store.root.mkdir(parents=True, exist_ok=True)
-    run, digest = _open(store, cfg)
+    run, digest = _open(store, cfg, scene)
     meta = {
         "format": "bingrasp.dataset",
         "version": "1.0",
         "seed": int(cfg.seed),
-        "scene_count": int(cfg.scenes),
+        "scene_count": int(cfg.start + cfg.scenes),
         "library": {"path": LIBRARY_DIR},
         "library_sha256": digest,
         "generator": GENERATOR,
         "versions": _versions(),
         "classes": run.class_names,
     }
-    store.open_run(meta, config_toml(cfg))
+    store.open_run(meta, config_toml(cfg, scene))
     store.sync_index()
-    indices = range(cfg.scenes)
+    indices = range(cfg.start, cfg.start + cfg.scenes)
     for i in progress(indices) if progress else indices:
         if not store.is_complete(i):
             write_scene(store, run, i)

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..common import frames
 from . import sampling
+from . import synthetic_scene as steer
 from .synthetic_library import FINGER_WIDTH_M, STROKE_M
 from .synthetic_raycast import Box, Cylinder
 
@@ -65,13 +66,13 @@ def _place(rng, half_world_xy, region_half, placed, height_half, stacking: bool,
     return best[0], best[1] + height_half, radius
 
 
-def _light(rng, k):
+def _light(rng, k, types=LIGHT_TYPES, power_w=(50, 400)):
     warm = rng.uniform(0, 1)
     color = [1.0, 0.85 + 0.15 * (1 - warm), 0.65 + 0.35 * (1 - warm)]
     return {
         "name": f"light_{k}",
-        "type": str(rng.choice(LIGHT_TYPES)),
-        "power_w": float(rng.uniform(50, 400)),
+        "type": str(rng.choice(types)),
+        "power_w": float(rng.uniform(*power_w)),
         "color": [round(c, 4) for c in color],
         "position": rng.uniform([-0.5, -0.5, 0.8], [0.5, 0.5, 1.5]).round(4).tolist(),
     }
@@ -94,13 +95,18 @@ def _shape(spec, T, iid):
     return Box(T, spec.half if spec is not None else np.array(PACKAGING_HALF_M), iid)
 
 
-def compose_scene(rng, cfg, specs: dict) -> dict:
-    """Draw one scene: camera, lights, carrier, instances with poses. ``specs``: object id -> Box/CylinderSpec."""
-    shapes, instances, placed = [], [], []
+def compose_scene(rng, cfg, specs: dict, scene=None) -> dict:
+    """Draw one scene: camera, lights, carrier, instances with poses. ``specs``: object id -> Box/CylinderSpec.
+
+    ``scene``: None or a SceneConfig whose keys listed in scene/synthetic_scene.py replace the synthetic draws."""
+    shapes, instances, placed, inner = [], [], [], None
     if cfg.carrier == "tray":
-        kind = str(rng.choice(sorted(CARRIERS)))
-        inner = CARRIERS[kind]
-        carrier_color = rng.uniform([0.1, 0.2, 0.5], [0.25, 0.4, 0.9]).round(4).tolist()
+        if scene is None:
+            kind = str(rng.choice(sorted(CARRIERS)))
+            inner = CARRIERS[kind]
+            carrier_color = rng.uniform([0.1, 0.2, 0.5], [0.25, 0.4, 0.9]).round(4).tolist()
+        else:
+            kind, inner, carrier_color = steer.carrier(rng, scene.carrier, WALL_M)
         for centre, half in _tray_parts(inner):
             shapes.append(Box(frames.make_transform(None, centre), np.array(half), 1))
         instances.append({"instance_id": 1, "object_id": None, "category": "carrier", "T_world_obj": np.eye(4), "spec": None})
@@ -108,13 +114,17 @@ def compose_scene(rng, cfg, specs: dict) -> dict:
     else:
         f = cfg.focal(cfg.width)
         region = np.full(2, 0.85 * min(cfg.width, cfg.height) / 2 / f * cfg.camera_distance_m[0])  # in view at any azimuth, nearly
-    ids = sorted(specs)
-    n_obj = int(rng.integers(cfg.objects[0], cfg.objects[1] + 1))
-    n_pack = int(rng.integers(cfg.packaging[0], cfg.packaging[1] + 1))
+    ids, drawn_ids = sorted(specs), None
+    if scene is None:
+        n_obj = int(rng.integers(cfg.objects[0], cfg.objects[1] + 1))
+        n_pack = int(rng.integers(cfg.packaging[0], cfg.packaging[1] + 1))
+    else:
+        drawn_ids = steer.object_ids(rng, scene.objects, specs, inner)
+        n_obj, n_pack = len(drawn_ids), steer.packaging_count(rng, scene.packaging)
     for k in range(n_obj + n_pack):
         is_object = k < n_obj
         if is_object:
-            oid = str(rng.choice(ids))
+            oid = str(rng.choice(ids)) if drawn_ids is None else drawn_ids[k]
             spec, half = specs[oid], specs[oid].half
             R = _rot_z(rng.uniform(-math.pi, math.pi)) @ _RESTING[int(rng.integers(0, 3))]
         else:
@@ -139,12 +149,16 @@ def compose_scene(rng, cfg, specs: dict) -> dict:
             }
         )
         shapes.append(_shape(spec, T, iid))
-    dist = rng.uniform(*cfg.camera_distance_m)
-    tilt = math.radians(rng.uniform(*cfg.camera_tilt_deg))
-    az = rng.uniform(-math.pi, math.pi)
     target = np.array([0.0, 0.0, 0.03 if cfg.carrier == "tray" else 0.0])
+    if scene is None:
+        dist = rng.uniform(*cfg.camera_distance_m)
+        tilt = math.radians(rng.uniform(*cfg.camera_tilt_deg))
+    else:
+        dist, tilt = steer.camera(rng, scene.camera, float(target[2]))
+    az = rng.uniform(-math.pi, math.pi)
     eye = target + dist * np.array([math.sin(tilt) * math.cos(az), math.sin(tilt) * math.sin(az), math.cos(tilt)])
-    lights = [_light(rng, k) for k in range(int(rng.integers(1, 4)))]
+    count, types, power_w = ((1, 3), LIGHT_TYPES, (50, 400)) if scene is None else steer.lights(scene.lights)
+    lights = [_light(rng, k, types, power_w) for k in range(int(rng.integers(count[0], count[1] + 1)))]
     if cfg.carrier == "tray":
         carrier = {
             "kind": kind,
@@ -154,7 +168,7 @@ def compose_scene(rng, cfg, specs: dict) -> dict:
         }
         ground = {"plane_half": TABLE_HALF_M, "plane_z": -WALL_M}
     else:
-        carrier, inner = {"kind": "plane"}, None
+        carrier = {"kind": "plane"}
         ground = {"plane_half": PLANE_HALF_M, "plane_z": 0.0}
     packaging = {"kind": "paper_flakes", "count": sum(i["category"] == "packaging" for i in instances), "material": PACKAGING_MATERIAL}
     return {
@@ -215,7 +229,7 @@ def shade(depth, ids, normals, colors, lights, rng):
     base[:] = 0.45 + 0.1 * checker
     for iid, col in colors.items():
         base[ids == iid] = col
-    tint = np.mean([lt["color"] for lt in lights], axis=0)
+    tint = np.mean([lt["color"] for lt in lights], axis=0) if lights else np.full(3, 0.6)  # no light: the ambient
     img = base * (0.35 + 0.65 * lam) * tint
     img[depth == 0] = 0.05
     img += rng.normal(0, 0.01, img.shape)
