@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..common.config_fields import (
     ConfigError,
+    Section,
     build_section,
     choice,
     dumps_toml,
@@ -86,8 +87,10 @@ SCENE_PRESETS = {
 
 
 @dataclass(frozen=True)
-class RenderConfig:
+class RenderConfig(Section):
     """RGB rendering. Depth and masks never come from the renderer (exact ray casts)."""
+
+    section = "render"
 
     preset: str = choice("", ("", *RENDER_PRESETS), "quick, final, eevee, preview or labels (no RGB); explicit keys win")
     engine: str = choice("CYCLES", ENGINES)
@@ -106,8 +109,10 @@ class RenderConfig:
 
 
 @dataclass(frozen=True)
-class ReachabilityConfig:
+class ReachabilityConfig(Section):
     """Gripper geometry (Franka Panda hand by default, grasp frame of the library schema) and checks."""
+
+    section = "reachability"
 
     cone_half_angle_deg: float = number(45.0, lo=0.0, hi=180.0, help="approach must lie within this angle of straight down")
     pregrasp_distance_m: float = number(0.1, lo=0.0, hi=2.0, help="start of the straight approach, back along the approach axis")
@@ -120,7 +125,7 @@ class ReachabilityConfig:
     pad_length_m: float = number(0.018, lo=0.001, help="pad length along z; the grasp origin is at the pad centre")
     palm_size_m: tuple = vectors(((0.06, 0.2, 0.08),), 3, lo=0.0, help="hand body x, y, z behind the fingers ([[0,0,0]]: no hand check)")
     rays_per_side: int = integer(3, lo=2, hi=16, help="ray grid per finger cross-section side")
-    use_library_gripper: flag = flag(True, "take stroke and finger size from the library object when it lists them")
+    use_library_gripper: bool = flag(True, "take stroke and finger size from the library object when it lists them")
 
 
 SECTIONS = {

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from ..common.config_fields import (
     ConfigError,
+    Section,
     choice,
     choices,
     flag,
@@ -46,8 +47,10 @@ DISTRACTOR_OUTSIDE_SHAPES = ("carton", "bin", "can", "hex_prism", "wedge")
 
 
 @dataclass(frozen=True)
-class CarrierConfig:
+class CarrierConfig(Section):
     """The load carrier (small load carrier box) or a user's carrier mesh."""
+
+    section = "carrier"
 
     source: str = choice("procedural", ("procedural", "mesh"), "procedural box or a mesh file")
     mesh_path: str = text("", "carrier mesh (OBJ/STL/PLY), z up, floor at its lowest point")
@@ -100,8 +103,10 @@ class CarrierConfig:
 
 
 @dataclass(frozen=True)
-class ObjectsConfig:
+class ObjectsConfig(Section):
     """Which library objects, how many, their materials, and the settling rules."""
+
+    section = "objects"
 
     object_ids: tuple = strings((), "library objects to use (empty: all)")
     count_per_object: tuple = int_interval((0, 3), lo=0, hi=200, help="instances of each object")
@@ -139,8 +144,10 @@ class ObjectsConfig:
 
 
 @dataclass(frozen=True)
-class PhysicsConfig:
+class PhysicsConfig(Section):
     """Blender rigid-body settling: stop on low velocity or at the frame cap."""
+
+    section = "physics"
 
     fps: int = integer(12, lo=1, hi=1000, help="frames per second of the settling run (the velocity check runs once a frame)")
     substeps: int = integer(
@@ -193,8 +200,10 @@ class PhysicsConfig:
 
 
 @dataclass(frozen=True)
-class PackagingConfig:
+class PackagingConfig(Section):
     """Packaging material simulated with the objects: loose fill ("flips") and crumpled paper."""
+
+    section = "packaging"
 
     kinds: tuple = choices(("flips", "crumpled"), ("flips", "crumpled"), "kinds that may appear")
     flips_count: tuple = int_interval((0, 30), lo=0, hi=2000)
@@ -209,7 +218,8 @@ class PackagingConfig:
 
 
 @dataclass(frozen=True)
-class LightsConfig:
+class LightsConfig(Section):
+    section = "lights"
     count: tuple = int_interval((1, 3), lo=0, hi=32)
     types: tuple = choices(("AREA", "POINT", "SPOT"), LIGHT_TYPES)
     power_w: tuple = interval((15.0, 80.0), lo=0.0, help="watts (sun: irradiance W/m^2 / 100)")
@@ -222,8 +232,10 @@ class LightsConfig:
 
 
 @dataclass(frozen=True)
-class CameraConfig:
+class CameraConfig(Section):
     """The camera of a real cell: height, tilt off vertical and its azimuth, a look-at point inside the carrier; intrinsics by preset or given."""
+
+    section = "camera"
 
     intrinsics: str = choice("realsense_l515", (*sensors.PRESET_NAMES, "custom"))
     fx: float = number(600.0, lo=1.0)
@@ -276,8 +288,10 @@ class CameraConfig:
 
 
 @dataclass(frozen=True)
-class TableConfig:
+class TableConfig(Section):
     """A table top the carrier stands on (its top at z = 0), the room floor below it; off: the floor at z = 0 only."""
+
+    section = "table"
 
     enabled: bool = flag(True, "a table under the carrier (else the carrier stands on the floor)")
     size_m: tuple = vectors(((1.2, 0.8), (1.6, 0.8), (2.0, 1.0)), 2, lo=0.1, hi=20.0, help="table top length x width choices")
@@ -300,8 +314,10 @@ class TableConfig:
 
 
 @dataclass(frozen=True)
-class DistractorsConfig:
+class DistractorsConfig(Section):
     """Unknown objects without grasp labels (class 'distractor'): inside the carrier among the targets and around it."""
+
+    section = "distractors"
 
     source: str = choice(
         "generated", ("generated", "mesh_folder"), "generated shapes (kept apart from the built-in targets) or meshes of a folder"
