@@ -109,7 +109,9 @@ class TrialsConfig(Section):
 
 
 @dataclass(frozen=True)
-class PhysicsConfig(Section):
+class TrialPhysicsConfig(Section):
+    """The physics of a grasp trial (``[physics]`` of sim.toml); the bin's settling physics is scene.config's ``[physics]``."""
+
     section = "physics"
     hz: float = number(60.0, gt=0.0, help="physics rate of lift, shake and hold")
     close_hz: float = number(240.0, gt=0.0, help="physics rate while the jaw closes and the force ramps up (at least hz)")
@@ -145,7 +147,7 @@ SECTIONS = {
     "skeleton": SkeletonConfig,
     "candidates": CandidatesConfig,
     "trials": TrialsConfig,
-    "physics": PhysicsConfig,
+    "physics": TrialPhysicsConfig,
 }
 
 PRESETS = {
@@ -174,7 +176,7 @@ class SimConfig:
     skeleton: SkeletonConfig = field(default_factory=SkeletonConfig)
     candidates: CandidatesConfig = field(default_factory=CandidatesConfig)
     trials: TrialsConfig = field(default_factory=TrialsConfig)
-    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    physics: TrialPhysicsConfig = field(default_factory=TrialPhysicsConfig)
     gripper: GripperSpec = field(default_factory=GripperSpec)
     preset: str = "full"
 

@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..common.seeding import derive_rng
-from .config import PhysicsConfig, TrialsConfig
+from .config import TrialPhysicsConfig, TrialsConfig
 from .gripper import GripperSpec
 from .parameters import G, ParameterIntervals, sample_params
 from .stats import needs_more_trials, quality, robustness, wilson_interval
@@ -28,19 +28,19 @@ class TrialTask:
     intervals: ParameterIntervals
     candidates: tuple  # of (grasp_id, T_obj_grasp (4x4 list), open_width_m, width_m)
     trials: TrialsConfig
-    physics: PhysicsConfig
+    physics: TrialPhysicsConfig
     gripper: GripperSpec
     urdf_path: str
     seed: int
 
 
 @lru_cache(maxsize=2)
-def worker_world(gripper: GripperSpec, physics: PhysicsConfig, urdf_path: str) -> GraspWorld:
+def worker_world(gripper: GripperSpec, physics: TrialPhysicsConfig, urdf_path: str) -> GraspWorld:
     """The process's PyBullet world for these settings (created once, reused by every task)."""
     return GraspWorld(gripper, physics, urdf_path)
 
 
-def shake_accel(physics: PhysicsConfig) -> float:
+def shake_accel(physics: TrialPhysicsConfig) -> float:
     """Peak acceleration of the shake (m/s^2)."""
     return physics.shake_amplitude_m * (2 * math.pi * physics.shake_hz) ** 2
 

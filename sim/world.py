@@ -24,7 +24,7 @@ from scipy.spatial.transform import Rotation
 from ..common.c_stdout import c_stdout_captured, pass_on
 from ..common.frames import invert, make_transform, matrix_to_quat_wxyz, quat_wxyz_to_xyzw
 from .bullet import BulletClient, pybullet
-from .config import PhysicsConfig
+from .config import TrialPhysicsConfig
 from .gripper import GripperSpec
 from .parameters import G, TrialParams
 
@@ -63,7 +63,7 @@ def pose_error_transform(error) -> np.ndarray:
     return make_transform(Rotation.from_rotvec(e[3:6]).as_matrix(), e[:3])
 
 
-def lift_rate(ph: PhysicsConfig, close_hz: float, t: float) -> float:
+def lift_rate(ph: TrialPhysicsConfig, close_hz: float, t: float) -> float:
     """Physics rate (Hz) of a step that starts ``t`` s into the lift: close_hz, halved every
     ``rate_transition_s`` down to ph.hz, and at least ph.shake_rate_hz while the hand shakes."""
     rate, since = close_hz, t
@@ -74,7 +74,7 @@ def lift_rate(ph: PhysicsConfig, close_hz: float, t: float) -> float:
     return rate
 
 
-def hand_path(ph: PhysicsConfig, t: float) -> tuple[str, np.ndarray]:
+def hand_path(ph: TrialPhysicsConfig, t: float) -> tuple[str, np.ndarray]:
     """Phase and hand offset (m, world) ``t`` s after the lift starts: a smooth lift, a shake, a hold."""
     if t <= ph.lift_s:
         s = 0.5 - 0.5 * math.cos(math.pi * t / ph.lift_s)
@@ -89,7 +89,7 @@ def hand_path(ph: PhysicsConfig, t: float) -> tuple[str, np.ndarray]:
 
 
 @lru_cache(maxsize=8)
-def lift_schedule(ph: PhysicsConfig, close_hz: float) -> tuple:
+def lift_schedule(ph: TrialPhysicsConfig, close_hz: float) -> tuple:
     """Every step of the lift, shake and hold: (rate in Hz, phase, hand offset (dx, dy, dz) in m, world).
 
     The same for every trial of these settings, so it is worked out once.
@@ -114,7 +114,7 @@ def direct_client() -> BulletClient:
 class GraspWorld:
     """Owns one PyBullet DIRECT client with the gripper loaded once."""
 
-    def __init__(self, gripper: GripperSpec, physics: PhysicsConfig, urdf_path: str):
+    def __init__(self, gripper: GripperSpec, physics: TrialPhysicsConfig, urdf_path: str):
         self.gripper = gripper
         self.physics = physics
         self.client = direct_client()

@@ -26,13 +26,13 @@ def tiny_config():
 @pytest.fixture
 def cube_world(tmp_path):
     """A GraspWorld holding a 50 mm cube (object frame at its centre)."""
-    from bingrasp.sim.config import PhysicsConfig
+    from bingrasp.sim.config import TrialPhysicsConfig
     from bingrasp.sim.gripper import PANDA, write_urdf
     from bingrasp.sim.world import GraspWorld, ObjectBody
 
     path = tmp_path / "cube.obj"
     trimesh.creation.box([0.05, 0.05, 0.05]).export(path)
-    world = GraspWorld(PANDA, PhysicsConfig(), write_urdf(PANDA, tmp_path))
+    world = GraspWorld(PANDA, TrialPhysicsConfig(), write_urdf(PANDA, tmp_path))
     world.load_object(ObjectBody("cube", (str(path),), np.eye(4), tuple(np.full(3, 0.05**2 / 6)), 0.0433))
     yield world
     world.close()

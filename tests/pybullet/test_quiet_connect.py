@@ -6,14 +6,14 @@ import sys
 
 SCRIPT = """
 import json
-from bingrasp.sim.config import PhysicsConfig
+from bingrasp.sim.config import TrialPhysicsConfig
 from bingrasp.sim.gripper import PANDA, write_urdf
 from bingrasp.sim.world import GraspWorld
 import tempfile, pathlib
 urdf = write_urdf(PANDA, pathlib.Path(tempfile.mkdtemp()))
 print(json.dumps({"event": "before"}), flush=True)
 for _ in range(3):
-    GraspWorld(PANDA, PhysicsConfig(), str(urdf)).close()
+    GraspWorld(PANDA, TrialPhysicsConfig(), str(urdf)).close()
     print(json.dumps({"event": "world"}))
 from bingrasp.sim.picking.world import PickingConfig, PickingWorld
 PickingWorld(PickingConfig(), pathlib.Path(tempfile.mkdtemp())).close()

@@ -87,25 +87,25 @@ def test_the_hand_follows_its_path_at_the_coarse_rates(cube_world, monkeypatch):
 
 
 def test_lift_rate_steps_down_from_the_closing_rate():
-    from bingrasp.sim.config import PhysicsConfig
+    from bingrasp.sim.config import TrialPhysicsConfig
     from bingrasp.sim.world import lift_rate
 
-    ph = PhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.05)
+    ph = TrialPhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.05)
     assert [lift_rate(ph, 240.0, t) for t in (0.0, 0.049, 0.05, 0.099, 0.1, 1.0)] == [240, 240, 120, 120, 60, 60]
-    assert lift_rate(PhysicsConfig(hz=240.0, close_hz=240.0), 240.0, 0.5) == 240.0
-    assert [lift_rate(PhysicsConfig(hz=80.0, rate_transition_s=0.05), 240.0, t) for t in (0.0, 0.05, 0.1, 1.0)] == [240, 120, 80, 80]
-    assert lift_rate(PhysicsConfig(hz=60.0, rate_transition_s=0.0), 240.0, 0.0) == 60.0
+    assert lift_rate(TrialPhysicsConfig(hz=240.0, close_hz=240.0), 240.0, 0.5) == 240.0
+    assert [lift_rate(TrialPhysicsConfig(hz=80.0, rate_transition_s=0.05), 240.0, t) for t in (0.0, 0.05, 0.1, 1.0)] == [240, 120, 80, 80]
+    assert lift_rate(TrialPhysicsConfig(hz=60.0, rate_transition_s=0.0), 240.0, 0.0) == 60.0
     # the shake runs at least at shake_rate_hz, the hold after it at hz again
-    ph = PhysicsConfig(hz=60.0, shake_rate_hz=120.0)
+    ph = TrialPhysicsConfig(hz=60.0, shake_rate_hz=120.0)
     shake_end = ph.lift_s + ph.shake_cycles / ph.shake_hz
     assert [lift_rate(ph, 240.0, t) for t in (ph.lift_s - 0.01, ph.lift_s, shake_end - 0.01, shake_end)] == [60, 120, 120, 60]
 
 
 def test_lift_schedule_covers_the_whole_path_once():
-    from bingrasp.sim.config import PhysicsConfig
+    from bingrasp.sim.config import TrialPhysicsConfig
     from bingrasp.sim.world import lift_schedule
 
-    ph = PhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.06)
+    ph = TrialPhysicsConfig(hz=60.0, close_hz=240.0, rate_transition_s=0.06)
     steps = lift_schedule(ph, 240.0)
     total = ph.lift_s + ph.shake_cycles / ph.shake_hz + ph.hold_s
     assert total <= sum(1.0 / hz for hz, *_ in steps) < total + 1.0 / ph.hz  # to the end, at most one step beyond
@@ -115,10 +115,10 @@ def test_lift_schedule_covers_the_whole_path_once():
 
 
 def test_hand_path_lifts_shakes_and_holds():
-    from bingrasp.sim.config import PhysicsConfig
+    from bingrasp.sim.config import TrialPhysicsConfig
     from bingrasp.sim.world import hand_path
 
-    ph = PhysicsConfig()
+    ph = TrialPhysicsConfig()
     assert hand_path(ph, 0.0)[0] == "lift" and hand_path(ph, 0.0)[1] == pytest.approx([0, 0, 0])
     phase, end_of_lift = hand_path(ph, ph.lift_s)
     assert phase == "lift" and end_of_lift == pytest.approx([0, 0, ph.lift_m])

@@ -10,13 +10,13 @@ from bingrasp.common.config_layers import add_section_arguments, given_arguments
 
 
 def test_a_section_checks_its_fields_when_code_makes_it():
-    from bingrasp.sim.config import PhysicsConfig, TrialsConfig
+    from bingrasp.sim.config import TrialPhysicsConfig, TrialsConfig
 
-    assert PhysicsConfig(hz="120").hz == 120.0 and isinstance(PhysicsConfig(solver_iterations=7.0).solver_iterations, int)
+    assert TrialPhysicsConfig(hz="120").hz == 120.0 and isinstance(TrialPhysicsConfig(solver_iterations=7.0).solver_iterations, int)
     with pytest.raises(ConfigError, match=r"\[trials\] lateral_friction: low 0.9 is above high 0.1"):
         TrialsConfig(lateral_friction=(0.9, 0.1))
     with pytest.raises(ConfigError, match="below 30 Hz"):  # validate() runs too
-        PhysicsConfig(hz=20.0)
+        TrialPhysicsConfig(hz=20.0)
     base = TrialsConfig()
     with pytest.raises(ConfigError, match=r"\[trials\] max_trials = 5: must be >= min_trials"):
         dataclasses.replace(base, max_trials=5)
