@@ -27,9 +27,9 @@ def _meta(kind, help_text, **extra):
     return {"kind": kind, "help": help_text, **extra}
 
 
-def interval(default, lo=None, hi=None, help=""):
-    """A float interval ``[low, high]`` (a single number means a fixed value)."""
-    return field(default=tuple(float(x) for x in default), metadata=_meta("interval", help, lo=lo, hi=hi))
+def interval(default, lo=None, hi=None, gt=None, help=""):
+    """A float interval ``[low, high]`` (a single number means a fixed value), both ends in ``[lo, hi]`` (above ``gt``)."""
+    return field(default=tuple(float(x) for x in default), metadata=_meta("interval", help, lo=lo, hi=hi, gt=gt))
 
 
 def int_interval(default, lo=None, hi=None, help=""):
@@ -143,7 +143,7 @@ def _convert(where, meta, value):
         if pair[0] > pair[1]:
             raise ConfigError(f"{where}: low {pair[0]} is above high {pair[1]}; write [low, high]")
         for v in pair:
-            _check_range(where, v, lo, hi)
+            _check_range(where, v, lo, hi, meta.get("gt"))
         return pair
     if kind in ("number", "integer"):
         if not _is_number(value):

@@ -21,6 +21,7 @@ from pathlib import Path
 from ..common.config_layers import add_section_arguments, given_arguments
 from ..common.dataset_layout import DatasetError
 from ..common.library import LibraryError
+from ..scene.synthetic import SyntheticConfig
 from .config import ConfigError, ExportConfig, PicturesConfig, StatsConfig, build
 
 
@@ -30,14 +31,6 @@ def _progress(desc):
     except ImportError:  # progress is optional
         return lambda it: it
     return lambda it: tqdm(it, desc=desc, unit="scene", leave=False, disable=not sys.stderr.isatty())
-
-
-def _flag(parser, name, kind, help_text):
-    dest = name.lstrip("-").replace("-", "_")
-    if kind is bool:
-        parser.add_argument(name, dest=dest, action=argparse.BooleanOptionalAction, default=None, help=help_text)
-    else:
-        parser.add_argument(name, dest=dest, type=kind, default=None, help=help_text)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -76,13 +69,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("dataset")
     y = sub.add_parser("synthetic", help="write a synthetic dataset (numpy ray casting, boxes in a tray; scene/synthetic.py)")
     y.add_argument("out")
-    _flag(y, "--scenes", int, "number of scenes (8)")
-    _flag(y, "--seed", int, "run seed (0)")
-    _flag(y, "--width", int, "image width (320)")
-    _flag(y, "--height", int, "image height (240)")
-    _flag(y, "--carrier", str, "tray (default) or plane")
-    _flag(y, "--object-set", str, "boxes (default), cylinders or mixed")
-    _flag(y, "--start", int, "index of the first scene (0), e.g. extra scenes to merge into a dataset")
+    add_section_arguments(y, SyntheticConfig, "synthetic options (override --config)")
     y.add_argument(
         "--scene-config",
         default=None,
@@ -131,7 +118,7 @@ def _run(args) -> int:
 
     if args.command == "synthetic":
         from ..scene.dataset_writer import DatasetStoreError
-        from ..scene.synthetic import SyntheticConfig, make_dataset
+        from ..scene.synthetic import make_dataset
 
         try:
             cfg = _build(SyntheticConfig, "synthetic", args)

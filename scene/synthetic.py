@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common import frames
-from ..common.config_fields import dumps_toml, section_to_dict
+from ..common.config_fields import Section, choice, dumps_toml, flag, int_interval, integer, interval, number, section_to_dict
 from ..common.dataset_layout import scene_id
 from ..common.library import GraspLibrary, grasp_arrays
 from ..common.png import write_png
@@ -51,45 +51,26 @@ DEPTH_SCALE_M = 0.001
 
 
 @dataclass(frozen=True)
-class SyntheticConfig:
-    """What the synthetic maker draws from; intervals are [low, high]."""
+class SyntheticConfig(Section):
+    """What the synthetic maker draws from ([synthetic] of a dataset command's --config); intervals are [low, high]."""
 
-    scenes: int = 8
-    seed: int = 0
-    width: int = 320
-    height: int = 240
-    hfov_deg: float = 55.0
-    focal_px: float = 0.0  # > 0: the focal length in pixels, instead of hfov_deg
-    carrier: str = "tray"  # "tray" (two sizes, walls, on a table) or "plane" (a floor, no carrier)
-    object_set: str = "boxes"  # "boxes", "cylinders" or "mixed"
-    objects: tuple = (3, 8)
-    packaging: tuple = (0, 4)
-    stacking: bool = True  # objects may rest on others (else a crowded object is left out)
-    camera_distance_m: tuple = (0.55, 0.75)
-    camera_tilt_deg: tuple = (0.0, 20.0)
-    start: int = 0  # index of the first scene (scenes start .. start + scenes - 1), e.g. extra scenes to merge into a dataset
-
-    def __post_init__(self):
-        if self.scenes < 1:
-            raise ValueError(f"synthetic.scenes = {self.scenes}: must be at least 1")
-        if self.start < 0:
-            raise ValueError(f"synthetic.start = {self.start}: must be >= 0 (the index of the first scene)")
-        if self.width < 16 or self.height < 16:
-            raise ValueError(f"synthetic image size {self.width}x{self.height}: at least 16x16")
-        for name in ("objects", "packaging", "camera_distance_m", "camera_tilt_deg"):
-            value = getattr(self, name)
-            if len(value) != 2 or value[0] > value[1] or value[0] < 0:
-                raise ValueError(f"synthetic.{name} = {list(value)}: need [low, high] with 0 <= low <= high")
-        if self.camera_distance_m[0] <= 0.05:
-            raise ValueError(f"synthetic.camera_distance_m = {list(self.camera_distance_m)}: the camera must be more than 5 cm away")
-        if not 10.0 <= self.hfov_deg <= 120.0:
-            raise ValueError(f"synthetic.hfov_deg = {self.hfov_deg}: use 10 to 120 degrees")
-        if self.focal_px < 0:
-            raise ValueError(f"synthetic.focal_px = {self.focal_px}: 0 (use hfov_deg) or a focal length in pixels")
-        if self.carrier not in ("tray", "plane"):
-            raise ValueError(f"synthetic.carrier = {self.carrier!r}: use 'tray' or 'plane'")
-        if self.object_set not in OBJECT_SETS:
-            raise ValueError(f"synthetic.object_set = {self.object_set!r}: use one of {', '.join(OBJECT_SETS)}")
+    section = "synthetic"
+    scenes: int = integer(8, lo=1, help="number of scenes")
+    seed: int = integer(0, lo=0, help="run seed")
+    width: int = integer(320, lo=16, help="image width (px)")
+    height: int = integer(240, lo=16, help="image height (px)")
+    hfov_deg: float = number(55.0, lo=10.0, hi=120.0, help="horizontal field of view (deg)")
+    focal_px: float = number(0.0, lo=0.0, help="> 0: the focal length in pixels, instead of hfov_deg")
+    carrier: str = choice("tray", ("tray", "plane"), help="tray (two sizes, walls, on a table) or plane (a floor, no carrier)")
+    object_set: str = choice("boxes", tuple(OBJECT_SETS), help="object shapes")
+    objects: tuple = int_interval((3, 8), lo=0, help="objects per scene")
+    packaging: tuple = int_interval((0, 4), lo=0, help="packaging pieces per scene")
+    stacking: bool = flag(True, help="objects may rest on others (else a crowded object is left out)")
+    camera_distance_m: tuple = interval((0.55, 0.75), gt=0.05, help="camera distance (m; more than 5 cm)")
+    camera_tilt_deg: tuple = interval((0.0, 20.0), lo=0.0, help="camera tilt from straight down (deg)")
+    start: int = integer(
+        0, lo=0, help="index of the first scene (scenes start .. start + scenes - 1), e.g. extra scenes to merge into a dataset"
+    )
 
     def focal(self, width: int | None = None) -> float:
         """The focal length in pixels."""

@@ -96,5 +96,5 @@ def test_rerun_skips_and_seed_repeats(root, tmp_path):
 
 
 def test_bad_config_is_named():
-    with pytest.raises(ValueError, match="synthetic.objects"):
+    with pytest.raises(ValueError, match=r"\[synthetic\] objects: low 5 is above high 2"):
         SyntheticConfig(objects=(5, 2))

@@ -117,13 +117,15 @@ def test_cylinder_ray_cast_known_depth():
 
 def test_bad_options_are_named():
     for bad, field in (
-        ({"carrier": "bin"}, "synthetic.carrier"),
-        ({"object_set": "spheres"}, "synthetic.object_set"),
-        ({"camera_tilt_deg": (30.0, 10.0)}, "synthetic.camera_tilt_deg"),
-        ({"focal_px": -1.0}, "synthetic.focal_px"),
+        ({"carrier": "bin"}, "[synthetic] carrier"),
+        ({"object_set": "spheres"}, "[synthetic] object_set"),
+        ({"camera_tilt_deg": (30.0, 10.0)}, "[synthetic] camera_tilt_deg"),
+        ({"focal_px": -1.0}, "[synthetic] focal_px"),
+        ({"camera_distance_m": (0.05, 0.5)}, "[synthetic] camera_distance_m: 0.05 must be above 0.05"),
     ):
-        with pytest.raises(ValueError, match=field):
+        with pytest.raises(ValueError) as err:
             SyntheticConfig(**bad)
+        assert field in str(err.value)
 
 
 def test_both_command_lines_write_through_the_one_maker(tmp_path):
