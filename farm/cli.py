@@ -18,6 +18,7 @@ import os
 import sys
 from pathlib import Path
 
+from ..sim.cli import add_job_arguments
 from .errors import FarmError
 from .ranges import parse_range
 
@@ -52,15 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a job on Ray").add_subparsers(dest="job", required=True)
 
     sim = run.add_parser("sim", help="grasp simulation: an object's preparation and batches of its candidates as tasks")
-    sim.add_argument("meshes", nargs="*", help="OBJ/STL/PLY/GLB/GLTF/URDF files or builtin:NAME; none: built-in objects")
-    sim.add_argument("--out", required=True, help="library folder (on a cluster: storage every node sees at this path)")
-    sim.add_argument("--unit", default=None, help="unit of the input meshes (default m)")
-    sim.add_argument("--seed", type=int, default=0, help="run seed (written into the library)")
-    sim.add_argument("--config", default=None, help="sim.toml, as for python -m bingrasp.sim run")
-    sim.add_argument("--preset", default="full", choices=["quick", "full"])
-    sim.add_argument("--cache", default=None, help="convex decomposition cache (default LIBRARY/cache/convex)")
-    sim.add_argument("--force", action="store_true", help="redo objects that are already complete")
-    sim.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override one config value")
+    add_job_arguments(sim, "library folder (on a cluster: storage every node sees at this path)")
     sim.add_argument(
         "--candidates-per-task",
         type=int,

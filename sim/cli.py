@@ -13,23 +13,30 @@ from .builtins import BUILTINS
 from .config import UNITS, ConfigError, build_config, preset_objects
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m bingrasp.sim", description="Grasp simulation: meshes in, grasp library out.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="simulate grasps of meshes (or the built-in objects) into a library")
-    run.add_argument(
+def add_job_arguments(parser: argparse.ArgumentParser, out_help: str) -> None:
+    """What a simulation job is made of (meshes, library, unit, seed, config, preset, cache, --force, --set),
+    for ``python -m bingrasp.sim run`` and ``python -m bingrasp.farm run sim`` alike."""
+    parser.add_argument(
         "meshes",
         nargs="*",
         help="OBJ/STL/PLY/GLB/GLTF/URDF files, builtin:NAME, or procedural:N[@SEED] (N generated objects); none: built-in objects",
     )
-    run.add_argument("--out", required=True, help="library folder")
-    run.add_argument("--unit", choices=sorted(UNITS), default=None, help="unit of the input meshes (default m)")
+    parser.add_argument("--out", required=True, help=out_help)
+    parser.add_argument("--unit", choices=sorted(UNITS), default=None, help="unit of the input meshes (default m)")
+    parser.add_argument("--seed", type=int, default=0, help="run seed (written into the library)")
+    parser.add_argument("--config", default=None, help="sim.toml with [objects] [skeleton] [candidates] [trials] [physics] [gripper]")
+    parser.add_argument("--preset", default="full", choices=["quick", "full"], help="quick: 6 built-ins, fewer directions")
+    parser.add_argument("--cache", default=None, help="convex decomposition cache (default LIBRARY/cache/convex)")
+    parser.add_argument("--force", action="store_true", help="redo objects that are already complete")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override one config value")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m bingrasp.sim", description="Grasp simulation: meshes in, grasp library out.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="simulate grasps of meshes (or the built-in objects) into a library")
+    add_job_arguments(run, "library folder")
     run.add_argument("--workers", type=int, default=1, help="worker processes for the trials")
-    run.add_argument("--seed", type=int, default=0, help="run seed (written into the library)")
-    run.add_argument("--config", default=None, help="sim.toml with [objects] [skeleton] [candidates] [trials] [physics] [gripper]")
-    run.add_argument("--preset", default="full", choices=["quick", "full"], help="quick: 6 built-ins, fewer directions")
-    run.add_argument("--cache", default=None, help="convex decomposition cache (default LIBRARY/cache/convex)")
-    run.add_argument("--force", action="store_true", help="redo objects that are already complete")
     run.add_argument(
         "--strict",
         action="store_true",
@@ -37,7 +44,6 @@ def build_parser() -> argparse.ArgumentParser:
         "(by default it is kept, left out of the index and named in a warning)",
     )
     run.add_argument("--progress-json", action="store_true", help="JSON lines on stdout instead of progress bars")
-    run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override one config value")
     run.set_defaults(usage_error=run.error)
     rep = sub.add_parser("report", help="plots and a table of a library's success rates")
     rep.add_argument("library")
