@@ -28,7 +28,7 @@ from ..common.config_fields import (
     section_to_dict,
     vectors,
 )
-from ..common.config_layers import read_tables, set_tables
+from ..common.config_layers import file_layer, merge_layers, set_tables
 from .config_sections import (  # noqa: F401  (the sections are part of this module's API)
     CARRIER_COLORS,
     DISTRACTOR_INSIDE_SHAPES,
@@ -182,21 +182,14 @@ def config_from_dict(tables: dict, source: str = "<config>") -> SceneConfig:
 
 def load_config(path: str | Path | None = None, overrides=(), preset: str | None = None, scene_preset: str | None = None) -> SceneConfig:
     """Read a TOML config (``None``: defaults) over a scene preset, apply ``section.key=value`` overrides and a render preset."""
-    tables: dict = {}
-    source = "<defaults>"
+    layers = []
     if scene_preset:
         if scene_preset not in SCENE_PRESETS:
             raise ConfigError(f"scene preset {scene_preset!r}: choose one of {', '.join(SCENE_PRESETS)}")
-        tables = {name: dict(table) for name, table in SCENE_PRESETS[scene_preset].items()}
-    layers = []
-    if path:
-        path = Path(path).expanduser()
-        source = str(path)
-        layers.append(read_tables(path))
-    layers.append(set_tables(overrides))
-    for layer in layers:
-        for name, table in layer.items():
-            tables[name] = {**tables.get(name, {}), **table}
+        layers.append((f"scene preset {scene_preset}", SCENE_PRESETS[scene_preset]))
+    layers += [*file_layer(path or None), ("--set", set_tables(overrides))]
+    tables = merge_layers(SECTIONS, layers)  # each key checked in the layer it comes from, so errors name it
+    source = str(Path(path).expanduser()) if path else "<defaults>"
     if preset:
         tables.setdefault("render", {})["preset"] = preset
     return config_from_dict(tables, source)
