@@ -14,7 +14,7 @@ Depth comes from PyBullet's renderer with the intrinsics of the training dataset
 executed by the same hand (force-guarded descent, close, lift); a planner named with
 ``+clearance`` first checks its proposals against the depth image for room for the hand.
 results.md also counts what happened to the attempts (picked, hand hit the carrier,
-landed on an object, closed on nothing, slipped on lift, picked clutter, ...) and why rounds ended.
+landed on an object, closed on nothing, slipped on lift, picked clutter, closed on clutter, ...) and why rounds ended.
 """
 
 from __future__ import annotations

@@ -67,16 +67,19 @@ class GraspOutcome:
     touched_on_approach: tuple  # bodies the hand touched before closing (the carrier included)
     hit_carrier: bool  # the hand touched the carrier's floor or walls before closing
     hand_error_m: float  # distance of the hand from its grasp pose when the closing starts (a stopped descent)
-    between_fingers: tuple  # bodies touched by both fingers after closing
+    between_fingers: tuple  # objects (not clutter) touched by both fingers after closing
     opening_closed_m: float  # jaw opening after closing (0: closed on nothing)
     pushed_m: float  # largest horizontal displacement of an object left in the carrier
     held_clutter: tuple = ()  # packaging or distractor bodies carried out between the fingers (removed; no success)
+    clutter_between: tuple = ()  # packaging or distractor bodies touched by both fingers after closing
 
     @property
     def reason(self) -> str:
         """One failure class (the first that applies), or "picked".
 
-        "picked clutter": no object but a packaging piece or a distractor was held after the lift (a failure).
+        "landed on an object": the descent stopped on an object or on clutter. "picked clutter": no object but a
+        packaging piece or a distractor was held after the lift (a failure);
+        "closed on clutter": the jaw closed on clutter, no object between the fingers, and nothing was carried out.
         """
         if self.success:
             return "picked"
@@ -86,6 +89,8 @@ class GraspOutcome:
             return "hand hit the carrier" if self.hit_carrier else "landed on an object"
         if self.between_fingers:
             return "slipped on lift"
+        if self.clutter_between:
+            return "closed on clutter"
         if self.opening_closed_m < 0.004:
             return "closed on nothing"
         return "not between the fingers"

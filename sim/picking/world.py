@@ -279,6 +279,7 @@ class PickingWorld:
         for _ in range(int(0.5 * cfg.hz)):
             c.stepSimulation()
         between = [b for b in self.objects if self._touching(0, b) and self._touching(1, b)]
+        clutter_between = [b for b in self.clutter if self._touching(0, b) and self._touching(1, b)]
         opening_closed = self._opening_m()
         T_lift = T_stop.copy()
         T_lift[2, 3] += cfg.lift_m
@@ -303,6 +304,7 @@ class PickingWorld:
             opening_closed_m=opening_closed,
             pushed_m=max(moved.values(), default=0.0),
             held_clutter=tuple(int(b) for b in held_clutter),
+            clutter_between=tuple(int(b) for b in clutter_between),
         )
         if held:
             c.removeBody(held[0])

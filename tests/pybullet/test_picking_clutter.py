@@ -1,5 +1,7 @@
 """The plan's clutter in the picking benchmark's PyBullet view (sim/picking/clutter.py), and ``--clutter none`` kept as it was."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -160,7 +162,9 @@ def test_a_grasp_on_a_distractor_is_no_success(clutter_world):
     (distractor,) = world.clutter
     outcome = world.grasp(top_down((-0.08, 0.0, 0.025), yaw=np.pi / 2), 0.03)  # closing across its 3 cm side
     assert not outcome.success and outcome.body is None
-    assert outcome.held_clutter == (distractor,) and outcome.reason == "picked clutter"
+    assert outcome.held_clutter == (distractor,) and outcome.clutter_between == (distractor,) and outcome.reason == "picked clutter"
+    slipped = dataclasses.replace(outcome, held_clutter=())  # closed on it, but it did not come out
+    assert slipped.reason == "closed on clutter" and dataclasses.replace(slipped, clutter_between=()).reason == "not between the fingers"
     assert world.clutter == {} and len(world.objects) == 1  # carried out, like a pick; the target stays
 
 
