@@ -46,7 +46,7 @@ class AugmentConfig:
     positive_weight: float = 1.0  # loss weight of grasp pixels relative to the rest (1: GG-CNN's plain MSE)
     input_scale: float = 1.0  # network pixels per source pixel: every crop is also magnified by this
     sensor: str = "none"  # "none" (the generic noise above), "mix" (a random sensor model per crop) or a sensor model name
-    balance: str = "grasps"  # focused crops centred on any grasp alike ("grasps") or on each object instance alike ("objects")
+    balance: str = "grasps"  # focused crops centred on any grasp alike, or as model/balance.py's other modes draw them
 
     def __post_init__(self):
         if self.sensor not in ("none", "mix") and self.sensor not in SENSOR_NAMES:
@@ -89,7 +89,7 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
         else:
             key = ("crop_weights", cfg.balance)
             if key not in scene.cache:
-                scene.cache[key] = grasp_weights(scene.instance_ids, cfg.balance)
+                scene.cache[key] = grasp_weights(scene.instance_ids, cfg.balance, scene.grasp_types)
             k = int(rng.choice(len(scene.rects), p=scene.cache[key]))
         centre = scene.rects[k, :2] + rng.uniform(-half / 2, half / 2, size=2)
     else:

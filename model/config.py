@@ -15,7 +15,7 @@ from ..common.config_layers import add_section_arguments, file_layer, given_argu
 from ..scene.sensor_models import SENSOR_NAMES
 from .backends import BACKENDS
 from .balance import BALANCE_MODES
-from .data import POSITIVES, QUALITY_TARGETS
+from .data import DISTRACTOR_MODES, POSITIVES, QUALITY_TARGETS
 from .depth_io import NORMALISATIONS
 
 NETWORK_NAMES = ("ggcnn", "ggcnn2", "ggcnn_context")
@@ -58,6 +58,12 @@ class TrainConfig(Section):
     graded_factor: float = number(
         0.5, lo=0.0, hi=1.0, help="positives 'graded': target of a top-down grasp the hand cannot execute, relative to an executable one"
     )
+    distractors: str = choice(
+        "negative",
+        DISTRACTOR_MODES,
+        help="distractors (unknown objects): negative (no positive pixel on one, the network learns quality 0 there), ignore "
+        "(grasps touching one kept) or masked (their pixels out of the loss: the network learns nothing there); model/data.py",
+    )
     objects: tuple[str, ...] = strings((), help="comma-separated object ids to use (default all)")
     scenes: tuple[str, ...] = strings((), help="comma-separated scene ids to use (default all)")
     # input
@@ -88,7 +94,10 @@ class TrainConfig(Section):
         "crop among those whose range holds it), none (only the generic noise, holes and edge dropout), or one sensor",
     )
     balance: str = choice(
-        "objects", BALANCE_MODES, help="crops centred on each object instance of a scene alike (objects) or on any grasp alike (grasps)"
+        "objects",
+        BALANCE_MODES,
+        help="crops centred on each object instance of a scene alike (objects), then on each grasp type of it alike (objects+types: "
+        "approach top-down / oblique / side, model/balance.py), or on any grasp alike (grasps)",
     )
     # compute
     precision: str = choice(

@@ -18,6 +18,7 @@ from ..common.dataset_layout import DatasetError, load_annotation, load_depth, s
 from ..common.rects import from_annotation
 from ..scene import labels
 from ..scene.hand_room import TopDownExecution, executable_top_down
+from .balance import grasp_type
 
 log = logging.getLogger(__name__)
 
@@ -33,8 +34,11 @@ QUALITY_TARGETS = ("one", "success_rate", "quality")
 POSITIVES = ("reachable", "top_down", "executable", "graded", "all")
 # distractors (instances of category "distractor": unknown objects without grasp labels): "negative" drops every grasp
 # whose painted region (model/maps.py: the centre third of the rectangle) covers a distractor pixel, so no distractor
-# pixel is ever a positive and the network learns quality 0 there; "ignore" keeps such grasps
-DISTRACTOR_MODES = ("negative", "ignore")
+# pixel is ever a positive and the network learns quality 0 there; "ignore" keeps such grasps (few: distractors carry no
+# labels, so their pixels are negatives either way); "masked" drops them as "negative" does and takes the distractors'
+# pixels out of the loss like held-out objects' (model/augment.py), so the network is told nothing about distractors,
+# as one trained on scenes without them
+DISTRACTOR_MODES = ("negative", "ignore", "masked")
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,7 @@ class Scene:
     instance_mask: np.ndarray | None = None
     cache: dict = field(default_factory=dict, repr=False)  # derived arrays (hole-filled depth, ...)
     distractor_ids: tuple = ()  # instance ids of category "distractor" (no grasp labels)
+    grasp_types: np.ndarray | None = None  # per grasp (str): approach class, model/balance.grasp_type
 
     def distractor_mask(self) -> np.ndarray | None:
         """(H, W) bool: pixels of distractors (None without an instance mask)."""
@@ -140,6 +145,11 @@ class Scene:
         """Instance ids in this scene whose object id is in ``objects``."""
         objects = set(objects)
         return sorted(i for i, o in self.instance_objects.items() if o in objects)
+
+    def hidden_instances(self, objects, distractors: str = "negative") -> list[int]:
+        """Instance ids whose pixels leave the training loss: those of ``objects`` (held out), and with ``distractors``
+        "masked" the distractors."""
+        return sorted({*self.instances_of(objects), *(self.distractor_ids if distractors == "masked" else ())})
 
 
 def read_instance_mask(folder: Path, annotation: dict) -> np.ndarray:
@@ -166,7 +176,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         inst_obj = {
             int(i["instance_id"]): i.get("object_id") or f"{i.get('category', 'object')}_{i['instance_id']}" for i in doc["instances"]
         }
-        rows, targets, objs, insts = [], [], [], []
+        rows, targets, objs, insts, kinds = [], [], [], [], []
         h, w = depth.shape
         checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded")
         use_stored = checks_hand and grasp_filter.stored_executable(doc)
@@ -186,6 +196,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             targets.append(target)
             objs.append(oid)
             insts.append(int(g["instance_id"]))
+            kinds.append(grasp_type(g.get("T_cam_grasp")))
     except (KeyError, TypeError, ValueError) as err:
         if isinstance(err, DatasetError):
             raise
@@ -193,11 +204,11 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             f"{folder / 'annotation.json'}: malformed ({type(err).__name__}: {err}); validate it against schemas/scene_annotation.schema.json"
         ) from None
     distractor_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "distractor")
-    masking = bool(distractor_ids) and grasp_filter.distractors == "negative"
+    masking = bool(distractor_ids) and grasp_filter.distractors in ("negative", "masked")
     mask = read_instance_mask(folder, doc) if with_mask or masking else None
     if masking and rows:
         keep = ~touches_pixels(np.array(rows, dtype=float).reshape(-1, 5), np.isin(mask, np.asarray(distractor_ids)))
-        rows, targets, objs, insts = ([x for x, k in zip(seq, keep) if k] for seq in (rows, targets, objs, insts))
+        rows, targets, objs, insts, kinds = ([x for x, k in zip(seq, keep) if k] for seq in (rows, targets, objs, insts, kinds))
     mask = mask if with_mask else None
     return Scene(
         scene_id=doc["scene_id"],
@@ -211,6 +222,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         instance_objects=inst_obj,
         instance_mask=mask,
         distractor_ids=distractor_ids,
+        grasp_types=np.array(kinds, dtype=object),
     )
 
 

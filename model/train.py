@@ -25,7 +25,7 @@ from ..common.dataset_layout import DatasetError
 from ..common.seeding import derive_int_seed, derive_rng
 from ..common.version import __version__
 from .augment import AugmentConfig, make_sample
-from .balance import balance_report
+from .balance import balance_lines, balance_report
 from .checkpoint import LAST, SIDECAR, WEIGHTS, load_state, save_model, save_state
 from .config import ConfigError, TrainConfig
 from .curves import plot_history
@@ -72,6 +72,7 @@ def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
         quality_target=cfg.quality_target,
         objects=cfg.objects,
         exclude_objects=tuple(exclude),
+        distractors=cfg.distractors,
         positives=cfg.positives,
         max_approach_deg=cfg.max_approach_deg,
         exec_depth_m=cfg.exec_depth_m,
@@ -175,7 +176,8 @@ class Trainer:
                 log.warning("leaving scene %s out of training: %s", sid, err)
                 self.bad_scenes.add(sid)
                 continue
-            out.append(make_sample(scene, rng, self.aug, self.normaliser, self.cfg.width_scale_px, scene.instances_of(exclude), augment))
+            hidden = scene.hidden_instances(exclude, self.cfg.distractors)
+            out.append(make_sample(scene, rng, self.aug, self.normaliser, self.cfg.width_scale_px, hidden, augment))
         return out
 
     def _autocast(self):
@@ -286,11 +288,7 @@ class Trainer:
             f"{len(val_ids)} val scenes, held-out objects {list(self.heldout) or 'none'}, device {self.device}, {self.threads} threads, {self.precision}"
             f"{' (auto)' if cfg.precision == 'auto' else ''}, sensor model {cfg.sensor}"
         )
-        ratio = {k: "-" if v is None else f"{v:.1f}" for k, v in self.balance["max_over_min"].items()}
-        print(
-            f"crops by object ({len(self.balance['crop_share']['grasps'])} objects, {self.balance['scenes']} scenes): largest share / "
-            f"smallest {ratio['grasps']} centred on any grasp, {ratio[cfg.balance]} as trained (balance {cfg.balance})"
-        )
+        print("\n".join(balance_lines(self.balance)))
         t0 = time.perf_counter()
         steps = self.steps_per_epoch
         for epoch in range(start, cfg.epochs):
