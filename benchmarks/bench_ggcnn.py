@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_ggcnn.py                 # random weights for speed, trains a quick model for parity
     .venv/bin/python benchmarks/bench_ggcnn.py --model M --dataset D   # parity with your trained model
+    .venv/bin/python benchmarks/bench_ggcnn.py --fused-parts --skip-accuracy  # also what each part of fused gives
 
 Figures: inference ms per 300x300 image at batch 1 and images/s at batch 32 for each
 backend beside plain eager fp32 (same run, ratios), the fp32 backends' largest output
@@ -9,6 +10,10 @@ difference from eager (must be < 1e-4), training images/s (network step alone an
 with augmentation), and the rectangle-metric accuracy of each backend with trained
 weights (reduced precision must stay within one point of fp32 eager).
 Timings on a busy 2-core machine are pessimistic; compare ratios within one run.
+The header names the CPU model and the instruction set oneDNN dispatches to (its own report, with the
+convolution kernel it picked); ``--fused-parts`` times the fused backend with each of its parts switched off,
+interleaved in one process (row bands, the C heads sum, the pre-packed weights), so the table shows what each
+gives on this machine.
 """
 
 from __future__ import annotations
@@ -39,6 +44,120 @@ def _time(fn, reps: int, warmup: int = 3, best: bool = False) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return min(times) if best else statistics.median(times)
+
+
+def onednn_isa() -> str:
+    """oneDNN's own report of the ISA it dispatches to and the kernel it picks for a small fp32 convolution
+    (its verbose output, read from file descriptor 1), e.g. 'oneDNN v3.13.3, ISA Intel AVX2, kernel brg_conv_fwd:avx2'."""
+    import os
+
+    x = torch.rand(1, 16, 24, 24).contiguous(memory_format=torch.channels_last)
+    w = torch.rand(32, 16, 3, 3)
+    with tempfile.TemporaryFile() as f:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(f.fileno(), 1)
+        try:
+            with torch.backends.mkldnn.verbose(torch.backends.mkldnn.VERBOSE_ON):
+                torch.ops.mkldnn._convolution_pointwise(x, w, None, [1, 1], [1, 1], [1, 1], 1, "none", [], "")
+        except (RuntimeError, AttributeError) as err:
+            return f"oneDNN not usable: {err}"
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        f.seek(0)
+        lines = f.read().decode(errors="replace").splitlines()
+    field = {"version": "", "isa": "", "kernel": ""}
+    for line in lines:
+        parts = line.split(",")
+        if ",info,oneDNN" in line or ",info,oneDNN v" in line:
+            field["version"] = next((p for p in parts if p.startswith("oneDNN")), "").split(" (")[0]
+        elif ",info,cpu,isa:" in line:
+            field["isa"] = line.split("isa:", 1)[1]
+        elif ",exec,cpu,convolution," in line:
+            field["kernel"] = parts[parts.index("convolution") + 1]
+    return f"{field['version'] or 'oneDNN'}, ISA {field['isa'] or 'not reported'}, kernel {field['kernel'] or 'not reported'}"
+
+
+def bench_fused_parts(model, rounds: int):
+    """The fused backend with each part switched off, interleaved (a round times every variant 5 times, in a
+    rotating order), medians over rounds and the median ratio to the whole: what each part gives here."""
+    from bingrasp.model import phase_sum
+    from bingrasp.model.fast_ggcnn import FusedConv, fuse
+
+    x = torch.from_numpy(np.random.default_rng(0).uniform(-1, 1, (1, 1, 300, 300)).astype(np.float32))
+    native = phase_sum.kernel
+    whole, nobands, nosum, nopack, none = (fuse(model) for _ in range(5))
+    for f in (nobands, none):
+        f.bands = 1
+    for f in (nopack, none):
+        for m in f.modules():
+            if isinstance(m, FusedConv):
+                m._packed = m.weight  # the plain weight: reordered by oneDNN at every call, as before
+    variants = {"fused": (whole, native), "no row bands": (nobands, native), "no C heads sum": (nosum, None)}
+    variants |= {"plain weights": (nopack, native), "none of them": (none, None)}
+    times = {k: [] for k in variants}
+    with torch.inference_mode():
+        for r in range(rounds + 1):
+            names = list(variants)[r % len(variants) :] + list(variants)[: r % len(variants)]
+            for name in names:
+                f, kernel = variants[name]
+                phase_sum.kernel = native if kernel is not None else (lambda: None)
+                try:
+                    runs = []
+                    for _ in range(5):
+                        t = time.perf_counter()
+                        f.stacked(x)
+                        runs.append(time.perf_counter() - t)
+                finally:
+                    phase_sum.kernel = native
+                if r:  # round 0 warms up
+                    times[name].append(1000 * statistics.median(runs))
+    print(
+        f"\nfused backend parts, 300x300, {torch.get_num_threads()} threads, {rounds} interleaved rounds (C heads sum built: {native() is not None})"
+    )
+    print(f"  {'variant':16s} {'median ms':>10s} {'best':>8s} {'vs fused':>9s}")
+    for name, ts in times.items():
+        ratio = statistics.median(a / b for a, b in zip(ts, times["fused"]))
+        print(f"  {name:16s} {statistics.median(ts):10.2f} {min(ts):8.2f} {ratio:8.3f}x")
+
+
+WAIT_CHILD = """
+import statistics, sys, time, torch
+from bingrasp.model.engine import keep_freed_memory, set_threads
+from bingrasp.model.fast_ggcnn import fuse
+from bingrasp.model.networks import build
+keep_freed_memory(); set_threads(int(sys.argv[1])); torch.manual_seed(0)
+f, x, ts = fuse(build("ggcnn").eval()), torch.rand(1, 1, 300, 300) * 2 - 1, []
+with torch.inference_mode():
+    for i in range(45):
+        t = time.perf_counter(); f.stacked(x); ts.append(time.perf_counter() - t)
+print(1000 * statistics.median(ts[5:]), 1000 * min(ts[5:]))
+"""
+
+
+def bench_wait_policies(threads: int, rounds: int):
+    """The fused backend at batch 1 under each libgomp wait policy, one fresh process per run (libgomp reads
+    OMP_WAIT_POLICY / GOMP_SPINCOUNT when torch loads it, so only a process's environment can set them),
+    the policies interleaved round by round: median ms of 40 calls per process, medians over rounds."""
+    import os
+    import subprocess
+
+    policies = {"unset": {}, "PASSIVE": {"OMP_WAIT_POLICY": "PASSIVE"}, "ACTIVE": {"OMP_WAIT_POLICY": "ACTIVE"}}
+    policies["GOMP_SPINCOUNT=10000"] = {"GOMP_SPINCOUNT": "10000"}
+    base = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    base["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[2]), base.get("PYTHONPATH", "")])
+    runs = {k: [] for k in policies}
+    for r in range(rounds):
+        for name in list(policies)[r % len(policies) :] + list(policies)[: r % len(policies)]:
+            cmd = [sys.executable, "-c", WAIT_CHILD, str(threads)]
+            out = subprocess.run(cmd, env={**base, **policies[name]}, capture_output=True, text=True, check=True, timeout=600)
+            runs[name].append([float(v) for v in out.stdout.split()[-2:]])
+    print(f"\nfused backend under libgomp wait policies, 300x300, {threads} threads, {rounds} interleaved processes each")
+    print(f"  {'policy':22s} {'median ms':>10s} {'best':>8s} {'vs unset':>9s}")
+    for name, rs in runs.items():
+        ratio = statistics.median(a[0] / b[0] for a, b in zip(rs, runs["unset"]))
+        print(f"  {name:22s} {statistics.median(m for m, _ in rs):10.2f} {min(b for _, b in rs):8.2f} {ratio:8.3f}x")
 
 
 def bench_inference(model, backends, reps: int, batch: int):
@@ -202,6 +321,9 @@ def _main(argv=None) -> int:
     ap.add_argument("--dataset", type=Path, help="dataset for the parity (default: the model's)")
     ap.add_argument("--train-seconds", type=float, default=90.0, help="without --model: train a quick model this long for the parity")
     ap.add_argument("--skip-accuracy", action="store_true")
+    ap.add_argument("--fused-parts", action="store_true", help="also time the fused backend with each of its parts switched off")
+    ap.add_argument("--parts-rounds", type=int, default=20, help="interleaved rounds for --fused-parts")
+    ap.add_argument("--wait-policies", type=int, default=0, metavar="ROUNDS", help="also time fused under libgomp wait policies")
     args = ap.parse_args(argv)
     from bingrasp.model.engine import cpu_description, cpu_threads, default_backend, keep_freed_memory
 
@@ -215,6 +337,7 @@ def _main(argv=None) -> int:
         f"torch {torch.__version__}, {cpu_threads()} usable cores, oneDNN: {torch.backends.mkldnn.is_available()}, "
         f"GPU: {torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'none'} (the figures below are CPU)"
     )
+    print(f"{onednn_isa()}; OMP_WAIT_POLICY {__import__('os').environ.get('OMP_WAIT_POLICY', 'unset')}")
     torch.manual_seed(0)
     model = build(args.network).eval()
     counts = []
@@ -225,6 +348,10 @@ def _main(argv=None) -> int:
     for n in counts:
         set_threads(n)
         bench_inference(model, [b for b in args.backends.split(",") if b], args.reps, args.batch)
+        if args.fused_parts and args.network == "ggcnn":
+            bench_fused_parts(model, args.parts_rounds)
+        if args.wait_policies and args.network == "ggcnn":
+            bench_wait_policies(n, args.wait_policies)
     n = set_threads(counts[-1])
     with tempfile.TemporaryDirectory(prefix="bench_ggcnn_") as tmp:
         dataset = args.dataset

@@ -1,7 +1,7 @@
 """A trained GG-CNN rewritten into an equivalent, faster inference module (the ``fused`` backend).
 
 Built from the trained weights when a Predictor is made (checkpoints stay as they are); exact up to float
-rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). Three rewrites:
+rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). The rewrites:
 
 * Transposed convolution as convolution + pixel shuffle (sub-pixel convolution). Per spatial dimension
   ``ConvTranspose(k, s, p)`` computes ``y[o] = sum_{i s + j - p = o} x[i] w[j]``; with ``o = s q + r`` and
@@ -15,22 +15,35 @@ rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). Three 
   convolution 16 -> 288 at a third of the resolution; convt2 and convt1 likewise.
 * The four 2x2 heads as one 32 -> 4 convolution, folded with convt3's shuffle (:class:`PhaseHeads`):
   ``heads(y)[i, j] = sum_{e,f} W_ef y[i + e, j + f]``, so a 1x1 convolution of each phase's 32 channels
-  to the 16 products ``W_ef y`` (before shuffling: a phase of a channels-last tensor is a run of 32 floats),
-  a shuffle of those 16 channels instead of 32, and the sum of the four shifted products.
-* oneDNN's fused convolution + ReLU, channels-last throughout (also for the one-channel input).
+  to the 16 products ``W_ef y`` (before shuffling: a phase of a channels-last tensor is a run of 32 floats)
+  and the sum of the four shifted products, read straight from the phases by a small C loop
+  (model/phase_sum.py, built on first use; without a C compiler, a shuffle of the 16 channels and four
+  shifted adds in torch, bit for bit the same). torch's strided copies move 4 floats at a time there:
+  ~1.8 ms of the heads' ~4.3 ms on one AVX2 core at 300x300, against ~0.3 ms for the loop.
+* oneDNN's fused convolution + ReLU, channels-last throughout (also for the one-channel input), with the
+  weights packed once into oneDNN's layout (:class:`FusedConv`) instead of reordered at every call.
+* Row bands (:meth:`FusedGGCNN._banded`): with 2 to 4 intra-op threads and one image, convt3 and the heads
+  run as that many bands of rows at once, each on one thread (its rows of convt3 plus one phase row of
+  halo, then its heads), instead of every op split across the threads with a fork and join each.
 
-Timings: benchmarks/bench_ggcnn.py (benchmarks/RESULTS.md). A batch runs an image at a time.
-:func:`fuse` returns None for networks it does not know (GG-CNN2): the Predictor falls back to ``channels_last``.
+Timings: benchmarks/bench_ggcnn.py (benchmarks/RESULTS.md; ``--fused-parts`` times each part switched off).
+A batch runs an image at a time. :func:`fuse` returns None for networks it does not know (GG-CNN2): the
+Predictor falls back to ``channels_last``. On a GPU, in a trace or an ONNX export, or not in fp32, the same
+rewrites run as plain torch ops (no C loop, no bands, no packing).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import queue
+import threading
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from . import phase_sum
 from .networks import GGCNN, GGCNNContext, height_context
 
 
@@ -46,13 +59,17 @@ def _phases_1d(k: int, s: int, p: int):
 
 
 class FusedConv(nn.Module):
-    """``Conv2d`` (+ ``relu``) through oneDNN's fused convolution + ReLU where it runs (fp32 CPU), else plain torch."""
+    """``Conv2d`` (+ ``relu``) through oneDNN's fused convolution + ReLU where it runs (fp32 CPU), else plain torch.
+
+    On the oneDNN path the weight goes in pre-packed (``torch.ops.mkldnn._reorder_convolution_weight``, once, at
+    the first call, for the layout oneDNN picks on this CPU) instead of being reordered from OIHW at every call."""
 
     def __init__(self, weight, bias, stride=1, padding=0, relu: bool = True):
         super().__init__()
         self.weight = nn.Parameter(weight.detach().clone(), requires_grad=False)
         self.bias = nn.Parameter(bias.detach().clone(), requires_grad=False)
         self.stride, self.padding, self.relu = _pair(stride), _pair(padding), relu
+        self._packed = None
 
     @classmethod
     def of(cls, conv: nn.Conv2d, relu: bool = True) -> FusedConv:
@@ -62,12 +79,39 @@ class FusedConv(nn.Module):
         return cls(conv.weight, bias, conv.stride, conv.padding, relu)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if x.device.type == "cpu" and x.dtype == torch.float32 and torch.backends.mkldnn.is_available() and not torch.jit.is_tracing():
+        if _onednn(x):
             return torch.ops.mkldnn._convolution_pointwise(
-                x, self.weight, self.bias, self.padding, self.stride, [1, 1], 1, "relu" if self.relu else "none", [], ""
+                x, self._packed_weight(x), self.bias, self.padding, self.stride, [1, 1], 1, "relu" if self.relu else "none", [], ""
             )
         x = F.conv2d(x, self.weight, self.bias, self.stride, self.padding)
         return F.relu(x) if self.relu else x
+
+    def _packed_weight(self, x: torch.Tensor) -> torch.Tensor:
+        if self._packed is None:
+            try:
+                w = torch.ops.mkldnn._reorder_convolution_weight(self.weight, self.padding, self.stride, [1, 1], 1, list(x.shape))
+            except (RuntimeError, AttributeError):  # a torch without it: the plain weight (reordered per call)
+                w = self.weight
+            self._packed = w
+        return self._packed
+
+    def _apply(self, fn, recurse=True):  # .to(), .float(), .cuda(): the packed copy was of the old weight
+        self._packed = None
+        return super()._apply(fn, recurse)
+
+    def __getstate__(self):  # deepcopy / pickle: without the packed copy (made again at the next call)
+        return {**self.__dict__, "_packed": None}
+
+
+def _onednn(x: torch.Tensor) -> bool:
+    """Does ``x`` take the oneDNN / native path (fp32 on the CPU, not traced or exported)?"""
+    return (
+        x.device.type == "cpu"
+        and x.dtype == torch.float32
+        and torch.backends.mkldnn.is_available()
+        and not torch.jit.is_tracing()
+        and not torch.onnx.is_in_onnx_export()
+    )
 
 
 def _pair(v):
@@ -169,18 +213,27 @@ class PhaseHeads(nn.Module):
         bp[:nh] = bias.detach()  # the bias rides on the first tap
         self.conv = FusedConv(wp, bp, relu=False)
 
-    def forward(self, z: torch.Tensor, h: int, w: int) -> torch.Tensor:
-        """Heads rows 0..h-1, columns 0..w-1 (h + k - 1 <= s * Q_h), (N, H, h, w)."""
+    def forward(self, z: torch.Tensor, h: int, w: int, out: torch.Tensor | None = None) -> torch.Tensor:
+        """Heads rows 0..h-1, columns 0..w-1 (h + k - 1 <= s * Q_h), (N, H, h, w), into ``out`` when given."""
         n, _, qh, qw = z.shape
         s, c, k, nh = self.s, self.c, self.k, self.nh
         each = z.permute(0, 2, 3, 1).reshape(n, qh, qw * s * s, c).permute(0, 3, 1, 2)  # every phase its own pixel
         p = self.conv(each)  # (N, k*k*H, Q_h, Q_w * s * s)
+        fn = phase_sum.kernel() if k == 2 and nh == 4 and s >= 2 and _onednn(p) else None
+        if fn is not None:  # the shuffle and the shifted sum in one pass (model/phase_sum.py)
+            out = torch.empty(n, nh, h, w, dtype=p.dtype) if out is None else out
+            for i in range(n):
+                phase_sum.phase_heads_sum(fn, p[i : i + 1], out[i], s)
+            return out
         p = p.permute(0, 2, 3, 1).reshape(n, qh, qw, s, s, k * k * nh).permute(0, 1, 3, 2, 4, 5).reshape(n, s * qh, s * qw, k * k * nh)
         terms = [p[:, e : e + h, f : f + w, (e * k + f) * nh : (e * k + f + 1) * nh] for e in range(k) for f in range(k)]
-        if len(terms) == 1 or torch.jit.is_tracing() or torch.onnx.is_in_onnx_export():
+        if out is None and (len(terms) == 1 or torch.jit.is_tracing() or torch.onnx.is_in_onnx_export()):
             return sum(terms[1:], terms[0]).permute(0, 3, 1, 2)
-        out = torch.empty(n, nh, h, w, dtype=p.dtype, device=p.device)  # (N, H, h, w) planar, as callers read it
+        out = torch.empty(n, nh, h, w, dtype=p.dtype, device=p.device) if out is None else out  # (N, H, h, w) planar
         acc = out.permute(0, 2, 3, 1)
+        if len(terms) == 1:
+            acc.copy_(terms[0])
+            return out
         torch.add(terms[0], terms[1], out=acc)
         for term in terms[2:]:
             acc += term
@@ -202,6 +255,7 @@ class FusedGGCNN(nn.Module):
         weight = torch.cat([h.weight.detach() for h in heads])
         bias = torch.cat([h.bias.detach() for h in heads])
         self.heads = PhaseHeads(weight, bias, self.convt3.s, self.convt3.cout)
+        self.bands = "auto"  # or a number: row bands of convt3 and the heads run at once (1: none), see _banded
 
     def forward(self, x: torch.Tensor):
         """The four heads, as GG-CNN returns them."""
@@ -221,7 +275,96 @@ class FusedGGCNN(nn.Module):
             x = torch.cat([x, height_context(x, self.context_px)], dim=1)
         x = channels_last(x)
         x = self.convt2(self.convt1(self.conv3(self.conv2(self.conv1(x)))))
+        bands = self._bands(x)
+        if bands > 1:
+            return self._banded(x, h, w, bands)
         return self.heads(self.convt3.phases(x), h, w)
+
+    def _bands(self, x: torch.Tensor) -> int:
+        n = min(torch.get_num_threads(), MAX_BANDS) if self.bands == "auto" else int(self.bands)
+        return n if n > 1 and self.convt3.pad is not None and _onednn(x) and x.shape[0] == 1 else 1
+
+    def _banded(self, x: torch.Tensor, h: int, w: int, bands: int) -> torch.Tensor:
+        """convt3 and the heads in ``bands`` row bands at once, one intra-op thread each (see :class:`_Workers`)."""
+        s, k, kh = self.convt3.s, self.heads.k, self.convt3.conv.weight.shape[2]
+        a = F.pad(x, self.convt3.pad)
+        out = torch.empty(x.shape[0], self.heads.nh, h, w, dtype=x.dtype, device=x.device)
+        cells = -(-h // s)
+        bands = min(bands, cells)
+        edges = [min(h, s * round(b * cells / bands)) for b in range(bands + 1)]
+        jobs = []
+        for i0, i1 in zip(edges[:-1], edges[1:]):
+            c0, c1 = i0 // s, (i1 + k - 2) // s + 1  # the phase rows these heads rows read
+            jobs.append((a[:, :, c0 : c1 + kh - 1], i1 - i0, w, out[:, :, i0:i1]))
+        _Workers.get(bands - 1).run(self._band, jobs)
+        return out
+
+    def _band(self, a: torch.Tensor, rows: int, w: int, out: torch.Tensor) -> None:
+        self.heads(self.convt3.conv(a), rows, w, out)
+
+
+MAX_BANDS = 4  # measured with 2; beyond a few cores the bands get thin and oneDNN's own threads do better
+
+
+class _Workers:
+    """Threads for :meth:`FusedGGCNN._banded`, each with one intra-op thread, made once per process.
+
+    oneDNN's convolutions run convt3 on 2 threads at ~1.98x one, but the heads' smaller ops scale worse (~1.5x) and
+    each op's fork and join costs: bands of rows, each run whole on one core (convt3 over its rows plus a phase
+    row of halo, then its heads, written into its rows of the output), keep both cores busy throughout. The
+    caller's thread runs the first band with its intra-op threads set to 1 for the while; the others go to these
+    threads (torch releases the GIL inside ops, ctypes inside the C loop). Grad and inference mode are per thread:
+    each band runs in the caller's."""
+
+    _pools: dict = {}
+
+    def __init__(self, n: int):
+        self.pid, self.queues = os.getpid(), []
+        ready = threading.Barrier(n + 1)
+        for _ in range(n):
+            q = queue.SimpleQueue()
+            threading.Thread(target=self._serve, args=(q, ready), daemon=True, name="bingrasp-band").start()
+            self.queues.append(q)
+        ready.wait()
+
+    @classmethod
+    def get(cls, n: int) -> _Workers:
+        pool = cls._pools.get(n)
+        if pool is None or pool.pid != os.getpid():  # none yet, or made before a fork (its threads are gone)
+            threads = torch.get_num_threads()
+            pool = cls._pools[n] = cls(n)
+            torch.set_num_threads(threads)  # the workers' set_num_threads(1) also set the process default
+        return pool
+
+    @staticmethod
+    def _serve(q: queue.SimpleQueue, ready: threading.Barrier) -> None:
+        torch.set_num_threads(1)
+        ready.wait()
+        while True:
+            fn, args, modes, done = q.get()
+            try:
+                with torch.inference_mode(modes[0]), torch.set_grad_enabled(modes[1]):
+                    fn(*args)
+                done.put(None)
+            except BaseException as err:  # noqa: BLE001  handed to the caller
+                done.put(err)
+
+    def run(self, fn, jobs: list) -> None:
+        """``fn(*job)`` for every job at once: the first here, the others on the workers; raises what any raised."""
+        modes, dones = (torch.is_inference_mode_enabled(), torch.is_grad_enabled()), []
+        for q, job in zip(self.queues, jobs[1:]):
+            dones.append(queue.SimpleQueue())
+            q.put((fn, job, modes, dones[-1]))
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            fn(*jobs[0])
+        finally:
+            torch.set_num_threads(threads)
+            errors = [d.get() for d in dones]
+        for err in errors:
+            if err is not None:
+                raise err
 
 
 def fuse(model: nn.Module) -> FusedGGCNN | None:

@@ -2,7 +2,9 @@
 
 Known answers only (no timing). oneDNN picks its kernels by ISA: :func:`test_equivalence_under_avx2_cap`
 runs the equivalence again in a subprocess with ``ONEDNN_MAX_CPU_ISA=AVX2`` (on an AVX-512/AMX CPU that is
-the other code path; on an AVX2-only CPU the same one). To try any other cap by hand:
+the other code path; on an AVX2-only CPU the same one), on one thread and on two (row bands). The C heads
+sum (model/phase_sum.py) is checked bit for bit against the torch formula, and the network with it against
+the network without it; where no C compiler is found those tests skip and the torch path is what runs. To try any other cap by hand:
 ``ONEDNN_MAX_CPU_ISA=SSE41 .venv/bin/python -m pytest -q tests/unit/test_fast_ggcnn.py``.
 """
 
@@ -17,8 +19,9 @@ torch = pytest.importorskip("torch")
 
 from torch import nn  # noqa: E402
 
+from bingrasp.model import phase_sum  # noqa: E402
 from bingrasp.model.engine import Predictor  # noqa: E402
-from bingrasp.model.fast_ggcnn import FusedGGCNN, SubPixelConvTranspose, fuse  # noqa: E402
+from bingrasp.model.fast_ggcnn import FusedGGCNN, SubPixelConvTranspose, _Workers, fuse  # noqa: E402
 from bingrasp.model.networks import GGCNN, GGCNNContext, build, compute_loss  # noqa: E402
 
 TOL = 1e-4
@@ -127,9 +130,11 @@ def test_traced_fused_network_gives_the_eager_heads():
 
 
 PROBE = """
+import sys
 import torch
 from bingrasp.model.fast_ggcnn import fuse
 from bingrasp.model.networks import build
+torch.set_num_threads(int(sys.argv[1]))
 worst = 0.0
 for name in ("ggcnn", "ggcnn_context"):
     torch.manual_seed(0)
@@ -137,13 +142,17 @@ for name in ("ggcnn", "ggcnn_context"):
     x = torch.rand(3, 1, 96, 120) * 2 - 1
     with torch.inference_mode():
         worst = max(worst, max(float((a - b).abs().max()) for a, b in zip(model(x), fuse(model)(x))))
+        worst = max(worst, max(float((a - b).abs().max()) for a, b in zip(model(x[:1]), fuse(model)(x[:1]))))  # in bands
 print(worst)
 """
 
 
-def test_equivalence_under_avx2_cap():
-    env = {**os.environ, "ONEDNN_MAX_CPU_ISA": "AVX2", "OMP_NUM_THREADS": "1"}
-    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=300, check=True).stdout
+@pytest.mark.parametrize("threads", [1, 2])
+def test_equivalence_under_avx2_cap(threads):
+    """One thread: one band; two: two row bands on two threads (a batch of one), with the C sum where it builds."""
+    env = {**os.environ, "ONEDNN_MAX_CPU_ISA": "AVX2", "OMP_NUM_THREADS": str(threads)}
+    cmd = [sys.executable, "-c", PROBE, str(threads)]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300, check=True).stdout
     assert float(out.split()[-1]) < TOL
 
 
@@ -152,3 +161,102 @@ def test_fused_is_exact_only_for_the_classes_it_knows():
         pass
 
     assert fuse(Wider().eval()) is None  # a subclass may change forward: not rewritten
+
+
+needs_native = pytest.mark.skipif(
+    phase_sum.kernel() is None, reason="no C heads sum (no C compiler, or BINGRASP_NATIVE=0): the torch path is the only one"
+)
+
+
+@needs_native
+@pytest.mark.parametrize("s, h, w, i0", [(3, 300, 300, 0), (3, 96, 120, 0), (3, 48, 60, 21), (2, 10, 14, 3), (5, 20, 9, 4)])
+def test_native_sum_is_the_torch_formula_bit_for_bit(s, h, w, i0):
+    """Rows from i0 into a view of a larger output (row and plane strides not the view's own)."""
+    torch.manual_seed(s + h + w + i0)
+    qh, qw = (i0 + h) // s + 1, w // s + 1
+    p = torch.randn(1, 16, qh, qw * s * s).contiguous(memory_format=torch.channels_last)
+    big = torch.full((4, h + 5, w + 3), float("nan"))
+    phase_sum.phase_heads_sum(phase_sum.kernel(), p, big[:, 2 : 2 + h, 1 : 1 + w], s, i0)
+    ref = phase_sum._reference(p[0].permute(1, 2, 0), s, i0 + h, w)[:, i0:]
+    assert torch.equal(big[:, 2 : 2 + h, 1 : 1 + w], ref)
+    assert big[:, :2].isnan().all() and big[:, 2 + h :].isnan().all() and big[:, :, 0].isnan().all() and big[:, :, 1 + w :].isnan().all()
+    with pytest.raises(ValueError):  # rows beyond the products
+        phase_sum.phase_heads_sum(phase_sum.kernel(), p, torch.empty(4, s * qh, w), s)
+
+
+@needs_native
+def test_fused_heads_with_and_without_the_c_sum_are_the_same_bits(nets, monkeypatch):
+    x = torch.rand(1, 1, 144, 168) * 2 - 1
+    fused = fuse(nets["trained"])
+    with torch.inference_mode():
+        native = fused.stacked(x)
+        monkeypatch.setattr(phase_sum, "kernel", lambda: None)
+        torch_path = fused.stacked(x)
+    assert torch.equal(native, torch_path)
+
+
+def test_no_c_sum_when_switched_off(monkeypatch):
+    monkeypatch.setenv("BINGRASP_NATIVE", "0")
+    phase_sum.kernel.cache_clear()
+    try:
+        assert phase_sum.kernel() is None
+    finally:
+        monkeypatch.delenv("BINGRASP_NATIVE")
+        phase_sum.kernel.cache_clear()
+
+
+@pytest.mark.parametrize("native", [True, False])
+@pytest.mark.parametrize("hw", [(300, 300), (96, 120), (24, 36)])
+def test_row_bands_give_the_eager_heads(nets, hw, native, monkeypatch):
+    """2, 3 and 4 bands (on 2 cores too: the bands share them), against one band and against eager."""
+    if not native:
+        monkeypatch.setattr(phase_sum, "kernel", lambda: None)
+    x = torch.rand(1, 1, *hw) * 2 - 1
+    for model in nets.values():
+        fused = fuse(model)
+        threads = torch.get_num_threads()
+        with torch.inference_mode():
+            ref = model(x)
+            fused.bands = 1
+            one = fused.stacked(x)
+            for bands in (2, 3, 4):
+                fused.bands = bands
+                got = fused.stacked(x)
+                assert float((got - one).abs().max()) < 1e-6, bands
+                assert _max_diff(fused(x), ref) < TOL
+        assert torch.get_num_threads() == threads  # the caller's intra-op threads are back
+
+
+def test_bands_outside_inference_mode_and_with_grad_enabled(nets):
+    """Grad mode is per thread: the workers run in the caller's (no graph: the fused weights need no grad)."""
+    fused = fuse(nets["trained"])
+    fused.bands = 2
+    x = torch.rand(1, 1, 96, 96) * 2 - 1
+    got = fused.stacked(x)
+    with torch.no_grad():
+        ref = nets["trained"](x)
+    assert not got.requires_grad and _max_diff(fused(x), ref) < TOL
+
+
+def test_a_band_that_fails_raises_in_the_caller():
+    def job(i):
+        if i == 1:
+            raise RuntimeError("band 1")
+
+    with pytest.raises(RuntimeError, match="band 1"):
+        _Workers.get(2).run(job, [(0,), (1,), (2,)])
+    _Workers.get(2).run(job, [(0,), (2,), (3,)])  # the workers live on
+
+
+def test_fused_module_copies_after_use(nets):
+    """The packed oneDNN weights are not copied (made again at the next call); deepcopy and .to() work after use."""
+    import copy
+
+    fused = fuse(nets["trained"])
+    x = torch.rand(1, 1, 48, 48) * 2 - 1
+    with torch.inference_mode():
+        ref = fused.stacked(x)
+        twin = copy.deepcopy(fused)
+        assert torch.equal(twin.stacked(x), ref)
+        wide = copy.deepcopy(fused).to(torch.float64)  # not fp32: the plain torch path
+        assert float((wide.stacked(x.double()) - ref.double()).abs().max()) < TOL
