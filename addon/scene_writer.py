@@ -45,7 +45,8 @@ def write_scene(ctx, index: int, built, timings: dict) -> list:
 
     t0 = time.perf_counter()
     grasps = _reachability(ctx, plan, rays, seen.visible_ids)
-    label_rules = {"executable": scene_labels.label_executable(grasps, depth, plan.camera.K)}  # decided once, here
+    carrier_pixels = np.isin(inst_mask, [i.instance_id for i in plan.all_instances() if i.category == "carrier"])
+    label_rules = {"executable": scene_labels.label_executable(grasps, depth, plan.camera.K, carrier_pixels)}  # decided once, here
     timings["reachability"] = time.perf_counter() - t0
 
     scene_seed = seeding.derive_int_seed(ctx.run_seed, "scene", index)

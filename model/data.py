@@ -30,8 +30,9 @@ QUALITY_TARGETS = ("one", "success_rate", "quality")
 # the picking benchmark does, pads ``exec_depth_m`` below the surface seen at the centre and the jaw open to the
 # width plus 2 cm, at least 8 cm, touches nothing in the depth image: scene/hand_room.py), "graded" (every "top_down"
 # grasp; one that is not "executable" teaches ``graded_factor`` times its target: the object is graspable there, but
-# the hand of the picking benchmark would meet a neighbour or a wall), or "all"
-POSITIVES = ("reachable", "top_down", "executable", "graded", "all")
+# the hand of the picking benchmark would meet a neighbour or a wall), "clear_of_carrier" (the "top_down" grasps where
+# that hand touches none of the carrier's pixels: other objects may be in its way), or "all"
+POSITIVES = ("reachable", "top_down", "executable", "graded", "clear_of_carrier", "all")
 # distractors (instances of category "distractor": unknown objects without grasp labels): "negative" drops every grasp
 # whose painted region (model/maps.py: the centre third of the rectangle) covers a distractor pixel, so no distractor
 # pixel is ever a positive and the network learns quality 0 there; "ignore" keeps such grasps (few: distractors carry no
@@ -103,10 +104,18 @@ class GraspFilter:
         return float(grasp.get("quality", 1.0))
 
 
-def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter: GraspFilter) -> bool:
-    """Positives "executable" of a dataset written without the label (or with another rule): the annotator's check, here."""
+def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter: GraspFilter, obstacles=None) -> bool:
+    """Positives "executable" (``obstacles`` None) or "clear_of_carrier" (``obstacles``: the carrier's depth alone) of a
+    dataset written without the label (or with another rule): the annotator's check, here."""
     cu, cv, angle, width_px = (float(x) for x in rect[:4])
-    return executable_top_down(depth, K, cu, cv, angle, width_px, execution=TopDownExecution(grasp_depth_m=grasp_filter.exec_depth_m))
+    execution = TopDownExecution(grasp_depth_m=grasp_filter.exec_depth_m)
+    return executable_top_down(depth, K, cu, cv, angle, width_px, execution=execution, obstacles=obstacles)
+
+
+def _carrier_depth(folder: Path, doc: dict, depth: np.ndarray) -> np.ndarray:
+    """The scene's depth on the carrier's pixels, 0 elsewhere (from the instance mask)."""
+    carrier_ids = [int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "carrier"]
+    return np.where(np.isin(read_instance_mask(folder, doc), carrier_ids), depth, np.float32(0))
 
 
 @dataclass
@@ -178,8 +187,10 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         }
         rows, targets, objs, insts, kinds = [], [], [], [], []
         h, w = depth.shape
-        checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded")
-        use_stored = checks_hand and grasp_filter.stored_executable(doc)
+        checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded", "clear_of_carrier")
+        label = "clear_of_carrier" if grasp_filter.positives == "clear_of_carrier" else "executable"
+        use_stored = checks_hand and grasp_filter.stored_executable(doc) and all(label in g for g in doc["grasps"])
+        carrier = _carrier_depth(folder, doc, depth) if checks_hand and label == "clear_of_carrier" and not use_stored else None
         for g in doc["grasps"]:
             oid = g.get("object_id") or inst_obj.get(int(g["instance_id"]))
             if not grasp_filter.keep(g, oid):
@@ -188,8 +199,8 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             if not (0 <= r[0] < w and 0 <= r[1] < h) or r[3] <= 0:
                 continue  # centre out of the image or no opening: cannot be drawn
             target = grasp_filter.target(g)
-            if checks_hand and not (bool(g.get("executable")) if use_stored else _executable(depth, K, r, grasp_filter)):
-                if grasp_filter.positives == "executable":
+            if checks_hand and not (bool(g.get(label)) if use_stored else _executable(depth, K, r, grasp_filter, carrier)):
+                if grasp_filter.positives != "graded":
                     continue
                 target *= grasp_filter.graded_factor
             rows.append(r)

@@ -207,11 +207,21 @@ class TopDownExecution:
 
 
 def executable_top_down(
-    depth, K, u, v, angle_rad, width_px, hand: HandShape = HandShape(), execution: TopDownExecution = TopDownExecution()
+    depth,
+    K,
+    u,
+    v,
+    angle_rad,
+    width_px,
+    hand: HandShape = HandShape(),
+    execution: TopDownExecution = TopDownExecution(),
+    obstacles=None,
 ) -> bool:
     """Does the hand, coming straight down the optical axis through pixel (u, v) with its closing axis at
     ``angle_rad`` (image, +u towards +v), reach pad depth surface + ``grasp_depth_m`` without touching a
-    seen surface? ``width_px``: the planned opening in pixels at the surface depth."""
+    seen surface? ``width_px``: the planned opening in pixels at the surface depth. ``obstacles``: the
+    z-depth of only the surfaces the hand must not touch (0 elsewhere; default ``depth``, every seen surface),
+    e.g. the carrier's pixels alone."""
     K = np.asarray(K, dtype=float)
     try:
         surface = pixel_depth(depth, u, v)
@@ -219,5 +229,6 @@ def executable_top_down(
         return False
     target = surface + execution.grasp_depth_m
     opening = execution.opening(pixel_length_to_m(width_px, angle_rad, surface, K), hand)
-    free = deepest_free(depth, K, u, v, angle_rad, opening, hand, target, execution.margin_m, execution.clearance_m)
+    seen = depth if obstacles is None else obstacles
+    free = deepest_free(seen, K, u, v, angle_rad, opening, hand, target, execution.margin_m, execution.clearance_m)
     return bool(free >= target)

@@ -200,7 +200,8 @@ def scene_annotation(run: _Run, index: int, sc: dict, depth, ids, instances, cam
         verdicts = [reachability(T, w, sc, drawn, K, T_cam_world, (cfg.width, cfg.height)) for T, w in zip(T_world_grasp, g.width_m)]
         verdict = Verdict(np.array([v[0] for v in verdicts], bool), [v[1] for v in verdicts], [v[2] for v in verdicts])
         grasps += ann.grasp_records(T_cam_world, inst, g, T_world_grasp, verdict, K, FINGER_WIDTH_M)
-    labels = {"executable": label_executable(grasps, depth, K)}
+    carrier_ids = [inst.instance_id for inst in instances if inst.category == "carrier"]
+    labels = {"executable": label_executable(grasps, depth, K, np.isin(ids, carrier_ids))}
     render = {
         "engine": "numpy_raycast",
         "samples": 1,

@@ -106,3 +106,43 @@ def test_flip_average_undoes_each_mirror_and_its_angle():
     # a single mirror turns the rise into a fall (sin -0.5), undone by the sign flip of sin 2a: the four copies agree
     np.testing.assert_allclose(heads[2], 0.5, atol=1e-6)
     np.testing.assert_allclose(flip_averaged_heads(predictor, ramp, ((),)), predictor(ramp)[0])
+
+
+def test_only_the_carrier_counts_for_clear_of_carrier():
+    from bingrasp.scene.labels import label_executable
+
+    depth = scene((0.02, 0.02), 0.05, wall_y=0.07)  # the wall of test_a_wall_under_the_palm_...
+    v = np.mgrid[0:480, 0:640][0] + 0.5
+    wall = (v - K[1, 2]) * (FLOOR - 0.12) / K[1, 1] >= 0.07
+    box = depth < FLOOR - 0.03
+    neighbour = scene((0.02, 0.02), 0.05)
+    neighbour[(np.abs(np.mgrid[0:480, 0:640][1] + 0.5 - 320 - 60) < 12) & ~box] = FLOOR - 0.1  # a tall neighbour 60 px to the right
+
+    def grasp(angle):
+        return {"reachable": True, "rect": {"center_px": [320.0, 240.0], "angle_rad": angle, "width_px": 30.0}}
+
+    grasps = [grasp(np.pi / 2), grasp(0.0)]
+    label_executable(grasps, depth, K, carrier_pixels=wall)
+    assert [g["executable"] for g in grasps] == [False, True] and [g["clear_of_carrier"] for g in grasps] == [False, True]
+    grasps = [grasp(np.pi / 2), grasp(0.0)]
+    label_executable(grasps, neighbour, K, carrier_pixels=np.zeros_like(wall))  # no carrier in view: only the neighbour
+    assert [g["executable"] for g in grasps] == [True, False]  # closing along u: the palm meets the neighbour
+    assert [g["clear_of_carrier"] for g in grasps] == [True, True]  # ... which is not the carrier
+    without = [grasp(0.0)]
+    label_executable(without, depth, K)  # no carrier pixels given: no carrier label
+    assert "clear_of_carrier" not in without[0]
+
+
+def test_clear_of_carrier_positives_lie_between_executable_and_top_down(tmp_path):
+    from bingrasp.scene.synthetic import SyntheticConfig
+
+    root = make_dataset(tmp_path / "tray", SyntheticConfig(scenes=3, width=192, height=144, seed=3, objects=(6, 9)))
+    counts = {"top_down": 0, "clear_of_carrier": 0, "executable": 0}
+    for folder in scene_dirs(root):
+        stored = load_scene(folder, GraspFilter(positives="clear_of_carrier"), with_mask=False)
+        recomputed = load_scene(folder, GraspFilter(positives="clear_of_carrier", exec_depth_m=0.025 + 1e-12), with_mask=False)
+        np.testing.assert_allclose(stored.rects, recomputed.rects)  # the annotator's label is the loader's own check
+        for mode in counts:
+            counts[mode] += len(load_scene(folder, GraspFilter(positives=mode), with_mask=False).rects)
+    assert counts["executable"] <= counts["clear_of_carrier"] <= counts["top_down"]
+    assert counts["clear_of_carrier"] < counts["top_down"]  # the tray's walls leave the hand no room for some grasps
