@@ -12,7 +12,8 @@ up to 30 deg, ``oblique`` up to 60 deg, ``side`` beyond (``unknown`` without a p
 because every annotation holds it, whatever library or generator wrote the scene, and because the
 approach is what a top-down network is biased by: a box's parallel faces seen from above give many
 near-vertical grasps, a lying cylinder mostly oblique ones. (A parallel-face class would need the
-library's contacts, which a dataset need not carry.)
+library's contacts, which a dataset need not carry.) Balancing types within an instance cannot undo a bias between
+instances: where a pose offers one type only (a lying cylinder, oblique), that instance's crops stay of that type.
 
 :func:`crop_shares` gives the share of focused crops each object id (or grasp type) can expect over
 a set of scenes (scenes drawn uniformly, as training draws them), so the balance can be reported
