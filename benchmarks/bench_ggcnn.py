@@ -12,7 +12,7 @@ weights (reduced precision must stay within one point of fp32 eager).
 Timings on a busy 2-core machine are pessimistic; compare ratios within one run.
 The header names the CPU model and the instruction set oneDNN dispatches to (its own report, with the
 convolution kernel it picked); ``--fused-parts`` times the fused backend with each of its parts switched off,
-interleaved in one process (row bands, the C heads sum, the pre-packed weights), so the table shows what each
+interleaved in one process (the C heads sum, the pre-packed weights), so the table shows what each
 gives on this machine.
 """
 
@@ -87,14 +87,12 @@ def bench_fused_parts(model, rounds: int):
 
     x = torch.from_numpy(np.random.default_rng(0).uniform(-1, 1, (1, 1, 300, 300)).astype(np.float32))
     native = phase_sum.kernel
-    whole, nobands, nosum, nopack, none = (fuse(model) for _ in range(5))
-    for f in (nobands, none):
-        f.bands = 1
+    whole, nosum, nopack, none = (fuse(model) for _ in range(4))
     for f in (nopack, none):
         for m in f.modules():
             if isinstance(m, FusedConv):
                 m._packed = m.weight  # the plain weight: reordered by oneDNN at every call, as before
-    variants = {"fused": (whole, native), "no row bands": (nobands, native), "no C heads sum": (nosum, None)}
+    variants = {"fused": (whole, native), "no C heads sum": (nosum, None)}
     variants |= {"plain weights": (nopack, native), "none of them": (none, None)}
     times = {k: [] for k in variants}
     with torch.inference_mode():

@@ -84,9 +84,9 @@ def resolve_precision(precision: str, device: str | torch.device = "cpu") -> str
 
 def default_backend(device: str | torch.device = "cpu") -> str:
     """The inference backend for the hardware: ``bf16`` where bf16 is native (AMX, AVX-512 BF16, a CUDA GPU), else
-    ``fused`` (fp32, the fastest exact one measured on an AVX2-only EPYC: ~19 ms a 300x300 image on one core against
-    ~33 for ``channels_last`` and ~60 for ``onnx``; bf16 inference ran ~20x slower there; networks other than GG-CNN
-    fall back to ``channels_last``). Compare them with benchmarks/bench_ggcnn.py on the machine at hand."""
+    ``fused`` (fp32, the fastest exact one on an AVX2-only EPYC, where bf16 inference ran ~20x slower; networks other
+    than GG-CNN fall back to ``channels_last``). benchmarks/bench_ggcnn.py compares them on the machine at hand
+    (figures in benchmarks/RESULTS.md)."""
     return "bf16" if native_bf16(device) else "fused"
 
 

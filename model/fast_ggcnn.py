@@ -22,22 +22,16 @@ rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). The re
   ~1.8 ms of the heads' ~4.3 ms on one AVX2 core at 300x300, against ~0.3 ms for the loop.
 * oneDNN's fused convolution + ReLU, channels-last throughout (also for the one-channel input), with the
   weights packed once into oneDNN's layout (:class:`FusedConv`) instead of reordered at every call.
-* Row bands (:meth:`FusedGGCNN._banded`): with 2 to 4 intra-op threads and one image, convt3 and the heads
-  run as that many bands of rows at once, each on one thread (its rows of convt3 plus one phase row of
-  halo, then its heads), instead of every op split across the threads with a fork and join each.
 
 Timings: benchmarks/bench_ggcnn.py (benchmarks/RESULTS.md; ``--fused-parts`` times each part switched off).
 A batch runs an image at a time. :func:`fuse` returns None for networks it does not know (GG-CNN2): the
 Predictor falls back to ``channels_last``. On a GPU, in a trace or an ONNX export, or not in fp32, the same
-rewrites run as plain torch ops (no C loop, no bands, no packing).
+rewrites run as plain torch ops (no C loop, no packing).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import queue
-import threading
 
 import torch
 import torch.nn.functional as F
@@ -255,7 +249,6 @@ class FusedGGCNN(nn.Module):
         weight = torch.cat([h.weight.detach() for h in heads])
         bias = torch.cat([h.bias.detach() for h in heads])
         self.heads = PhaseHeads(weight, bias, self.convt3.s, self.convt3.cout)
-        self.bands = "auto"  # or a number: row bands of convt3 and the heads run at once (1: none), see _banded
 
     def forward(self, x: torch.Tensor):
         """The four heads, as GG-CNN returns them."""
@@ -275,96 +268,7 @@ class FusedGGCNN(nn.Module):
             x = torch.cat([x, height_context(x, self.context_px)], dim=1)
         x = channels_last(x)
         x = self.convt2(self.convt1(self.conv3(self.conv2(self.conv1(x)))))
-        bands = self._bands(x)
-        if bands > 1:
-            return self._banded(x, h, w, bands)
         return self.heads(self.convt3.phases(x), h, w)
-
-    def _bands(self, x: torch.Tensor) -> int:
-        n = min(torch.get_num_threads(), MAX_BANDS) if self.bands == "auto" else int(self.bands)
-        return n if n > 1 and self.convt3.pad is not None and _onednn(x) and x.shape[0] == 1 else 1
-
-    def _banded(self, x: torch.Tensor, h: int, w: int, bands: int) -> torch.Tensor:
-        """convt3 and the heads in ``bands`` row bands at once, one intra-op thread each (see :class:`_Workers`)."""
-        s, k, kh = self.convt3.s, self.heads.k, self.convt3.conv.weight.shape[2]
-        a = F.pad(x, self.convt3.pad)
-        out = torch.empty(x.shape[0], self.heads.nh, h, w, dtype=x.dtype, device=x.device)
-        cells = -(-h // s)
-        bands = min(bands, cells)
-        edges = [min(h, s * round(b * cells / bands)) for b in range(bands + 1)]
-        jobs = []
-        for i0, i1 in zip(edges[:-1], edges[1:]):
-            c0, c1 = i0 // s, (i1 + k - 2) // s + 1  # the phase rows these heads rows read
-            jobs.append((a[:, :, c0 : c1 + kh - 1], i1 - i0, w, out[:, :, i0:i1]))
-        _Workers.get(bands - 1).run(self._band, jobs)
-        return out
-
-    def _band(self, a: torch.Tensor, rows: int, w: int, out: torch.Tensor) -> None:
-        self.heads(self.convt3.conv(a), rows, w, out)
-
-
-MAX_BANDS = 4  # measured with 2; beyond a few cores the bands get thin and oneDNN's own threads do better
-
-
-class _Workers:
-    """Threads for :meth:`FusedGGCNN._banded`, each with one intra-op thread, made once per process.
-
-    oneDNN's convolutions run convt3 on 2 threads at ~1.98x one, but the heads' smaller ops scale worse (~1.5x) and
-    each op's fork and join costs: bands of rows, each run whole on one core (convt3 over its rows plus a phase
-    row of halo, then its heads, written into its rows of the output), keep both cores busy throughout. The
-    caller's thread runs the first band with its intra-op threads set to 1 for the while; the others go to these
-    threads (torch releases the GIL inside ops, ctypes inside the C loop). Grad and inference mode are per thread:
-    each band runs in the caller's."""
-
-    _pools: dict = {}
-
-    def __init__(self, n: int):
-        self.pid, self.queues = os.getpid(), []
-        ready = threading.Barrier(n + 1)
-        for _ in range(n):
-            q = queue.SimpleQueue()
-            threading.Thread(target=self._serve, args=(q, ready), daemon=True, name="bingrasp-band").start()
-            self.queues.append(q)
-        ready.wait()
-
-    @classmethod
-    def get(cls, n: int) -> _Workers:
-        pool = cls._pools.get(n)
-        if pool is None or pool.pid != os.getpid():  # none yet, or made before a fork (its threads are gone)
-            threads = torch.get_num_threads()
-            pool = cls._pools[n] = cls(n)
-            torch.set_num_threads(threads)  # the workers' set_num_threads(1) also set the process default
-        return pool
-
-    @staticmethod
-    def _serve(q: queue.SimpleQueue, ready: threading.Barrier) -> None:
-        torch.set_num_threads(1)
-        ready.wait()
-        while True:
-            fn, args, modes, done = q.get()
-            try:
-                with torch.inference_mode(modes[0]), torch.set_grad_enabled(modes[1]):
-                    fn(*args)
-                done.put(None)
-            except BaseException as err:  # noqa: BLE001  handed to the caller
-                done.put(err)
-
-    def run(self, fn, jobs: list) -> None:
-        """``fn(*job)`` for every job at once: the first here, the others on the workers; raises what any raised."""
-        modes, dones = (torch.is_inference_mode_enabled(), torch.is_grad_enabled()), []
-        for q, job in zip(self.queues, jobs[1:]):
-            dones.append(queue.SimpleQueue())
-            q.put((fn, job, modes, dones[-1]))
-        threads = torch.get_num_threads()
-        torch.set_num_threads(1)
-        try:
-            fn(*jobs[0])
-        finally:
-            torch.set_num_threads(threads)
-            errors = [d.get() for d in dones]
-        for err in errors:
-            if err is not None:
-                raise err
 
 
 def fuse(model: nn.Module) -> FusedGGCNN | None:

@@ -2,7 +2,7 @@
 
 Known answers only (no timing). oneDNN picks its kernels by ISA: :func:`test_equivalence_under_avx2_cap`
 runs the equivalence again in a subprocess with ``ONEDNN_MAX_CPU_ISA=AVX2`` (on an AVX-512/AMX CPU that is
-the other code path; on an AVX2-only CPU the same one), on one thread and on two (row bands). The C heads
+the other code path; on an AVX2-only CPU the same one), on one thread and on two. The C heads
 sum (model/phase_sum.py) is checked bit for bit against the torch formula, and the network with it against
 the network without it; where no C compiler is found those tests skip and the torch path is what runs. To try any other cap by hand:
 ``ONEDNN_MAX_CPU_ISA=SSE41 .venv/bin/python -m pytest -q tests/unit/test_fast_ggcnn.py``.
@@ -21,7 +21,7 @@ from torch import nn  # noqa: E402
 
 from bingrasp.model import phase_sum  # noqa: E402
 from bingrasp.model.engine import Predictor  # noqa: E402
-from bingrasp.model.fast_ggcnn import FusedGGCNN, SubPixelConvTranspose, _Workers, fuse  # noqa: E402
+from bingrasp.model.fast_ggcnn import FusedGGCNN, SubPixelConvTranspose, fuse  # noqa: E402
 from bingrasp.model.networks import GGCNN, GGCNNContext, build, compute_loss  # noqa: E402
 
 TOL = 1e-4
@@ -142,14 +142,14 @@ for name in ("ggcnn", "ggcnn_context"):
     x = torch.rand(3, 1, 96, 120) * 2 - 1
     with torch.inference_mode():
         worst = max(worst, max(float((a - b).abs().max()) for a, b in zip(model(x), fuse(model)(x))))
-        worst = max(worst, max(float((a - b).abs().max()) for a, b in zip(model(x[:1]), fuse(model)(x[:1]))))  # in bands
+        worst = max(worst, max(float((a - b).abs().max()) for a, b in zip(model(x[:1]), fuse(model)(x[:1]))))  # a batch of one
 print(worst)
 """
 
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_equivalence_under_avx2_cap(threads):
-    """One thread: one band; two: two row bands on two threads (a batch of one), with the C sum where it builds."""
+    """On one and on two intra-op threads, with the C sum where it builds."""
     env = {**os.environ, "ONEDNN_MAX_CPU_ISA": "AVX2", "OMP_NUM_THREADS": str(threads)}
     cmd = [sys.executable, "-c", PROBE, str(threads)]
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300, check=True).stdout
@@ -203,49 +203,6 @@ def test_no_c_sum_when_switched_off(monkeypatch):
     finally:
         monkeypatch.delenv("BINGRASP_NATIVE")
         phase_sum.kernel.cache_clear()
-
-
-@pytest.mark.parametrize("native", [True, False])
-@pytest.mark.parametrize("hw", [(300, 300), (96, 120), (24, 36)])
-def test_row_bands_give_the_eager_heads(nets, hw, native, monkeypatch):
-    """2, 3 and 4 bands (on 2 cores too: the bands share them), against one band and against eager."""
-    if not native:
-        monkeypatch.setattr(phase_sum, "kernel", lambda: None)
-    x = torch.rand(1, 1, *hw) * 2 - 1
-    for model in nets.values():
-        fused = fuse(model)
-        threads = torch.get_num_threads()
-        with torch.inference_mode():
-            ref = model(x)
-            fused.bands = 1
-            one = fused.stacked(x)
-            for bands in (2, 3, 4):
-                fused.bands = bands
-                got = fused.stacked(x)
-                assert float((got - one).abs().max()) < 1e-6, bands
-                assert _max_diff(fused(x), ref) < TOL
-        assert torch.get_num_threads() == threads  # the caller's intra-op threads are back
-
-
-def test_bands_outside_inference_mode_and_with_grad_enabled(nets):
-    """Grad mode is per thread: the workers run in the caller's (no graph: the fused weights need no grad)."""
-    fused = fuse(nets["trained"])
-    fused.bands = 2
-    x = torch.rand(1, 1, 96, 96) * 2 - 1
-    got = fused.stacked(x)
-    with torch.no_grad():
-        ref = nets["trained"](x)
-    assert not got.requires_grad and _max_diff(fused(x), ref) < TOL
-
-
-def test_a_band_that_fails_raises_in_the_caller():
-    def job(i):
-        if i == 1:
-            raise RuntimeError("band 1")
-
-    with pytest.raises(RuntimeError, match="band 1"):
-        _Workers.get(2).run(job, [(0,), (1,), (2,)])
-    _Workers.get(2).run(job, [(0,), (2,), (3,)])  # the workers live on
 
 
 def test_fused_module_copies_after_use(nets):
