@@ -127,13 +127,12 @@ def build_stages(out: Path, args) -> list[Stage]:
                 str(args.picking_rounds),
                 "--objects",
                 "5",
-                # the network alone and with the hand clearance check, the two baselines alone and with the same check
+                # the network alone and with the hand clearance check against the highest point alone and with the same check
+                # (python -m bingrasp.picking bench --planners random random+clearance adds the random baselines)
                 "--planners",
                 "ggcnn",
                 "ggcnn+clearance",
-                "random",
                 "highest",
-                "random+clearance",
                 "highest+clearance",
                 "--seed",
                 str(args.seed),
