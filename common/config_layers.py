@@ -82,12 +82,6 @@ def merge_layers(sections: dict, layers: list[Layer], passthrough: tuple = ()) -
     return merged
 
 
-def build_sections(sections: dict, layers: list[Layer]) -> dict:
-    """Each section of ``sections`` (name -> :class:`~.config_fields.Section` dataclass) made from ``layers``."""
-    merged = merge_layers(sections, layers)
-    return {name: cls(**merged[name]) for name, cls in sections.items()}
-
-
 def add_section_arguments(parser, cls, title: str | None = None, skip: tuple = ()) -> None:
     """One ``--field-name`` flag per field of the section dataclass ``cls`` (default None: not given).
 
