@@ -112,10 +112,10 @@ def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter
     return executable_top_down(depth, K, cu, cv, angle, width_px, execution=execution, obstacles=obstacles)
 
 
-def _carrier_depth(folder: Path, doc: dict, depth: np.ndarray) -> np.ndarray:
-    """The scene's depth on the carrier's pixels, 0 elsewhere (from the instance mask)."""
+def _carrier_depth(doc: dict, depth: np.ndarray, instance_mask: np.ndarray) -> np.ndarray:
+    """The scene's depth on the carrier's pixels, 0 elsewhere."""
     carrier_ids = [int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "carrier"]
-    return np.where(np.isin(read_instance_mask(folder, doc), carrier_ids), depth, np.float32(0))
+    return np.where(np.isin(instance_mask, carrier_ids), depth, np.float32(0))
 
 
 @dataclass
@@ -190,7 +190,10 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded", "clear_of_carrier")
         label = "clear_of_carrier" if grasp_filter.positives == "clear_of_carrier" else "executable"
         use_stored = checks_hand and grasp_filter.stored_executable(doc) and all(label in g for g in doc["grasps"])
-        carrier = _carrier_depth(folder, doc, depth) if checks_hand and label == "clear_of_carrier" and not use_stored else None
+        mask = carrier = None
+        if checks_hand and label == "clear_of_carrier" and not use_stored:
+            mask = read_instance_mask(folder, doc)
+            carrier = _carrier_depth(doc, depth, mask)
         for g in doc["grasps"]:
             oid = g.get("object_id") or inst_obj.get(int(g["instance_id"]))
             if not grasp_filter.keep(g, oid):
@@ -216,7 +219,8 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         ) from None
     distractor_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "distractor")
     masking = bool(distractor_ids) and grasp_filter.distractors in ("negative", "masked")
-    mask = read_instance_mask(folder, doc) if with_mask or masking else None
+    if mask is None and (with_mask or masking):
+        mask = read_instance_mask(folder, doc)
     if masking and rows:
         keep = ~touches_pixels(np.array(rows, dtype=float).reshape(-1, 5), np.isin(mask, np.asarray(distractor_ids)))
         rows, targets, objs, insts, kinds = ([x for x, k in zip(seq, keep) if k] for seq in (rows, targets, objs, insts, kinds))
