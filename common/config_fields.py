@@ -96,6 +96,14 @@ def _is_number(x):
 _NUMERIC = {"interval", "int_interval", "number", "integer", "numbers"}
 
 
+def toml_literal(text: str, fallback):
+    """The value the TOML literal ``text`` spells (``3e-3``, ``[0.2, 0.8]``, ``true``); ``fallback`` when it spells none."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return fallback
+
+
 def _from_text(kind: str, value):
     """A command-line string as the TOML value it spells (``3e-3``, ``[0.2, 0.8]``, ``0.2,0.8``, ``yes``)."""
     if kind == "flag":
@@ -107,10 +115,7 @@ def _from_text(kind: str, value):
         text = value.strip()
         if "," in text and not text.startswith("["):
             text = f"[{text}]"
-        try:
-            return tomllib.loads(f"v = {text}")["v"]
-        except tomllib.TOMLDecodeError:
-            return value
+        return toml_literal(text, value)
     return value
 
 

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import tomllib
 from pathlib import Path
 
-from .config_fields import ConfigError, convert_table
+from .config_fields import ConfigError, convert_table, toml_literal
 from .toml_files import read_toml
 
 Layer = tuple[str, dict]  # (origin, {section: {key: value}})
@@ -45,11 +44,7 @@ def parse_override(text_value: str) -> tuple[str, str, object]:
         raise ConfigError(f"--set {text_value!r}: write section.key=value, e.g. --set render.samples=8")
     lhs, rhs = text_value.split("=", 1)
     section, key = (p.strip() for p in lhs.split(".", 1))
-    try:
-        value = tomllib.loads(f"v = {rhs.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = rhs.strip()
-    return section, key, value
+    return section, key, toml_literal(rhs.strip(), rhs.strip())
 
 
 def set_tables(items) -> dict:
