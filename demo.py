@@ -8,7 +8,11 @@ shell), so the demo exercises exactly what users and render farms run:
 3. statistics, bias warnings and pictures of the dataset -> ``OUT/dataset/report``
 4. GG-CNN training and evaluation -> ``OUT/model``
 5. the network on real depth images (where its grasps land) -> ``OUT/realdepth``
-6. closed-loop picking in PyBullet: GG-CNN against two baselines -> ``OUT/picking``
+6. closed-loop picking in PyBullet: GG-CNN against the highest point, each alone and with the
+   hand-room check -> ``OUT/picking``
+
+``--preset`` sets the scale: quick (the default, about 17 min on 2 cores), paper (the paper's
+demonstration: 9 objects, 525 depth images) or large (60 objects, 2,000 scenes); a scale flag given wins.
 
 Every stage skips work that is already complete, so a rerun after an interruption
 continues where it stopped. A failed stage is reported and the demo goes on with the
@@ -37,6 +41,35 @@ class Stage:
     name: str
     argv: list
     needs: tuple = ()
+
+
+@dataclass(frozen=True)
+class DemoPreset:
+    """The scale of a demo run: objects, scenes, training and picking rounds (each flag given wins)."""
+
+    procedural: int  # generated objects beside the six built-ins
+    scenes: int
+    train_preset: str  # python -m bingrasp.model train --preset
+    picking_rounds: int
+    about: str
+
+
+PRESETS = {
+    "quick": DemoPreset(6, 72, "quick", 12, "12 objects, 72 scenes: about 17 min on 2 cores"),
+    # the paper's demonstration: 9 objects, 525 depth images, well over 176,000 grasp candidates checked in them
+    "paper": DemoPreset(3, 525, "scaled", 20, "the paper's scale: 9 objects, 525 scenes"),
+    "large": DemoPreset(54, 2000, "scaled", 30, "60 objects, 2,000 scenes"),
+}
+
+
+def resolve_preset(args) -> argparse.Namespace:
+    """``args`` with every scale option not given on the command line taken from ``--preset``."""
+    preset = PRESETS[args.preset]
+    for name in ("procedural", "scenes", "picking_rounds"):
+        if getattr(args, name) is None:
+            setattr(args, name, getattr(preset, name))
+    args.train_preset = preset.train_preset
+    return args
 
 
 def build_stages(out: Path, args) -> list[Stage]:
@@ -108,7 +141,9 @@ def build_stages(out: Path, args) -> list[Stage]:
         ),
         Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",)),
         Stage(
-            "train", [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", "quick"], needs=("render scenes",)
+            "train",
+            [py, "-m", "bingrasp.model", "train", str(dataset), "--out", str(model), "--preset", args.train_preset],
+            needs=("render scenes",),
         ),
         Stage("evaluate", [py, "-m", "bingrasp.model", "evaluate", str(model), str(dataset)], needs=("train",)),
         *real_depth,
@@ -227,12 +262,23 @@ def figures(out: Path) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bingrasp", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    # 72 shallow-carrier scenes: enough top-down grasps (about 5,800) for the network to learn from within the demo's time
-    parser.add_argument("--scenes", type=int, default=72, help="scenes to render (default: 72)")
+    parser.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        default="quick",
+        help="scale of the run: " + "; ".join(f"{name}: {p.about}" for name, p in PRESETS.items()) + " (default: quick)",
+    )
+    # quick: 72 shallow-carrier scenes, enough top-down grasps (about 5,800) for the network to learn from within the demo's time
+    parser.add_argument("--scenes", type=int, default=None, help="scenes to render (default: the preset's, quick 72)")
     parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
-    # 12 rounds of 5 objects for each of the six planners and two modes (the largest stage); more rounds narrow the 95 % intervals
-    parser.add_argument("--picking-rounds", type=int, default=12, help="rounds per mode and planner of the picking benchmark (default: 12)")
+    # quick: 12 rounds of 5 objects for each of the four planners and two modes (the largest stage); more rounds narrow the 95 % intervals
+    parser.add_argument(
+        "--picking-rounds",
+        type=int,
+        default=None,
+        help="rounds per mode and planner of the picking benchmark (default: the preset's, quick 12)",
+    )
     # the network learns from depth; RGB only makes the pictures, and Workbench draws them in a fraction of Cycles' time
     parser.add_argument(
         "--render-preset",
@@ -241,7 +287,10 @@ def main(argv=None) -> int:
         help="RGB render preset of the scenes (default: preview, Workbench; quick: Cycles 8 samples)",
     )
     parser.add_argument(
-        "--procedural", type=int, default=6, help="generated objects simulated beside the six built-ins (default: 6; 0: none)"
+        "--procedural",
+        type=int,
+        default=None,
+        help="generated objects simulated beside the six built-ins (default: the preset's, quick 6; 0: none)",
     )
     parser.add_argument(
         "--real-depth",
@@ -250,7 +299,7 @@ def main(argv=None) -> int:
         help="folder of real depth images with object masks (depth_N.npy or .png, segmask_N.png, intrinsics.json) "
         "to run the trained network on (default: ../shared/realdepth/primesense_single_object where it exists)",
     )
-    args = parser.parse_args(argv)
+    args = resolve_preset(parser.parse_args(argv))
     for name in ("scenes", "workers", "picking_rounds"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: must be at least 1")

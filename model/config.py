@@ -30,7 +30,10 @@ class TrainConfig(Section):
     section = "train"
     network: str = choice("ggcnn", NETWORK_NAMES, help="network")
     epochs: int = integer(30, lo=1, help="epochs to train")
-    samples_per_epoch: int = integer(400, lo=1, help="augmented crops per epoch")
+    samples_per_epoch: int = integer(400, lo=1, help="augmented crops per epoch (when scene_crops is 0)")
+    scene_crops: int = integer(
+        0, lo=0, help="augmented crops of every training scene per epoch, so an epoch is a pass over the dataset (0: samples_per_epoch)"
+    )
     batch_size: int = integer(8, lo=1, help="crops per optimiser step")
     lr: float = number(1e-3, gt=0.0, help="Adam learning rate")
     weight_decay: float = number(0.0, lo=0.0, help="Adam weight decay")
@@ -163,6 +166,10 @@ PRESETS = {
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant", "warmup_steps": 0},
 }
+
+# the quick preset's settings for datasets of hundreds of scenes or more: an epoch is a pass over the dataset (four
+# crops of every training scene), so training grows with the data (the demo's paper and large presets)
+PRESETS["scaled"] = {**PRESETS["quick"], "epochs": 10, "scene_crops": 4, "val_samples": 64}
 
 
 def load_config(preset: str = "default", toml_path: str | Path | None = None, overrides: dict | None = None) -> TrainConfig:

@@ -1,7 +1,7 @@
 """Training a GG-CNN on a bingrasp dataset (torch).
 
 ``train(dataset, out, config)`` writes into ``out``: config.json, split.json,
-model.pt + model.json (best epoch by top-1 pooled over validation and held-out-object images, then validation loss),
+model.pt + model.json (the best epoch by model/epochs.SELECTION_RULE, the rule and its image count in ``selection``),
 checkpoints/last.pt (for resuming), history.json and curves.png. A rerun continues an
 interrupted run from last.pt and skips a finished one; ``resume=True`` also continues a
 run that stopped at its time limit, up to ``epochs``.
@@ -33,6 +33,7 @@ from .data import GraspFilter, SceneCache, list_scenes
 from .data_stats import jaw_ratio, pixel_density
 from .depth_io import Normaliser
 from .engine import Predictor, resolve_device, resolve_precision, set_threads
+from .epochs import FEW_SELECTION_IMAGES, SELECTION_RULE, epoch_line, score, selection_images
 from .evaluate import evaluate_scenes
 from .metric import accuracy
 from .networks import build, compute_loss, count_parameters
@@ -81,7 +82,8 @@ def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
 
 
 def _check_same_run(out: Path, cfg: TrainConfig) -> None:
-    saved = json.loads((out / "config.json").read_text(encoding="utf-8"))["train"]
+    path = out / "config.json"
+    saved = TrainConfig.from_saved(json.loads(path.read_text(encoding="utf-8"))["train"], str(path)).to_dict()  # new keys: defaults
     now = cfg.to_dict()
     diff = sorted(k for k in now if k not in RUN_KEYS_FREE and saved.get(k) != now[k])
     if diff:
@@ -136,7 +138,8 @@ class Trainer:
         self.model = build(cfg.network).to(self.device)
         if self.precision == "bf16" or self.device.type == "cpu":
             self.model = self.model.to(memory_format=torch.channels_last)
-        self.steps_per_epoch = max(cfg.samples_per_epoch // cfg.batch_size, 1)
+        crops = cfg.scene_crops * len(self.split["train_scenes"]) if cfg.scene_crops else cfg.samples_per_epoch
+        self.steps_per_epoch = max(crops // cfg.batch_size, 1)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         # stepped once a batch; the total is read from cfg at each step, so --resume with more epochs stretches the schedule
         self.scheduler = torch.optim.lr_scheduler.LambdaLR(
@@ -163,13 +166,25 @@ class Trainer:
         mf = torch.channels_last if self.device.type == "cpu" or self.precision == "bf16" else torch.contiguous_format
         return x.to(self.device).contiguous(memory_format=mf)
 
-    def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=()):
+    def _epoch_order(self, rng: np.random.Generator):
+        """With ``scene_crops``: the epoch's training scenes, each ``scene_crops`` times, shuffled (a pass over the
+        dataset); else None (every crop draws its scene at random)."""
+        if not self.cfg.scene_crops:
+            return None
+        return iter(rng.permutation(np.repeat(np.array(self.split["train_scenes"], dtype=object), self.cfg.scene_crops)).tolist())
+
+    def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=(), order=None):
+        """``n`` samples, their scenes drawn at random from ``scene_ids``, or taken in turn from ``order`` while it lasts."""
         out = []
         while len(out) < n:
             usable = [s for s in scene_ids if s not in self.bad_scenes]
             if not usable:
                 raise DatasetError(f"{self.dataset}: none of the scenes of this split can be read (see the warnings above)")
-            sid = usable[int(rng.integers(len(usable)))]
+            sid = next(order, None) if order is not None else None
+            if sid is None:
+                sid = usable[int(rng.integers(len(usable)))]
+            elif sid in self.bad_scenes:
+                continue
             try:
                 scene = cache.get(sid)
             except DatasetError as err:
@@ -246,6 +261,7 @@ class Trainer:
             "postprocess": dataclasses.asdict(self.post),
             "epoch": epoch,
             "metrics": metrics,
+            "selection": {"rule": SELECTION_RULE, "images": selection_images(metrics)},
             "dataset": str(self.dataset),
             "split": SPLIT_NAME,
             "train": self.cfg.to_dict(),
@@ -272,7 +288,7 @@ class Trainer:
                 if (out / "history.json").is_file()
                 else []
             )
-            best = max(history, key=_score, default=None)
+            best = max(history, key=score, default=None)
             if start >= cfg.epochs or (finished and not resume):
                 log.info("%s: training already complete (epoch %d); pass --resume with more --epochs to continue", out, start)
                 return self._report(best, history, skipped=True)
@@ -301,8 +317,11 @@ class Trainer:
 
                 bar = tqdm(bar, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", leave=False)
             t_epoch = time.perf_counter()
+            order = self._epoch_order(rng)
             for _ in bar:
-                x, y, w = _batch(self._samples(rng, cfg.batch_size, self.split["train_scenes"], self.train_cache, True, self.heldout))
+                x, y, w = _batch(
+                    self._samples(rng, cfg.batch_size, self.split["train_scenes"], self.train_cache, True, self.heldout, order)
+                )
                 loss, _ = self._forward(x, y, w)
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
@@ -326,12 +345,17 @@ class Trainer:
                 "elapsed_s": time.perf_counter() - t0,
             }
             history.append(record)
+            if len(history) == 1 and selection_images(record) < FEW_SELECTION_IMAGES:
+                print(
+                    f"warning: the best epoch is chosen on {selection_images(record)} images (validation and held-out objects), "
+                    f"fewer than {FEW_SELECTION_IMAGES}: the choice is close to chance; render more scenes or raise --val-fraction"
+                )
             if record["val_quality_std"] is not None and record["val_quality_std"] < DEAD_SPREAD:
                 print(
                     f"warning: epoch {epoch + 1}: the network's quality map is the same everywhere (its units died); "
                     f"train again with --restart and a lower --lr (now {cfg.lr:g}) or more --warmup-steps (now {cfg.warmup_steps})"
                 )
-            if best is None or _score(record) > _score(best):
+            if best is None or score(record) > score(best):
                 best = record
                 save_model(out, self.model, self._meta(epoch, record))
             stop = bool(cfg.time_limit_s and time.perf_counter() - t0 > cfg.time_limit_s)
@@ -348,7 +372,7 @@ class Trainer:
             )
             write_json_atomic(out / "history.json", history)
             plot_history(history, out / "curves.png")
-            print(_epoch_line(record, cfg.top_k))
+            print(epoch_line(record, cfg.top_k))
             if stop:
                 print(f"time limit of {cfg.time_limit_s:.0f} s reached after epoch {epoch + 1}")
                 break
@@ -368,26 +392,6 @@ def lr_factor(step: int, total_steps: int, warmup_steps: int, schedule: str) -> 
         return 1.0
     t = min((step - warmup_steps) / (total_steps - warmup_steps), 1.0)
     return 0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * t))
-
-
-def _score(h: dict) -> tuple:
-    """Best-epoch key: top-1 pooled over the validation images and the held-out-object images (a handful of
-    validation scenes alone make the choice a coin toss), then the lower validation loss."""
-    n_val, n_held = h.get("val_images") or 0, h.get("heldout_images") or 0
-    hits = (h.get("val_top1") or 0.0) * n_val + (h.get("heldout_top1") or 0.0) * n_held
-    return (hits / max(n_val + n_held, 1), -(h.get("val_loss") or 0.0))
-
-
-def _fmt(v) -> str:
-    return "  n/a" if v is None else f"{100 * v:5.1f}"
-
-
-def _epoch_line(r: dict, k: int) -> str:
-    val = "n/a" if r["val_loss"] is None else f"{r['val_loss']:.4f}"
-    return (
-        f"epoch {r['epoch'] + 1:3d}: loss {r['train_loss']:.4f} val {val} | IoU acc. val top-1 {_fmt(r['val_top1'])} % top-{k} {_fmt(r['val_topk'])} % "
-        f"| held-out objects top-1 {_fmt(r['heldout_top1'])} % | {r['train_images_per_s']:.1f} img/s"
-    )
 
 
 def train(dataset, out, cfg: TrainConfig, resume: bool = False, restart: bool = False, progress: bool = True) -> dict:

@@ -42,3 +42,24 @@ def test_figures_and_highlights(tmp_path):
     assert "  | ggcnn | pile |" in lines
     assert "  | ggcnn | pile | 3 |" not in lines  # the outcome counts stay in results.md
     assert demo.highlights(tmp_path) == [tmp_path / "picking" / "attempts.png", tmp_path / "picking" / "results.md"]
+
+
+def test_presets_set_the_scale_and_flags_win(tmp_path):
+    import argparse
+
+    def args(**given):
+        base = dict(preset="quick", procedural=None, scenes=None, picking_rounds=None, workers=2, seed=0)
+        return demo.resolve_preset(argparse.Namespace(**{**base, **given}))
+
+    paper = args(preset="paper")
+    assert (paper.procedural + len(demo.QUICK_BUILTINS), paper.scenes, paper.train_preset) == (9, 525, "scaled")
+    assert args(preset="paper", scenes=40).scenes == 40 and args().scenes == 72 and args().train_preset == "quick"
+    ns = args(preset="paper", render_preset="preview", real_depth=None)
+    stages = {s.name: s.argv for s in demo.build_stages(tmp_path, ns)}
+    train = stages["train"]
+    assert train[train.index("--preset") + 1] == "scaled"
+    assert stages["render scenes"][stages["render scenes"].index("--scenes") + 1] == "525"
+    assert "procedural:3@0" in stages["simulate"]
+    from bingrasp.model.config import PRESETS
+
+    assert all(p.train_preset in PRESETS for p in demo.PRESETS.values())

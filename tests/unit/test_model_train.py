@@ -201,3 +201,35 @@ def test_a_dead_network_is_named(dataset, tmp_path):
             if name.endswith("weight"):
                 p.zero_()  # every unit silent: the heads give their biases everywhere
     assert trainer._quality_spread(val) < DEAD_SPREAD
+
+
+def test_scene_crops_make_an_epoch_a_pass_over_the_dataset(dataset, tmp_path, capsys):
+    from bingrasp.model.epochs import SELECTION_RULE
+    from bingrasp.model.train import Trainer
+
+    cfg = load_config("scaled", overrides={"crop_size": 48, "val_samples": 4, "scene_crops": 3, "batch_size": 2, "epochs": 1, "threads": 2})
+    trainer = Trainer(dataset, tmp_path / "m", cfg, progress=False)
+    train_ids = trainer.split["train_scenes"]
+    assert trainer.steps_per_epoch == 3 * len(train_ids) // 2
+    order = list(trainer._epoch_order(np.random.default_rng(0)))
+    assert sorted(order) == sorted(train_ids * 3) and order != sorted(order)  # every scene three times, shuffled
+    seen = []
+    trainer.train_cache.get = lambda sid, get=trainer.train_cache.get: seen.append(sid) or get(sid)
+    trainer._samples(np.random.default_rng(1), 4, train_ids, trainer.train_cache, True, order=iter(order))
+    assert seen == order[:4]  # taken in turn, not drawn
+    del trainer.train_cache.get  # the class's own again
+    trainer.run()
+    meta = json.loads((tmp_path / "m" / "model.json").read_text())
+    assert meta["selection"]["rule"] == SELECTION_RULE
+    assert meta["selection"]["images"] == meta["metrics"]["val_images"] + meta["metrics"]["heldout_images"] > 0
+    assert "the best epoch is chosen on" in capsys.readouterr().out  # 8 scenes: too few images, said
+
+
+def test_a_run_written_before_a_new_option_resumes(dataset, tmp_path):
+    out = tmp_path / "old"
+    assert main(["train", str(dataset), "--out", str(out), "--epochs", "1", *TINY]) == 0
+    doc = json.loads((out / "config.json").read_text())
+    del doc["train"]["scene_crops"]  # as a model folder of an earlier version holds it
+    (out / "config.json").write_text(json.dumps(doc))
+    assert main(["train", str(dataset), "--out", str(out), "--epochs", "2", "--resume", *TINY]) == 0
+    assert [h["epoch"] for h in json.loads((out / "history.json").read_text())] == [0, 1]
