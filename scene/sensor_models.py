@@ -31,6 +31,10 @@ scene/sensor_presets.py and are re-exported here.
 
 from __future__ import annotations
 
+import functools
+import math
+import statistics
+
 import numpy as np
 
 from .sensor_presets import SENSOR_MODELS, SENSOR_NAMES, SensorModel, sensor_model, sensors_for_depth
@@ -144,16 +148,53 @@ def quantise(model: SensorModel, z: np.ndarray) -> np.ndarray:
     return np.where(valid, out, 0).astype(np.float32)
 
 
+CODE_BITS = 16  # resolution of the rounded-Gaussian tables: probabilities in steps of 2**-16
+
+
+def rounded_gaussian_table(sigma_px: float) -> np.ndarray:
+    """The displacement (int32, px) of each of the 2**16 equally likely codes, ascending: ``k`` and ``-k`` take
+    the same number of codes, within two codes of ``2**16 P(round(N(0, sigma_px)) = k)`` (the tails beyond 6 sigma
+    on the outermost entries), so a uniform code is the rounded Gaussian to within 2**-15 in each probability."""
+    n, reach = 1 << CODE_BITS, int(np.ceil(6 * sigma_px)) + 1
+    phi = [0.5 * (1 + math.erf((k + 0.5) / (sigma_px * math.sqrt(2)))) for k in range(reach)]  # P(N < k + 1/2)
+    p = np.array([2 * phi[0] - 1] + [phi[k] - phi[k - 1] for k in range(1, reach)] + [1 - phi[-1]])  # k = 0 .. reach, one side
+    counts = np.floor(p * n).astype(np.int64)
+    short = n - counts[0] - 2 * int(counts[1:].sum())
+    if short % 2:  # the centre takes the odd code, the pairs the rest by their largest remainders
+        counts[0], short = counts[0] + 1, short - 1
+    counts[1 + np.argsort(-(p[1:] * n - counts[1:]), kind="stable")[: short // 2]] += 1
+    k = np.arange(-reach, reach + 1)
+    return np.repeat(k, np.concatenate([counts[:0:-1], counts])).astype(np.int32)
+
+
+@functools.lru_cache(maxsize=1)
+def normal_table() -> np.ndarray:
+    """N(0, 1) at the midpoints of 2**16 equally likely bins (the inverse CDF, float32, scaled to unit variance):
+    a uniform 16-bit code through it is a standard normal draw, cut at +-4.3 sigma (a 1 in 65,536 tail), in
+    a third of the time of ``rng.standard_normal``."""
+    n, dist = 1 << CODE_BITS, statistics.NormalDist()
+    table = np.array([dist.inv_cdf((c + 0.5) / n) for c in range(n)], dtype=np.float64)
+    return (table / table.std()).astype(np.float32)
+
+
+def standard_normal(rng: np.random.Generator, shape) -> np.ndarray:
+    """Standard normal float32 draws of ``shape`` through :func:`normal_table`."""
+    return normal_table()[rng.integers(0, 1 << CODE_BITS, size=shape, dtype=np.uint16)]
+
+
 def lateral_jitter(depth: np.ndarray, sigma_px: float, rng: np.random.Generator) -> np.ndarray:
-    """Each pixel reads the depth of a neighbour displaced by rounded N(0, sigma_px) in u and v."""
+    """Each pixel reads the depth of a neighbour displaced by rounded N(0, sigma_px) in u and v (clamped at the border).
+
+    The displacements come from one draw of 16-bit codes through :func:`rounded_gaussian_table` (a third of the
+    time of two Gaussian fields and a rounding)."""
     z = np.asarray(depth, dtype=np.float32)
     if sigma_px <= 0:
         return z.copy()
     h, w = z.shape
-    dv = np.rint(rng.standard_normal(z.shape, dtype=np.float32) * np.float32(sigma_px)).astype(np.int32)
-    du = np.rint(rng.standard_normal(z.shape, dtype=np.float32) * np.float32(sigma_px)).astype(np.int32)
-    rows = np.clip(np.arange(h, dtype=np.int32)[:, None] + dv, 0, h - 1)
-    cols = np.clip(np.arange(w, dtype=np.int32)[None, :] + du, 0, w - 1)
+    table = rounded_gaussian_table(sigma_px)
+    codes = rng.integers(0, 1 << CODE_BITS, size=(2, h, w), dtype=np.uint16)
+    rows = np.clip(np.arange(h, dtype=np.int32)[:, None] + table[codes[0]], 0, h - 1)
+    cols = np.clip(np.arange(w, dtype=np.int32)[None, :] + table[codes[1]], 0, w - 1)
     return z.ravel()[rows * w + cols]
 
 
@@ -218,7 +259,7 @@ def apply_sensor(
     z = lateral_jitter(z0, m.lateral_px * f / m.native_focal_px, rng)
     z = flying_pixels(z, m.flying_p, rng)
     theta = incidence_angle(z0, f, cx, cy) if incidence is None else np.asarray(incidence, np.float32)
-    z = z + rng.standard_normal(z.shape, dtype=np.float32) * axial_sigma(m, z, theta if m.noise_model == "nguyen2012" else None)
+    z = z + standard_normal(rng, z.shape) * axial_sigma(m, z, theta if m.noise_model == "nguyen2012" else None)
     z = quantise(m, np.where(valid0 & (z > 0), z, 0))
     lost = shadow_mask(z0, f, m.baseline_m, m.baseline_dir)
     a0, a1 = np.radians(m.steep_start_deg), np.radians(m.steep_full_deg)

@@ -273,3 +273,18 @@ def test_the_scenes_incidence_warped_to_a_crop_is_the_crops_own():
     a = apply_sensor(crop, m, np.random.default_rng(1), focal_px=f * 1.2, cx=principal[0], cy=principal[1])
     b = apply_sensor(crop, m, np.random.default_rng(1), focal_px=f * 1.2, cx=principal[0], cy=principal[1], incidence=own)
     np.testing.assert_array_equal(a, b)  # given or worked out, the same angles give the same reading
+
+
+@pytest.mark.parametrize("sigma", [0.3, 1.0, 2.5])
+def test_rounded_gaussian_table_gives_the_rounded_normal(sigma):
+    import math
+
+    from bingrasp.scene.sensor_models import rounded_gaussian_table
+
+    table = rounded_gaussian_table(sigma)
+    assert table.size == 1 << 16 and (np.diff(table) >= 0).all()
+    phi = lambda x: 0.5 * (1 + math.erf(x / (sigma * math.sqrt(2))))  # noqa: E731
+    for k in range(-3, 4):
+        assert (table == k).mean() == pytest.approx(phi(k + 0.5) - phi(k - 0.5), abs=2.0**-15)
+        assert (table == k).sum() == (table == -k).sum()  # symmetric to the code: no drift of the image
+    assert table.mean() == 0.0
