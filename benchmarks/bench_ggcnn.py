@@ -12,8 +12,8 @@ weights (reduced precision must stay within one point of fp32 eager).
 Timings on a busy 2-core machine are pessimistic; compare ratios within one run.
 The header names the CPU model and the instruction set oneDNN dispatches to (its own report, with the
 convolution kernel it picked); ``--fused-parts`` times the fused backend with each of its parts switched off,
-interleaved in one process (the C heads sum, the pre-packed weights), so the table shows what each
-gives on this machine.
+interleaved in one process (the C Winograd convt3, its folded heads, the C heads sum, the pre-packed weights),
+so the table shows what each gives on this machine.
 """
 
 from __future__ import annotations
@@ -82,20 +82,25 @@ def onednn_isa() -> str:
 def bench_fused_parts(model, rounds: int):
     """The fused backend with each part switched off, interleaved (a round times every variant 5 times, in a
     rotating order), medians over rounds and the median ratio to the whole: what each part gives here."""
-    from bingrasp.model import phase_sum
+    from bingrasp.model import phase_sum, winograd
     from bingrasp.model.fast_ggcnn import FusedConv, fuse
 
     x = torch.from_numpy(np.random.default_rng(0).uniform(-1, 1, (1, 1, 300, 300)).astype(np.float32))
     native = phase_sum.kernel
-    whole, nosum, nopack, none = (fuse(model) for _ in range(4))
+    whole, unfolded, nowino, nosum, nopack, none = (fuse(model) for _ in range(6))
+    unfolded.fold_heads = False  # Winograd convt3, then the heads' 1x1 convolution by oneDNN
+    for f in (nowino, none):
+        f.convt3.winograd = None  # convt3 by oneDNN's direct convolution, as before Winograd
     for f in (nopack, none):
         for m in f.modules():
             if isinstance(m, FusedConv):
                 m._packed = m.weight  # the plain weight: reordered by oneDNN at every call, as before
-    variants = {"fused": (whole, native), "no C heads sum": (nosum, None)}
-    variants |= {"plain weights": (nopack, native), "none of them": (none, None)}
+    variants = {"fused": (whole, native), "heads not folded": (unfolded, native), "no Winograd": (nowino, native)}
+    variants |= {"no C heads sum": (nosum, None), "plain weights": (nopack, native), "none of them": (none, None)}
     times = {k: [] for k in variants}
     with torch.inference_mode():
+        ref = torch.cat(model(x), 1)
+        diffs = {k: float((f.stacked(x) - ref).abs().max()) for k, (f, _) in variants.items()}
         for r in range(rounds + 1):
             names = list(variants)[r % len(variants) :] + list(variants)[: r % len(variants)]
             for name in names:
@@ -111,13 +116,15 @@ def bench_fused_parts(model, rounds: int):
                     phase_sum.kernel = native
                 if r:  # round 0 warms up
                     times[name].append(1000 * statistics.median(runs))
+    wino = "not built" if winograd.kernel() is None else "AVX2 + FMA" if winograd.avx2() else "generic C (not used)"
     print(
-        f"\nfused backend parts, 300x300, {torch.get_num_threads()} threads, {rounds} interleaved rounds (C heads sum built: {native() is not None})"
+        f"\nfused backend parts, 300x300, {torch.get_num_threads()} threads, {rounds} interleaved rounds "
+        f"(C heads sum built: {native() is not None}; C Winograd convt3: {wino})"
     )
-    print(f"  {'variant':16s} {'median ms':>10s} {'best':>8s} {'vs fused':>9s}")
+    print(f"  {'variant':16s} {'median ms':>10s} {'best':>8s} {'vs fused':>9s} {'max |diff| vs eager':>20s}")
     for name, ts in times.items():
         ratio = statistics.median(a / b for a, b in zip(ts, times["fused"]))
-        print(f"  {name:16s} {statistics.median(ts):10.2f} {min(ts):8.2f} {ratio:8.3f}x")
+        print(f"  {name:16s} {statistics.median(ts):10.2f} {min(ts):8.2f} {ratio:8.3f}x {diffs[name]:20.2e}")
 
 
 WAIT_CHILD = """
@@ -336,6 +343,11 @@ def _main(argv=None) -> int:
         f"GPU: {torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'none'} (the figures below are CPU)"
     )
     print(f"{onednn_isa()}; OMP_WAIT_POLICY {__import__('os').environ.get('OMP_WAIT_POLICY', 'unset')}")
+    from bingrasp.model import winograd
+
+    print(
+        f"fused backend's C Winograd convt3: {'not built' if winograd.kernel() is None else 'AVX2 + FMA path' if winograd.avx2() else 'generic path only (not used)'}"
+    )
     torch.manual_seed(0)
     model = build(args.network).eval()
     counts = []
@@ -357,7 +369,8 @@ def _main(argv=None) -> int:
             from bingrasp.scene.synthetic import make_dataset, top_down_plane
 
             dataset = make_dataset(Path(tmp) / "ds", top_down_plane(scenes=14, seed=0)) if args.model is None else None
-        bench_training(args.network, args.train_steps, dataset)
+        if args.train_steps > 0:  # 0: no training table
+            bench_training(args.network, args.train_steps, dataset)
         if args.skip_accuracy:
             return 0
         model_dir = args.model

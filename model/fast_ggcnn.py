@@ -20,6 +20,10 @@ rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). The re
   (model/phase_sum.py, built on first use; without a C compiler, a shuffle of the 16 channels and four
   shifted adds in torch, bit for bit the same). torch's strided copies move 4 floats at a time there:
   ~1.8 ms of the heads' ~4.3 ms on one AVX2 core at 300x300, against ~0.3 ms for the loop.
+* convt3's 3x3 convolution (16 -> 288) by Winograd F(4x4, 3x3) in C (model/winograd.py, :class:`Winograd3x3`):
+  2.25 multiplies an output instead of 9, with the heads' 1x1 convolution folded into its output transform
+  (``fold_heads``), so the 288 channels never go to memory; where that code does not run (no C compiler,
+  ``BINGRASP_NATIVE=0``, not fp32 on the CPU, a trace or an export, a CPU without AVX2 + FMA), oneDNN as below.
 * oneDNN's fused convolution + ReLU, channels-last throughout (also for the one-channel input), with the
   weights packed once into oneDNN's layout (:class:`FusedConv`) instead of reordered at every call.
 
@@ -37,7 +41,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from . import phase_sum
+from . import phase_sum, winograd
 from .networks import GGCNN, GGCNNContext, height_context
 
 
@@ -120,7 +124,7 @@ class SubPixelConvTranspose(nn.Module):
     rows/columns the phases add beyond the transposed convolution's output (False keeps them:
     ``extra_h``/``extra_w`` at the bottom/right, for a caller that crops later)."""
 
-    def __init__(self, ct: nn.ConvTranspose2d, relu: bool = True, crop: bool = True):
+    def __init__(self, ct: nn.ConvTranspose2d, relu: bool = True, crop: bool = True, use_winograd: bool = False):
         super().__init__()
         (kh, kw), (sh, sw), (ph, pw) = ct.kernel_size, ct.stride, ct.padding
         if sh != sw or ct.groups != 1 or ct.dilation != (1, 1) or ct.padding_mode != "zeros":
@@ -156,9 +160,16 @@ class SubPixelConvTranspose(nn.Module):
             padding, self.pad = (0, 0), (beforew, afterw, beforeh, afterh)  # F.pad order: last dim first
         self.conv = FusedConv(weight, bias.repeat(s * s), 1, padding, relu)
         self.crop = crop
+        self.winograd = None  # the C Winograd convolution of the same weights (model/winograd.py), where asked for
+        if use_winograd and weight.shape[-2:] == (3, 3):
+            self.winograd = Winograd3x3(weight, bias.repeat(s * s), (beforeh, afterh, beforew, afterw), relu)
 
     def phases(self, x: torch.Tensor) -> torch.Tensor:
         """The (relu'd) output phases, unshuffled: (N, s*s*C_out, Q_h, Q_w), phase-major."""
+        if self.winograd is not None:
+            y = self.winograd(x)
+            if y is not None:
+                return y
         if self.pad is not None:
             x = F.pad(x, self.pad)
         return self.conv(x)
@@ -168,6 +179,33 @@ class SubPixelConvTranspose(nn.Module):
         if self.crop and (self.extra_h or self.extra_w):
             x = x[..., : x.shape[-2] - self.extra_h, : x.shape[-1] - self.extra_w]
         return x
+
+
+class Winograd3x3(nn.Module):
+    """A 3x3 stride-1 ``conv2d`` (+ ``relu``) of ``F.pad(x, pads)`` by the C Winograd F(4x4, 3x3) code
+    (model/winograd.py), weights transformed once here; ``pads`` (top, bottom, left, right). Calling it gives None
+    where that code does not run (no C compiler, ``BINGRASP_NATIVE=0``, not fp32 on the CPU, traced or exported,
+    with autograd, the check failed, a CPU without AVX2 + FMA where oneDNN is faster): the caller keeps oneDNN."""
+
+    def __init__(self, weight: torch.Tensor, bias: torch.Tensor, pads, relu: bool = True):
+        super().__init__()
+        u, b = winograd.pack_weight(weight, bias)
+        self.register_buffer("u", u, persistent=False)
+        self.register_buffer("b", b, persistent=False)
+        self.cout, self.pads, self.relu = weight.shape[0], tuple(pads), relu
+
+    def forward(self, x: torch.Tensor, heads=None) -> torch.Tensor | None:
+        """The convolution's output (N, C, H, W) channels-last, or with ``heads`` (hw (gc, 16), hb (16,)) the
+        16 products of each gc-channel group, every group its own pixel (see :func:`winograd.conv3x3`); or None."""
+        fn = winograd.kernel() if _onednn(x) and not (torch.is_grad_enabled() and x.requires_grad) else None
+        if fn is None or self.u.dtype != torch.float32 or self.u.device.type != "cpu" or not winograd.avx2():
+            return None
+        if x.stride(1) != 1:
+            x = x.contiguous(memory_format=torch.channels_last)
+        ys = [winograd.conv3x3(fn, x[i : i + 1], self.u, self.b, self.cout, self.pads, self.relu, heads=heads) for i in range(x.shape[0])]
+        if any(y is None for y in ys):
+            return None
+        return ys[0] if len(ys) == 1 else torch.cat(ys).contiguous(memory_format=torch.channels_last)
 
 
 def channels_last(x: torch.Tensor) -> torch.Tensor:
@@ -210,9 +248,14 @@ class PhaseHeads(nn.Module):
     def forward(self, z: torch.Tensor, h: int, w: int, out: torch.Tensor | None = None) -> torch.Tensor:
         """Heads rows 0..h-1, columns 0..w-1 (h + k - 1 <= s * Q_h), (N, H, h, w), into ``out`` when given."""
         n, _, qh, qw = z.shape
-        s, c, k, nh = self.s, self.c, self.k, self.nh
-        each = z.permute(0, 2, 3, 1).reshape(n, qh, qw * s * s, c).permute(0, 3, 1, 2)  # every phase its own pixel
-        p = self.conv(each)  # (N, k*k*H, Q_h, Q_w * s * s)
+        each = z.permute(0, 2, 3, 1).reshape(n, qh, qw * self.s * self.s, self.c).permute(0, 3, 1, 2)  # a phase a pixel
+        return self.from_products(self.conv(each), h, w, out)
+
+    def from_products(self, p: torch.Tensor, h: int, w: int, out: torch.Tensor | None = None) -> torch.Tensor:
+        """The heads from the products ``p`` (N, k*k*H, Q_h, Q_w * s * s) of the 1x1 convolution, every phase its
+        own pixel (channels-last: Q_h, Q_w, s, s, k*k*H floats)."""
+        n, qh, qw = p.shape[0], p.shape[2], p.shape[3] // (self.s * self.s)
+        s, k, nh = self.s, self.k, self.nh
         fn = phase_sum.kernel() if k == 2 and nh == 4 and s >= 2 and _onednn(p) else None
         if fn is not None:  # the shuffle and the shifted sum in one pass (model/phase_sum.py)
             out = torch.empty(n, nh, h, w, dtype=p.dtype) if out is None else out
@@ -237,18 +280,19 @@ class PhaseHeads(nn.Module):
 class FusedGGCNN(nn.Module):
     """GG-CNN (or GG-CNN with the height-context channel) for inference: same heads, fewer and faster ops."""
 
-    def __init__(self, model: GGCNN):
+    def __init__(self, model: GGCNN, fold_heads: bool = True):
         super().__init__()
         self.context_px = model.context_px if isinstance(model, GGCNNContext) else 0
         self.multiple = model.multiple
         self.conv1, self.conv2, self.conv3 = (FusedConv.of(getattr(model, n)) for n in ("conv1", "conv2", "conv3"))
         self.convt1 = SubPixelConvTranspose(model.convt1)
         self.convt2 = SubPixelConvTranspose(model.convt2)
-        self.convt3 = SubPixelConvTranspose(model.convt3, crop=False)
+        self.convt3 = SubPixelConvTranspose(model.convt3, crop=False, use_winograd=True)
         heads = [model.pos_output, model.cos_output, model.sin_output, model.width_output]
         weight = torch.cat([h.weight.detach() for h in heads])
         bias = torch.cat([h.bias.detach() for h in heads])
         self.heads = PhaseHeads(weight, bias, self.convt3.s, self.convt3.cout)
+        self.fold_heads = fold_heads  # the heads' 1x1 convolution in convt3's Winograd output transform, where it runs
 
     def forward(self, x: torch.Tensor):
         """The four heads, as GG-CNN returns them."""
@@ -268,6 +312,11 @@ class FusedGGCNN(nn.Module):
             x = torch.cat([x, height_context(x, self.context_px)], dim=1)
         x = channels_last(x)
         x = self.convt2(self.convt1(self.conv3(self.conv2(self.conv1(x)))))
+        if self.fold_heads and self.convt3.winograd is not None:
+            wh = self.heads.conv.weight  # (16, 32, 1, 1): the heads' 1x1 convolution, folded into convt3
+            p = self.convt3.winograd(x, heads=(wh[:, :, 0, 0].t(), self.heads.conv.bias))
+            if p is not None:
+                return self.heads.from_products(p, h, w)
         return self.heads(self.convt3.phases(x), h, w)
 
 

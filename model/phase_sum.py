@@ -8,27 +8,20 @@ whose innermost runs are 4 floats: ~1.8 ms of the heads' ~4.3 ms on one AVX2 cor
 each phase pixel once and writes the four planar output planes once, ~0.3 ms. The same four float additions in the
 same order as the torch path: its results are bit for bit the torch path's (tests/unit/test_fast_ggcnn.py).
 
-Built on first use with the system C compiler (``$CC``, else ``cc``/``gcc``/``clang``): plain C with gcc/clang
+Built on first use by model/native.py (the system C compiler, cached by a hash of the source): plain C with gcc/clang
 vector extensions and no ``-march`` flag, so one build runs on any CPU of the architecture (the loop is bound by
-memory, not arithmetic). The library is kept in ``$XDG_CACHE_HOME/bingrasp`` (else ``~/.cache/bingrasp``), named
-by a hash of the source, the compiler and the architecture, and checked against the torch formula once per process.
-:func:`kernel` returns None (the caller keeps the torch path) without a compiler, when the build or the check
-fails, or with ``BINGRASP_NATIVE=0`` in the environment.
+memory, not arithmetic); checked against the torch formula once per process. :func:`kernel` returns None (the
+caller keeps the torch path) without a compiler, when the build or the check fails, or with ``BINGRASP_NATIVE=0``.
 """
 
 from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
-import os
-import platform
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
 
 import torch
+
+from . import native
 
 SOURCE = r"""
 typedef float v4 __attribute__((vector_size(16), aligned(4)));
@@ -56,31 +49,6 @@ void bingrasp_phase_heads_sum(const float *p, float *out, int qw, int s, int i0,
 """
 
 
-def _cache_dir() -> Path:
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    path = Path(root) / "bingrasp"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
-
-
-def _build(cc: str) -> Path:
-    key = hashlib.sha256(f"{SOURCE}\0{cc}\0{platform.machine()}\0{platform.system()}".encode()).hexdigest()[:16]
-    try:
-        folder = _cache_dir()
-        lib = folder / f"phase_sum-{key}.so"
-    except OSError:  # no writable cache: a private folder for this process
-        folder = Path(tempfile.mkdtemp(prefix="bingrasp-"))
-        lib = folder / "phase_sum.so"
-    if lib.exists():
-        return lib
-    with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        src, out = Path(tmp) / "phase_sum.c", Path(tmp) / "phase_sum.so"
-        src.write_text(SOURCE)
-        subprocess.run([cc, "-O3", "-shared", "-fPIC", "-o", str(out), str(src)], check=True, capture_output=True, timeout=120)
-        os.replace(out, lib)  # atomic: processes building at the same time each write a whole file
-    return lib
-
-
 def _reference(p: torch.Tensor, s: int, h: int, w: int) -> torch.Tensor:
     """The torch formula (PhaseHeads' shuffle and shifted adds) for one image: p (Q_h, Q_w * s * s, 16) -> (4, h, w)."""
     qh, qw = p.shape[0], p.shape[1] // (s * s)
@@ -92,14 +60,9 @@ def _reference(p: torch.Tensor, s: int, h: int, w: int) -> torch.Tensor:
 @functools.lru_cache(maxsize=1)
 def kernel():
     """The compiled sum (a ctypes function, see :func:`phase_heads_sum`), or None where there is none."""
-    if os.environ.get("BINGRASP_NATIVE", "1") == "0":
-        return None
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-    if not cc:
-        return None
-    try:
-        fn = ctypes.CDLL(str(_build(cc))).bingrasp_phase_heads_sum
-    except (OSError, subprocess.SubprocessError, AttributeError):
+    lib = native.load("phase_sum", SOURCE)
+    fn = getattr(lib, "bingrasp_phase_heads_sum", None) if lib is not None else None
+    if fn is None:
         return None
     fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p] + [ctypes.c_int] * 5 + [ctypes.c_long] * 2
     fn.restype = None
