@@ -112,7 +112,7 @@ def conv3x3(fn, x, u, bias, cout: int, pads, relu=True, heads=None, threads: int
     n, cin, h, w = x.shape
     top, bottom, left, right = pads
     oh, ow = h + top + bottom - 2, w + left + right - 2
-    ok = n == 1 and x.dtype == u.dtype == bias.dtype == torch.float32 and x.stride(1) == 1 and min(pads) >= 0
+    ok = n == 1 and x.dtype == u.dtype == bias.dtype == torch.float32 and (x.stride(1) == 1 or cin == 1) and min(pads) >= 0
     if not (ok and u.is_contiguous() and u.shape[1:] == (36, -(-cin // 8) * 8, 16) and u.shape[0] * 16 >= cout and oh > 0 and ow > 0):
         raise ValueError(f"conv3x3: input {tuple(x.shape)}, weights {tuple(u.shape)}, pads {pads} do not fit")
     hw, hb, gc = None, None, 0

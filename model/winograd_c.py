@@ -8,6 +8,9 @@
 """
 
 HEAD = r"""
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
@@ -21,7 +24,7 @@ typedef struct {
     const float *u, *bias; int cout, coutp;
     float *y; long yrow, ypix; int oh, ow, pt, pl, relu;
     const float *hw, *hb; int gc; /* heads: per group of gc channels, 16 outputs (hw[gc][16], hb[16]); hw NULL: none */
-    int ntx, row0, row1, block, avx2, status;
+    int ntx, row0, row1, block, avx2, stream, status;
 } job;
 
 /* 1-D input transform B^T d (points 0, 1, -1, 2, -2, inf) */
@@ -73,7 +76,21 @@ ATTR static void input_SFX(const job *j, int t0, int nt, int ntp, float *V)
 
 /* c[6][16] = a[6][k] (rows lda apart) b[k][16]: 12 accumulators, a broadcast, two loads of b per step; where
    vectors are narrower than 8 floats (the generic path), 16 columns as two halves of 6 accumulators. */
-ATTR static void gemm_SFX(const float *restrict a, const float *restrict b, float *restrict c, int k, int lda)
+#define GEMM_WIDE(K) do { \
+    v8 c00 = {0}, c01 = {0}, c10 = {0}, c11 = {0}, c20 = {0}, c21 = {0}; \
+    v8 c30 = {0}, c31 = {0}, c40 = {0}, c41 = {0}, c50 = {0}, c51 = {0}; \
+    for (int i = 0; i < (K); i++) { \
+        const v8 b0 = *(const v8 *)(b + 16 * i), b1 = *(const v8 *)(b + 16 * i + 8); \
+        float a0 = a[i], a1 = a[lda + i], a2 = a[2 * lda + i], a3 = a[3 * lda + i], a4 = a[4 * lda + i]; \
+        float a5 = a[5 * lda + i]; \
+        c00 += a0 * b0; c01 += a0 * b1; c10 += a1 * b0; c11 += a1 * b1; c20 += a2 * b0; c21 += a2 * b1; \
+        c30 += a3 * b0; c31 += a3 * b1; c40 += a4 * b0; c41 += a4 * b1; c50 += a5 * b0; c51 += a5 * b1; \
+    } \
+    o[0] = c00; o[1] = c01; o[2] = c10; o[3] = c11; o[4] = c20; o[5] = c21; \
+    o[6] = c30; o[7] = c31; o[8] = c40; o[9] = c41; o[10] = c50; o[11] = c51; } while (0)
+
+ATTR static inline __attribute__((always_inline)) void gemm_SFX(const float *restrict a, const float *restrict b,
+                                                                 float *restrict c, int k, int lda)
 {
     v8 *o = (v8 *)c;
     if (!WIDE) {
@@ -86,18 +103,9 @@ ATTR static void gemm_SFX(const float *restrict a, const float *restrict b, floa
             }
             o[h] = c0; o[2 + h] = c1; o[4 + h] = c2; o[6 + h] = c3; o[8 + h] = c4; o[10 + h] = c5;
         }
-        return;
-    }
-    v8 c00 = {0}, c01 = {0}, c10 = {0}, c11 = {0}, c20 = {0}, c21 = {0};
-    v8 c30 = {0}, c31 = {0}, c40 = {0}, c41 = {0}, c50 = {0}, c51 = {0};
-    for (int i = 0; i < k; i++) {
-        const v8 b0 = *(const v8 *)(b + 16 * i), b1 = *(const v8 *)(b + 16 * i + 8);
-        float a0 = a[i], a1 = a[lda + i], a2 = a[2 * lda + i], a3 = a[3 * lda + i], a4 = a[4 * lda + i], a5 = a[5 * lda + i];
-        c00 += a0 * b0; c01 += a0 * b1; c10 += a1 * b0; c11 += a1 * b1; c20 += a2 * b0; c21 += a2 * b1;
-        c30 += a3 * b0; c31 += a3 * b1; c40 += a4 * b0; c41 += a4 * b1; c50 += a5 * b0; c51 += a5 * b1;
-    }
-    o[0] = c00; o[1] = c01; o[2] = c10; o[3] = c11; o[4] = c20; o[5] = c21;
-    o[6] = c30; o[7] = c31; o[8] = c40; o[9] = c41; o[10] = c50; o[11] = c51;
+    } else if (k == 16) GEMM_WIDE(16); /* GG-CNN's convt3: a fixed count, unrolled */
+    else if (k == 32) GEMM_WIDE(32);   /* its heads */
+    else GEMM_WIDE(k);
 }
 
 /* The 4x4 outputs of tile tg, channels cb..cb+15, from M[xi][6][16] slot q: A^T M A + bias, relu, stored into
@@ -145,13 +153,19 @@ ATTR static void output_SFX(const job *j, const float *M, int q, int tg, int cb,
 /* The heads of the nq tiles from tg0 (group g): y[pixel][16 g ..] = T[pixel][gc] hw + hb, six pixels at a time. */
 ATTR static void heads_SFX(const job *j, const float *T, int nq, int tg0, int g, float *C)
 {
+    int oy0[6], ox0[6];
+    for (int q = 0; q < nq; q++) oy0[q] = 4 * ((tg0 + q) / j->ntx), ox0[q] = 4 * ((tg0 + q) % j->ntx);
     for (int p0 = 0; p0 < 16 * nq; p0 += 6) {
         gemm_SFX(T + p0 * j->gc, j->hw, C, j->gc, j->gc);
         for (int r = 0; r < 6 && p0 + r < 16 * nq; r++) {
-            const int p = p0 + r, tg = tg0 + p / 16, oy = 4 * (tg / j->ntx) + p % 16 / 4, ox = 4 * (tg % j->ntx) + p % 4;
+            const int p = p0 + r, oy = oy0[p >> 4] + ((p >> 2) & 3), ox = ox0[p >> 4] + (p & 3);
             if (oy >= j->oh || ox >= j->ow) continue;
             float *dst = j->y + oy * j->yrow + ox * j->ypix + 16 * g;
-            for (int h8 = 0; h8 < 16; h8 += 8) *(v8u *)(dst + h8) = *(const v8 *)(C + 16 * r + h8) + *(const v8u *)(j->hb + h8);
+            for (int h8 = 0; h8 < 16; h8 += 8) {
+                const v8 v = *(const v8 *)(C + 16 * r + h8) + *(const v8u *)(j->hb + h8);
+                if (j->stream) STREAM(dst + h8, v); /* past the caches: 5.9 MB of heads at 300x300 */
+                else *(v8u *)(dst + h8) = v;
+            }
         }
     }
 }
@@ -185,6 +199,7 @@ ATTR static void work_SFX(job *j)
     }
     free(V);
     free(M);
+    FENCE; /* the streamed stores seen by whoever reads y next */
 }
 """
 
@@ -221,9 +236,10 @@ int bingrasp_winograd_conv3x3(const float *x, long xrow, long xpix, int h, int w
 {
     enum { MAXT = 64 };
     job base = {x, xrow, xpix, h, w, cin, (cin + 7) / 8 * 8, u, bias, cout, (cout + 15) / 16 * 16,
-                y, yrow, ypix, oh, ow, pt, pl, relu, hw, hb, gc, (ow + 3) / 4, 0, 0, block, 0, 0};
+                y, yrow, ypix, oh, ow, pt, pl, relu, hw, hb, gc, (ow + 3) / 4, 0, 0, block, 0, 0, 0};
     if (hw && (gc < 16 || gc % 16 || cout % gc)) return 2;
     base.avx2 = !generic && bingrasp_winograd_avx2();
+    base.stream = ((unsigned long)y & 31) == 0 && yrow % 8 == 0 && ypix % 8 == 0; /* aligned for streaming stores */
     const int nty = (oh + 3) / 4;
     if (threads > nty) threads = nty;
     if (threads > MAXT) threads = MAXT;
@@ -252,5 +268,7 @@ int bingrasp_winograd_conv3x3(const float *x, long xrow, long xpix, int h, int w
 def source() -> str:
     """The whole C source: the AVX2 + FMA instance (x86 only), the generic one, the entry points."""
     avx2 = BODY.replace("ATTR", '__attribute__((target("avx2,fma")))').replace("SFX", "avx2").replace("WIDE", "1")
+    avx2 = avx2.replace("STREAM(dst + h8, v)", "_mm256_stream_ps(dst + h8, (__m256)v)").replace("FENCE", "_mm_sfence()")
     generic = BODY.replace("ATTR ", "").replace("SFX", "generic").replace("WIDE", "0")
+    generic = generic.replace("STREAM(dst + h8, v)", "*(v8 *)(dst + h8) = v").replace("FENCE", "(void)0")
     return f"{HEAD}\n#if defined(__x86_64__) || defined(__i386__)\n{avx2}\n#endif\n{generic}\n{TAIL}"

@@ -43,6 +43,7 @@ def _ref(x, weight, bias, pads, relu=True):
         (8, 64, 50, 50, (1, 1, 1, 1)),  # convt2's shape
         (5, 20, 7, 9, (1, 2, 0, 1)),  # channels not multiples of 8 / 16
         (3, 8, 3, 3, (0, 0, 0, 0)),  # one output pixel
+        (1, 16, 9, 10, (1, 1, 1, 1)),  # one input channel (its tensor's channel stride is not 1)
         (16, 32, 13, 5, (0, 3, 2, 0)),
     ],
 )
