@@ -25,6 +25,7 @@ import argparse
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +42,8 @@ class Stage:
     name: str
     argv: list
     needs: tuple = ()
+    # a failed run that still left usable output (e.g. all scenes but a few): later stages go on with it
+    usable: Callable[[], bool] | None = None
 
 
 @dataclass(frozen=True)
@@ -138,6 +141,7 @@ def build_stages(out: Path, args) -> list[Stage]:
                 "shallow",
             ],
             needs=("simulate",),
+            usable=lambda: indexed_scenes(dataset) > 0,
         ),
         Stage("dataset report", [py, "-m", "bingrasp.dataset", "report", str(dataset)], needs=("render scenes",)),
         Stage(
@@ -179,6 +183,17 @@ def build_stages(out: Path, args) -> list[Stage]:
     ]
 
 
+def indexed_scenes(dataset: Path) -> int:
+    """Scenes in a dataset's SQLite index (0 where there is none yet)."""
+    import sqlite3
+
+    db = dataset / "index.sqlite"
+    if not db.is_file():
+        return 0
+    with sqlite3.connect(db) as conn:
+        return conn.execute("select count(*) from scenes").fetchone()[0]
+
+
 def run_stage(stage: Stage) -> tuple[bool, float]:
     """Run one stage, streaming its output; returns (ok, seconds)."""
     print(f"\n=== {stage.name}: {' '.join(Path(a).name if i == 0 else str(a) for i, a in enumerate(stage.argv))}", flush=True)
@@ -186,6 +201,8 @@ def run_stage(stage: Stage) -> tuple[bool, float]:
     proc = subprocess.run(stage.argv, cwd=ROOT.parent, check=False)
     return proc.returncode == 0, time.monotonic() - start
 
+
+PARTIAL = "PARTIAL"  # a stage that failed in part and left usable output
 
 HIGHLIGHTS = (
     "library/report/success_overall.png",
@@ -312,18 +329,22 @@ def main(argv=None) -> int:
 
     results: dict[str, tuple[str, float]] = {}
     for stage in build_stages(out, args):
-        missing = [n for n in stage.needs if results.get(n, ("",))[0] != "ok"]
+        missing = [n for n in stage.needs if results.get(n, ("",))[0] not in ("ok", PARTIAL)]
         if missing:
             results[stage.name] = (f"skipped (needs {', '.join(missing)})", 0.0)
             continue
         ok, seconds = run_stage(stage)
-        results[stage.name] = ("ok" if ok else "FAILED", seconds)
+        results[stage.name] = ("ok" if ok else PARTIAL if stage.usable and stage.usable() else "FAILED", seconds)
+        if results[stage.name][0] == PARTIAL:
+            print(f"{stage.name}: failed in part (see above); the next stages go on with what it wrote", flush=True)
 
     if args.real_depth is None:
         results["real depth"] = ("skipped (no real depth images: pass --real-depth DIR)", 0.0)
     print("\n=== summary")
     for name, (status, seconds) in results.items():
         print(f"  {name:<15} {status:<10} {seconds:7.1f} s")
+    if any(status == PARTIAL for status, _ in results.values()):
+        print(f"  ({PARTIAL}: the stage's own lines above name what failed; the stages after it used the rest)")
     for line in figures(out):
         print(line)
     pics = highlights(out)

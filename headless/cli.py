@@ -153,13 +153,13 @@ def main(argv=None) -> int:
     if added:
         print(f"indexed {added} scene(s) a previous run wrote but did not index")
     progress = _Progress(len(indices), args.no_progress)
-    failed, made, skipped = [], 0, 0
+    failed, rejected, made, skipped = [], [], 0, 0
     start = time.perf_counter()
     for index in indices:
         try:
             result = generate_scene(ctx, index, force=args.force)
         except SceneRejected as err:
-            failed.append(index)
+            rejected.append(index)
             progress.write(f"scene {index}: {err}")
             progress.update(f"scene {index}", "FAILED")
             continue
@@ -183,7 +183,9 @@ def main(argv=None) -> int:
         )
     progress.close()
     elapsed = time.perf_counter() - start
-    print(f"{made} scene(s) written, {skipped} already complete, {len(failed)} failed in {elapsed:.1f} s -> {out}")
+    print(
+        f"{made} scene(s) written, {skipped} already complete, {len(rejected)} rejected, {len(failed)} failed in {elapsed:.1f} s -> {out}"
+    )
     if ctx.skipped_objects:
         print(
             f"warning: {len(ctx.skipped_objects)} library object(s) skipped, not in any scene: "
@@ -191,7 +193,12 @@ def main(argv=None) -> int:
             "fix or resimulate them and render again; --strict makes this an error",
             file=sys.stderr,
         )
+    if rejected:
+        print(
+            f"rejected scenes (no layout kept the rules): {', '.join(map(str, rejected))}; the same seed draws the same scene, "
+            "so a rerun gives the same result: change the config as the message says, or go on without them",
+            file=sys.stderr,
+        )
     if failed:
         print(f"failed scenes: {', '.join(map(str, failed))}; rerun the same command to retry them", file=sys.stderr)
-        return 1
-    return 0
+    return 1 if rejected or failed else 0

@@ -63,3 +63,20 @@ def test_presets_set_the_scale_and_flags_win(tmp_path):
     from bingrasp.model.config import PRESETS
 
     assert all(p.train_preset in PRESETS for p in demo.PRESETS.values())
+
+
+def test_a_stage_failed_in_part_lets_the_next_go_on(tmp_path, monkeypatch, capsys):
+    stages = [
+        demo.Stage("render scenes", ["render"], usable=lambda: True),  # e.g. 524 of 525 scenes written
+        demo.Stage("train", ["train"], needs=("render scenes",)),
+        demo.Stage("broken", ["broken"], usable=lambda: False),
+        demo.Stage("after broken", ["after"], needs=("broken",)),
+    ]
+    ran = []
+    monkeypatch.setattr(demo, "build_stages", lambda out, args: stages)
+    monkeypatch.setattr(demo, "run_stage", lambda st: (ran.append(st.name) or st.name == "train", 1.0))
+    assert demo.main(["--out", str(tmp_path / "o"), "--real-depth", str(tmp_path)]) == 1  # not all ok: said by the exit status
+    assert ran == ["render scenes", "train", "broken"]
+    out = capsys.readouterr().out
+    assert "render scenes: failed in part" in out and "PARTIAL" in out
+    assert "skipped (needs broken)" in out and "FAILED" in out
