@@ -193,3 +193,24 @@ def test_shards_make_the_same_scenes_as_one_run(tmp_path, cube_library):
         assert _files_equal(tmp_path / "one" / "scenes" / sid, tmp_path / "sharded" / "scenes" / sid)
     doc = json.loads((tmp_path / "sharded" / "dataset.json").read_text())
     assert doc["seed"] == 2
+
+
+def test_a_rejected_scene_is_named_and_the_others_are_written(tmp_path, cube_library, monkeypatch, capsys):
+    from bingrasp.addon import generator
+    from bingrasp.headless.cli import main
+
+    real = generator.generate_scene
+
+    def rejecting(ctx, index, force=False):
+        if index == 1:
+            raise generator.SceneRejected("scene 1: 6 attempts broke the rules, last: instance 3 (cube) sticks 20.0 mm above the rim")
+        return real(ctx, index, force=force)
+
+    monkeypatch.setattr(generator, "generate_scene", rejecting)
+    base = ["--library", str(cube_library), "--scenes", "3", "--seed", "2", "--no-progress"] + [a for s in FAST for a in ("--set", s)]
+    assert main(["--out", str(tmp_path / "o")] + base) == 1
+    out, err = capsys.readouterr()
+    assert "2 scene(s) written, 0 already complete, 1 rejected, 0 failed" in out
+    assert "rejected scenes (no layout kept the rules): 1;" in err and "the same seed draws the same scene" in err
+    assert "scene 1: 6 attempts broke the rules" in out + err  # the reason, as the sampler gave it
+    assert sorted(p.name for p in (tmp_path / "o" / "scenes").iterdir()) == ["scene_000000", "scene_000002"]
