@@ -160,7 +160,7 @@ def main(argv=None) -> int:
             result = generate_scene(ctx, index, force=args.force)
         except SceneRejected as err:
             rejected.append(index)
-            progress.write(f"scene {index}: {err}")
+            progress.write(str(err))  # the sampler's message names the scene and the broken rules
             progress.update(f"scene {index}", "FAILED")
             continue
         except Exception as err:  # a broken scene must not stop the batch
