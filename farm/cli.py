@@ -207,7 +207,11 @@ def _run_scenes(args, extra: list[str]) -> int:
     if args.summary_json:
         args.summary_json.write_text(json.dumps(summary, indent=1), encoding="utf-8")
     if summary["failed_scenes"] or summary["finish"]["failed_scenes"]:
-        print(f"scenes that failed: {', '.join(summary['failed_scenes'])}; rerun the same command to retry them", file=sys.stderr)
+        print(
+            f"scene ranges with failed or rejected scenes: {', '.join(summary['failed_scenes'])}; rerun the same command to retry the "
+            "failed ones (a scene the sampler rejected, named in the range's log, comes out the same: change the config it names)",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
