@@ -1,7 +1,8 @@
 """A trained GG-CNN rewritten into an equivalent, faster inference module (the ``fused`` backend).
 
 Built from the trained weights when a Predictor is made (checkpoints stay as they are); exact up to float
-rounding (max |diff| ~2e-7 against eager, tests/unit/test_fast_ggcnn.py). The rewrites:
+rounding (max |diff| ~2e-7 against eager, ~4e-7 with the Winograd convt3, tests/unit/test_fast_ggcnn.py and
+test_winograd.py). The rewrites:
 
 * Transposed convolution as convolution + pixel shuffle (sub-pixel convolution). Per spatial dimension
   ``ConvTranspose(k, s, p)`` computes ``y[o] = sum_{i s + j - p = o} x[i] w[j]``; with ``o = s q + r`` and

@@ -10,11 +10,14 @@ Gray's matrices); with fp32 accumulation the heads stay within ~1e-6 of eager GG
 built (:func:`pack_weight`).
 
 The C code (model/winograd_c.py, built by model/native.py) has an AVX2 + FMA path (function attributes, picked at
-run time with ``__builtin_cpu_supports``) and a generic one for any other CPU; tile rows are split over pthreads
-(``torch.get_num_threads()`` of them; no OpenMP, torch brings its own). Work is blocked: a few tile rows' transformed
+run time with ``__builtin_cpu_supports``) and a generic one for any other CPU; blocks of tile rows are shared by
+``torch.get_num_threads()`` threads: torch's own OpenMP team (the runtime torch loaded, reached through its
+``GOMP_parallel``; no OpenMP linked here), else pthreads. Work is blocked: a few tile rows' transformed
 input (~120 KB at cin 16) stays in L2, a 6-tile x 16-channel slab of the 36 products in L1 (a 6 x 16 register-blocked
-micro-kernel). :func:`kernel` returns None (the caller keeps oneDNN) without a compiler, with ``BINGRASP_NATIVE=0``
-or when the once-per-process check against ``torch.nn.functional.conv2d`` fails.
+micro-kernel). With ``heads`` the 1x1 convolution after the ReLU (GG-CNN's four 2x2 heads per phase, 32 -> 16) runs
+on each 6-tile slab while it is in L1, and only its products are stored (streaming stores, past the caches).
+:func:`kernel` returns None (the caller keeps oneDNN) without a compiler, with ``BINGRASP_NATIVE=0`` or when the
+once-per-process check against ``torch.nn.functional.conv2d`` fails.
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ def library() -> ctypes.CDLL | None:
         return None
     fn = lib.bingrasp_winograd_conv3x3
     ptr, i, long_ = ctypes.c_void_p, ctypes.c_int, ctypes.c_long
-    fn.argtypes = [ptr, long_, long_, i, i, i, ptr, ptr, i, ptr, long_, long_] + [i] * 5 + [ptr, ptr] + [i] * 4
+    fn.argtypes = [ptr, long_, long_, i, i, i, ptr, ptr, i, ptr, long_, long_] + [i] * 5 + [ptr, ptr] + [i] * 4 + [ptr]
     fn.restype = ctypes.c_int
     lib.bingrasp_winograd_avx2.restype = ctypes.c_int
     g = torch.Generator().manual_seed(0)
@@ -68,13 +71,13 @@ def library() -> ctypes.CDLL | None:
         u, bp = pack_weight(wt, b)
         hw, hb = torch.randn(32, 16, generator=g), torch.randn(16, generator=g)  # heads of 32-channel groups
         ref_heads = _heads_reference(ref, hw, hb) if cout % 32 == 0 else None
-        for generic in (False, True):
+        for generic, team in ((False, True), (False, False), (True, True)):
             for threads in (1, 2):
-                got = conv3x3(fn, x, u, bp, cout, pads, threads=threads, generic=generic)
+                got = conv3x3(fn, x, u, bp, cout, pads, threads=threads, generic=generic, team=team)
                 if got is None or not torch.allclose(got, ref, rtol=1e-4, atol=1e-4):
                     return None
                 if ref_heads is not None:
-                    heads = conv3x3(fn, x, u, bp, cout, pads, threads=threads, generic=generic, heads=(hw, hb))
+                    heads = conv3x3(fn, x, u, bp, cout, pads, threads=threads, generic=generic, heads=(hw, hb), team=team)
                     if heads is None or not torch.allclose(heads, ref_heads, rtol=1e-4, atol=1e-4):
                         return None
     return lib
@@ -94,13 +97,25 @@ def kernel():
     return None if lib is None else lib.bingrasp_winograd_conv3x3
 
 
+@functools.lru_cache(maxsize=1)
+def omp_team() -> int | None:
+    """The address of ``GOMP_parallel`` of the OpenMP runtime torch already runs its threads on (libgomp, or
+    another runtime with that entry), or None (ATen on another thread pool, or the symbol not in the process)."""
+    if "ATen parallel backend: OpenMP" not in torch.__config__.parallel_info():
+        return None
+    try:
+        return ctypes.cast(ctypes.CDLL(None).GOMP_parallel, ctypes.c_void_p).value
+    except (AttributeError, OSError):
+        return None
+
+
 def avx2() -> bool:
     """Does this CPU take the C code's AVX2 + FMA path (False: the generic one, or no C code)?"""
     lib = library()
     return lib is not None and bool(lib.bingrasp_winograd_avx2())
 
 
-def conv3x3(fn, x, u, bias, cout: int, pads, relu=True, heads=None, threads: int | None = None, generic=False, block=0):
+def conv3x3(fn, x, u, bias, cout: int, pads, relu=True, heads=None, threads=None, generic=False, block=0, team=True):
     """``relu(conv2d(F.pad(x, pads), weight) + bias)`` of one image, ``x`` (1, cin, h, w) float32 with contiguous
     channels (channels-last), ``pads`` (top, bottom, left, right) >= 0; ``u``, ``bias`` from :func:`pack_weight`.
     Returns (1, cout, oh, ow) channels-last, ``oh = h + top + bottom - 2``; None when the C code reports a failure.
@@ -108,7 +123,9 @@ def conv3x3(fn, x, u, bias, cout: int, pads, relu=True, heads=None, threads: int
     16 dividing cout) its 16 products ``hw^T y + hb``, every group its own pixel: (1, 16, oh, ow * cout / gc)
     channels-last, so (oh, ow, cout / gc, 16) in memory; the convolution's output never goes to memory.
     ``threads``: default ``torch.get_num_threads()``; ``generic``: the plain-C path even on an AVX2 CPU;
-    ``block``: tile rows a block (0: about :data:`BLOCK_TILES` tiles)."""
+    ``block``: tile rows a block (0: about :data:`BLOCK_TILES` tiles); ``team``: run on torch's OpenMP threads
+    where :func:`omp_team` finds them (False: pthreads of its own, which share the cores with torch's threads
+    while these spin after a parallel region: measured ~2x slower at 2 threads right after a oneDNN layer)."""
     n, cin, h, w = x.shape
     top, bottom, left, right = pads
     oh, ow = h + top + bottom - 2, w + left + right - 2
@@ -128,5 +145,6 @@ def conv3x3(fn, x, u, bias, cout: int, pads, relu=True, heads=None, threads: int
         x.data_ptr(), x.stride(2), x.stride(3), h, w, cin, u.data_ptr(), bias.data_ptr(), cout,
         y.data_ptr(), y.stride(1), y.stride(2) * (cout // gc if gc else 1), oh, ow, top, left, int(relu),
         None if hw is None else hw.data_ptr(), None if hb is None else hb.data_ptr(), gc, threads, block, int(generic),
+        omp_team() if team else None,
     )  # fmt: skip
     return None if rc else y.permute(0, 3, 1, 2)

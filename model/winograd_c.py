@@ -24,7 +24,8 @@ typedef struct {
     const float *u, *bias; int cout, coutp;
     float *y; long yrow, ypix; int oh, ow, pt, pl, relu;
     const float *hw, *hb; int gc; /* heads: per group of gc channels, 16 outputs (hw[gc][16], hb[16]); hw NULL: none */
-    int ntx, row0, row1, block, avx2, stream, status;
+    int ntx, nty, block, avx2, stream, status;
+    int *next; /* shared: the next block of tile rows to take (threads take blocks as they finish one) */
 } job;
 
 /* 1-D input transform B^T d (points 0, 1, -1, 2, -2, inf) */
@@ -170,7 +171,8 @@ ATTR static void heads_SFX(const job *j, const float *T, int nq, int tg0, int g,
     }
 }
 
-/* Tile rows row0..row1-1, `block` tile rows at a time: their transformed input stays in L2, a 6-tile x
+/* Blocks of `block` tile rows, taken one after another from the shared counter until none is left: a block's
+   transformed input stays in L2, a 6-tile x
    16-channel slab of the 36 products in L1 while it is transformed back (with heads: a group's gc channels of
    the 6 tiles, then their heads). */
 ATTR static void work_SFX(job *j)
@@ -179,10 +181,12 @@ ATTR static void work_SFX(job *j)
     const int ntp_max = (rows * ntx + 5) / 6 * 6;
     float *V = aligned_alloc(32, sizeof(float) * 36 * ntp_max * cinp);
     float *M = aligned_alloc(32, sizeof(float) * (36 * 96 + 96 * gc + 96));
-    if (!V || !M) { free(V); free(M); j->status = 1; return; }
+    if (!V || !M) { free(V); free(M); __atomic_fetch_or(&j->status, 1, __ATOMIC_RELAXED); return; }
     float *T = j->hw ? M + 36 * 96 : NULL, *C = M + 36 * 96 + 96 * gc;
-    for (int r = j->row0; r < j->row1; r += rows) {
-        const int r1 = r + rows < j->row1 ? r + rows : j->row1;
+    for (;;) {
+        const int r = rows * __atomic_fetch_add(j->next, 1, __ATOMIC_RELAXED);
+        if (r >= j->nty) break;
+        const int r1 = r + rows < j->nty ? r + rows : j->nty;
         const int t0 = r * ntx, nt = (r1 - r) * ntx, ntp = (nt + 5) / 6 * 6;
         input_SFX(j, t0, nt, ntp, V);
         for (int g0 = 0; g0 < j->coutp; g0 += gc)
@@ -204,13 +208,18 @@ ATTR static void work_SFX(job *j)
 """
 
 TAIL = r"""
-static void *run(void *arg)
+static void run(void *arg)
 {
     job *j = arg;
 #if defined(__x86_64__) || defined(__i386__)
-    if (j->avx2) { work_avx2(j); return NULL; }
+    if (j->avx2) { work_avx2(j); return; }
 #endif
     work_generic(j);
+}
+
+static void *run_thread(void *arg)
+{
+    run(arg);
     return NULL;
 }
 
@@ -227,40 +236,39 @@ int bingrasp_winograd_avx2(void)
 
 /* y = relu?(conv3x3(x) + bias), stride 1; output pixel (oy, ox) reads input rows oy - pt .. oy - pt + 2 and
    columns ox - pl .. ox - pl + 2, zero outside h x w. With hw: y holds per pixel, for each group g of gc channels
-   (cout / gc of them), the 16 heads hw^T relu(...)[g] + hb instead. Tile rows split over `threads` (pthreads).
-   0: done. */
+   (cout / gc of them), the 16 heads hw^T relu(...)[g] + hb instead. Blocks of `block` tile rows shared by
+   `threads` threads, each taking the next block when done with one: the team of the OpenMP runtime already in the
+   process when `team` is its GOMP_parallel (torch's own threads, awake after its last parallel region, where
+   threads of our own would share the cores with them), else pthreads. 0: done. */
 int bingrasp_winograd_conv3x3(const float *x, long xrow, long xpix, int h, int w, int cin,
                               const float *u, const float *bias, int cout,
                               float *y, long yrow, long ypix, int oh, int ow, int pt, int pl,
-                              int relu, const float *hw, const float *hb, int gc, int threads, int block, int generic)
+                              int relu, const float *hw, const float *hb, int gc, int threads, int block, int generic,
+                              void *team)
 {
     enum { MAXT = 64 };
-    job base = {x, xrow, xpix, h, w, cin, (cin + 7) / 8 * 8, u, bias, cout, (cout + 15) / 16 * 16,
-                y, yrow, ypix, oh, ow, pt, pl, relu, hw, hb, gc, (ow + 3) / 4, 0, 0, block, 0, 0, 0};
+    int next = 0;
+    job j = {x, xrow, xpix, h, w, cin, (cin + 7) / 8 * 8, u, bias, cout, (cout + 15) / 16 * 16,
+             y, yrow, ypix, oh, ow, pt, pl, relu, hw, hb, gc, (ow + 3) / 4, (oh + 3) / 4, block < 1 ? 1 : block,
+             0, 0, 0, &next};
     if (hw && (gc < 16 || gc % 16 || cout % gc)) return 2;
-    base.avx2 = !generic && bingrasp_winograd_avx2();
-    base.stream = ((unsigned long)y & 31) == 0 && yrow % 8 == 0 && ypix % 8 == 0; /* aligned for streaming stores */
-    const int nty = (oh + 3) / 4;
-    if (threads > nty) threads = nty;
+    j.avx2 = !generic && bingrasp_winograd_avx2();
+    j.stream = ((unsigned long)y & 31) == 0 && yrow % 8 == 0 && ypix % 8 == 0; /* aligned for streaming stores */
+    const int nblocks = (j.nty + j.block - 1) / j.block;
+    if (threads > nblocks) threads = nblocks;
     if (threads > MAXT) threads = MAXT;
     if (threads < 1) threads = 1;
-    job jobs[MAXT];
+    if (team && threads > 1) {
+        ((void (*)(void (*)(void *), void *, unsigned, unsigned))team)(run, &j, (unsigned)threads, 0);
+        return j.status;
+    }
     pthread_t tid[MAXT];
     int started[MAXT];
-    for (int i = 0; i < threads; i++) {
-        jobs[i] = base;
-        jobs[i].row0 = (int)((long)nty * i / threads);
-        jobs[i].row1 = (int)((long)nty * (i + 1) / threads);
-    }
-    for (int i = 1; i < threads; i++) started[i] = pthread_create(&tid[i], NULL, run, &jobs[i]) == 0;
-    run(&jobs[0]);
-    int status = jobs[0].status;
-    for (int i = 1; i < threads; i++) {
+    for (int i = 1; i < threads; i++) started[i] = pthread_create(&tid[i], NULL, run_thread, &j) == 0;
+    run(&j);
+    for (int i = 1; i < threads; i++)
         if (started[i]) pthread_join(tid[i], NULL);
-        else run(&jobs[i]);
-        status |= jobs[i].status;
-    }
-    return status;
+    return j.status;
 }
 """
 

@@ -1,7 +1,8 @@
 """The C Winograd F(4x4, 3x3) convolution (model/winograd.py) and the ``fused`` backend's convt3 on it.
 
 Known answers against ``torch.nn.functional.conv2d`` (+ relu) on random inputs, on the AVX2 + FMA path and on the
-generic one, at 1, 2 and 3 threads, sizes not multiples of 4 and GG-CNN's channel counts; the heads folded into the
+generic one, at 1, 2 and 3 threads (torch's OpenMP team and pthreads), sizes not multiples of 4 and GG-CNN's
+channel counts; the heads folded into the
 output transform against the 1x1 convolution they replace; the whole fused GG-CNN against eager GG-CNN to 1e-5;
 and the fallbacks (``BINGRASP_NATIVE=0``, fp64, autograd) giving the oneDNN path bit for bit. Skips where no C
 compiler is found (the oneDNN path is then the only one, tests/unit/test_fast_ggcnn.py).
@@ -20,6 +21,7 @@ from tests.unit.test_fast_ggcnn import _trained  # noqa: E402
 
 needs_c = pytest.mark.skipif(winograd.kernel() is None, reason="no C Winograd code (no C compiler, or BINGRASP_NATIVE=0)")
 PATHS = [pytest.param(False, id="auto"), pytest.param(True, id="generic")]
+TEAMS = [pytest.param(True, id="omp-team"), pytest.param(False, id="pthreads")]
 
 
 def _case(cin, cout, h, w, seed, scale=1.0):
@@ -48,11 +50,13 @@ def _ref(x, weight, bias, pads, relu=True):
     ],
 )
 @pytest.mark.parametrize("threads", [1, 2, 3])
-def test_winograd_is_conv2d(cin, cout, h, w, pads, threads, generic):
+@pytest.mark.parametrize("team", TEAMS)
+def test_winograd_is_conv2d(cin, cout, h, w, pads, threads, generic, team):
     x, weight, bias = _case(cin, cout, h, w, cin + cout + h + w + threads, scale=(cin * 9) ** -0.5)
     u, b = winograd.pack_weight(weight, bias)
     for relu in (True, False):
-        got = winograd.conv3x3(winograd.kernel(), x, u, b, cout, pads, relu=relu, threads=threads, generic=generic)
+        kw = dict(relu=relu, threads=threads, generic=generic, block=threads - 1, team=team)  # blocks of 0 (auto), 1, 2 rows
+        got = winograd.conv3x3(winograd.kernel(), x, u, b, cout, pads, **kw)
         ref = _ref(x, weight, bias, pads, relu)
         assert got.shape == ref.shape and got.is_contiguous(memory_format=torch.channels_last)
         assert float((got - ref).abs().max()) < 1e-5 * max(1.0, float(ref.abs().max()))
@@ -61,13 +65,15 @@ def test_winograd_is_conv2d(cin, cout, h, w, pads, threads, generic):
 @needs_c
 @pytest.mark.parametrize("generic", PATHS)
 @pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("team", TEAMS)
 @pytest.mark.parametrize("cout, gc, h, w", [(288, 32, 100, 100), (64, 32, 11, 14), (48, 16, 6, 9)])
-def test_folded_heads_are_the_1x1_convolution_of_each_group(cout, gc, h, w, threads, generic):
+def test_folded_heads_are_the_1x1_convolution_of_each_group(cout, gc, h, w, threads, generic, team):
     x, weight, bias = _case(16, cout, h, w, cout + gc + h, scale=0.1)
     g = torch.Generator().manual_seed(7)
     hw, hb = torch.randn(gc, 16, generator=g) * 0.2, torch.randn(16, generator=g)
     u, b = winograd.pack_weight(weight, bias)
-    got = winograd.conv3x3(winograd.kernel(), x, u, b, cout, (1, 2, 1, 2), heads=(hw, hb), threads=threads, generic=generic)
+    kw = dict(heads=(hw, hb), threads=threads, generic=generic, team=team)
+    got = winograd.conv3x3(winograd.kernel(), x, u, b, cout, (1, 2, 1, 2), **kw)
     ref = winograd._heads_reference(_ref(x, weight, bias, (1, 2, 1, 2)), hw, hb)
     assert got.shape == ref.shape == (1, 16, h + 1, (w + 1) * cout // gc)
     assert float((got - ref).abs().max()) < 1e-5 * max(1.0, float(ref.abs().max()))
