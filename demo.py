@@ -175,6 +175,8 @@ def build_stages(out: Path, args) -> list[Stage]:
                 "highest+clearance",
                 "--seed",
                 str(args.seed),
+                "--workers",
+                str(args.workers),
                 "--out",
                 str(picking),
             ],
@@ -287,7 +289,9 @@ def main(argv=None) -> int:
     )
     # quick: 72 shallow-carrier scenes, enough top-down grasps (about 5,800) for the network to learn from within the demo's time
     parser.add_argument("--scenes", type=int, default=None, help="scenes to render (default: the preset's, quick 72)")
-    parser.add_argument("--workers", type=int, default=2, help="simulation worker processes (default: 2)")
+    parser.add_argument(
+        "--workers", type=int, default=2, help="worker processes of the grasp simulation and the picking benchmark (default: 2)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
     # quick: 12 rounds of 5 objects for each of the four planners and two modes (the largest stage); more rounds narrow the 95 % intervals
     parser.add_argument(

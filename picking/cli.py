@@ -20,7 +20,7 @@ landed on an object, closed on nothing, slipped on lift, picked clutter, closed 
 from __future__ import annotations
 
 import argparse
-import tempfile
+import os
 import time
 from collections import Counter
 from dataclasses import replace
@@ -41,6 +41,7 @@ from .report import (
     outcome_table,
     write_results,
 )
+from .rounds import RoundJob, RoundSpec, run_rounds
 
 
 def intrinsics_from_dataset(dataset: Path) -> dict:
@@ -121,7 +122,6 @@ def scene_bins(args):
 
 
 def bench(args) -> int:
-    from ..sim.picking.bench import run_fresh_round
     from ..sim.picking.world import PickingConfig
 
     config = PickingConfig(depth_noise_m=args.depth_noise, dropout=args.dropout)
@@ -135,24 +135,24 @@ def bench(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results, examples = {}, {}
     start = time.monotonic()
-    with tempfile.TemporaryDirectory(prefix="bingrasp_picking_") as urdf_dir:
-        total = len(planners) * len(args.modes) * args.rounds
-        with tqdm(total=total, desc="picking rounds", unit="round") as bar:
-            for pname, planner in planners.items():
-                for mode in args.modes:
-                    rounds, reasons = [], Counter()
-                    group_start = time.monotonic()
-                    for i in range(args.rounds):
-                        log = run_fresh_round(config, urdf_dir, planner, mode, i, args.seed, args.objects, bins=bins)
-                        rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
-                        reasons.update(a.reason for a in log.attempts)
-                        reasons.update([f"round ended: {log.end_reason}"])
-                        example_attempts(examples, f"{pname} {mode}", log.attempts)
-                        bar.set_postfix_str(f"{pname}/{mode}: {log.removed}/{log.placed} picked")
-                        bar.update(1)
-                    results[(pname, mode)] = summarise(rounds, derive_rng(args.seed, "bootstrap", pname, mode))
-                    results[(pname, mode)]["outcomes"] = dict(sorted(reasons.items()))
-                    results[(pname, mode)]["seconds_per_round"] = (time.monotonic() - group_start) / args.rounds
+    spec = RoundSpec(config, bins, tuple(planners), args.checkpoint, args.grasp_depth, args.ggcnn_flips, args.seed, args.objects)
+    jobs = [RoundJob(pname, mode, i) for pname in planners for mode in args.modes for i in range(args.rounds)]
+    total = len(jobs)
+    group_rounds, reasons, group_start = [], Counter(), time.monotonic()
+    with tqdm(total=total, desc="picking rounds", unit="round") as bar:
+        for job, log in zip(jobs, run_rounds(spec, jobs, args.workers, planners)):
+            group_rounds.append(RoundResult(log.placed, len(log.attempts), log.successes, log.removed))
+            reasons.update(a.reason for a in log.attempts)
+            reasons.update([f"round ended: {log.end_reason}"])
+            example_attempts(examples, f"{job.planner} {job.mode}", log.attempts)
+            bar.set_postfix_str(f"{job.planner}/{job.mode}: {log.removed}/{log.placed} picked")
+            bar.update(1)
+            if job.round_index == args.rounds - 1:  # the group's last round: its figures
+                key = (job.planner, job.mode)
+                results[key] = summarise(group_rounds, derive_rng(args.seed, "bootstrap", *key))
+                results[key]["outcomes"] = dict(sorted(reasons.items()))
+                results[key]["seconds_per_round"] = (time.monotonic() - group_start) / args.rounds
+                group_rounds, reasons, group_start = [], Counter(), time.monotonic()
     meta = {
         "seed": args.seed,
         "rounds": args.rounds,
@@ -165,6 +165,7 @@ def bench(args) -> int:
         "seconds": time.monotonic() - start,
         "bins": args.bins,
         "clutter": args.clutter,
+        "workers": args.workers,
         "scene_bins": bins.describe() if bins is not None else None,
     }
     meta["seconds_per_round"] = meta["seconds"] / total
@@ -176,7 +177,8 @@ def bench(args) -> int:
     print(outcome_table(results))
     groups = ", ".join(f"{p}/{m} {s['seconds_per_round']:.1f}" for (p, m), s in results.items())
     print(
-        f"bins: {args.bins}, clutter: {args.clutter}, {meta['seconds_per_round']:.2f} s per round ({total} rounds; per planner and mode: {groups})"
+        f"bins: {args.bins}, clutter: {args.clutter}, {meta['seconds_per_round']:.2f} s per round, wall clock over {args.workers} "
+        f"worker(s) ({total} rounds; per planner and mode: {groups})"
     )
     print(f"results: {out / 'results.md'}  pictures: {out / 'attempts.png'}")
     return 0
@@ -230,10 +232,17 @@ def main(argv=None) -> int:
         help="scene bins: plan builds the plan's packaging and the distractors inside the carrier (not scored; a grasp that "
         "carries one out fails as 'picked clutter'); none leaves them out, as before (default: plan; classic bins: none)",
     )
+    b.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes the rounds are shared by, each with its own PyBullet world and one torch thread; the figures do not "
+        f"depend on it (default: %(default)s; this machine has {len(os.sched_getaffinity(0))} usable cores)",
+    )
     b.add_argument("--out", default="outputs/picking")
     args = parser.parse_args(argv)
-    if args.rounds < 1 or args.objects < 1:
-        parser.error("--rounds and --objects must be at least 1")
+    if args.rounds < 1 or args.objects < 1 or args.workers < 1:
+        parser.error("--rounds, --objects and --workers must be at least 1")
     if args.bins == "classic" and args.clutter == "plan":
         parser.error("--clutter plan needs --bins scene: the classic world has no scene plan")
     args.clutter = args.clutter or ("plan" if args.bins == "scene" else "none")

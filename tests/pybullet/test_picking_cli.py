@@ -37,3 +37,22 @@ def test_bench_writes_figures_and_outcomes(tmp_path):
         assert row["attempts"] > 0 and outcomes.get("picked", 0) == round(row["success_pct"] * row["attempts"] / 100)
     text = (out / "results.md").read_text()
     assert "What happened to the attempts" in text and "highest+clearance" in text
+
+
+def test_rounds_shared_by_two_workers_give_the_same_figures(tmp_path):
+    """Every round is a world of its own, fixed by (seed, mode, round): two worker processes, the same results and picture."""
+
+    def run(workers: int) -> dict:
+        out = tmp_path / f"workers{workers}"
+        argv = ["bench", "--planners", "random", "highest+clearance", "--rounds", "2", "--objects", "3", "--seed", "3"]
+        argv += ["--intrinsics", "228.5,228.5,160,120,320,240", "--workers", str(workers), "--out", str(out)]
+        assert main(argv) == 0
+        doc = json.loads((out / "results.json").read_text())
+        assert doc["meta"]["workers"] == workers
+        rows = [{k: v for k, v in row.items() if k != "seconds_per_round"} for row in doc["results"]]
+        return {"rows": rows, "picture": (out / "attempts.png").read_bytes()}
+
+    one, two = run(1), run(2)
+    assert one["rows"] == two["rows"] and len(one["rows"]) == 4
+    assert sum(r["attempts"] for r in one["rows"]) > 0
+    assert one["picture"] == two["picture"]

@@ -60,6 +60,7 @@ def test_presets_set_the_scale_and_flags_win(tmp_path):
     assert train[train.index("--preset") + 1] == "scaled"
     assert stages["render scenes"][stages["render scenes"].index("--scenes") + 1] == "525"
     assert "procedural:3@0" in stages["simulate"]
+    assert stages["picking"][stages["picking"].index("--workers") + 1] == "2"  # the rounds shared by the demo's workers
     from bingrasp.model.config import PRESETS
 
     assert all(p.train_preset in PRESETS for p in demo.PRESETS.values())
