@@ -1,10 +1,12 @@
-"""What a training epoch's record says: the rule that picks the best epoch, and the epoch's line in the log.
+"""Training epochs: the order of an epoch's crops, the rule that picks the best epoch, and the epoch's line in the log.
 
 A record (model/train.py) holds ``val_top1``/``heldout_top1`` (fractions), ``val_images``/``heldout_images``,
 ``val_loss``, ``train_loss``, ``train_images_per_s`` and ``epoch`` (0-based).
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 SELECTION_RULE = "highest top-1 IoU accuracy pooled over the validation and held-out-object images, then lowest validation loss"
 FEW_SELECTION_IMAGES = 30  # fewer images than this make the chosen epoch close to a coin toss: warned
@@ -33,3 +35,11 @@ def epoch_line(r: dict, k: int) -> str:
         f"epoch {r['epoch'] + 1:3d}: loss {r['train_loss']:.4f} val {val} | IoU acc. val top-1 {_fmt(r['val_top1'])} % top-{k} {_fmt(r['val_topk'])} % "
         f"| held-out objects top-1 {_fmt(r['heldout_top1'])} % | {r['train_images_per_s']:.1f} img/s"
     )
+
+
+def epoch_order(scene_ids: list, crops: int, window: int, rng: np.random.Generator) -> list:
+    """A pass over the training scenes (``[train] scene_crops``), each ``crops`` times: the scenes shuffled, cut into
+    windows of ``window`` scenes (as many as the scene cache holds), each window's crops shuffled, so a scene is read
+    from disk once an epoch however large the dataset."""
+    scenes = rng.permutation(np.array(scene_ids, dtype=object))
+    return [sid for i in range(0, len(scenes), window) for sid in rng.permutation(np.repeat(scenes[i : i + window], crops))]

@@ -33,7 +33,7 @@ from .data import GraspFilter, SceneCache, list_scenes
 from .data_stats import jaw_ratio, pixel_density
 from .depth_io import Normaliser
 from .engine import Predictor, resolve_device, resolve_precision, set_threads
-from .epochs import FEW_SELECTION_IMAGES, SELECTION_RULE, epoch_line, score, selection_images
+from .epochs import FEW_SELECTION_IMAGES, SELECTION_RULE, epoch_line, epoch_order, score, selection_images
 from .evaluate import evaluate_scenes
 from .metric import accuracy
 from .networks import build, compute_loss, count_parameters
@@ -165,13 +165,6 @@ class Trainer:
         """A batch on the device in the network's memory layout (channels-last on the CPU and for bf16)."""
         mf = torch.channels_last if self.device.type == "cpu" or self.precision == "bf16" else torch.contiguous_format
         return x.to(self.device).contiguous(memory_format=mf)
-
-    def _epoch_order(self, rng: np.random.Generator):
-        """With ``scene_crops``: the epoch's training scenes, each ``scene_crops`` times, shuffled (a pass over the
-        dataset); else None (every crop draws its scene at random)."""
-        if not self.cfg.scene_crops:
-            return None
-        return iter(rng.permutation(np.repeat(np.array(self.split["train_scenes"], dtype=object), self.cfg.scene_crops)).tolist())
 
     def _samples(self, rng: np.random.Generator, n: int, scene_ids: list[str], cache: SceneCache, augment: bool, exclude=(), order=None):
         """``n`` samples, their scenes drawn at random from ``scene_ids``, or taken in turn from ``order`` while it lasts."""
@@ -317,7 +310,9 @@ class Trainer:
 
                 bar = tqdm(bar, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", leave=False)
             t_epoch = time.perf_counter()
-            order = self._epoch_order(rng)
+            order = (
+                iter(epoch_order(self.split["train_scenes"], cfg.scene_crops, self.train_cache.capacity, rng)) if cfg.scene_crops else None
+            )
             for _ in bar:
                 x, y, w = _batch(
                     self._samples(rng, cfg.batch_size, self.split["train_scenes"], self.train_cache, True, self.heldout, order)

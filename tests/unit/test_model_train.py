@@ -204,20 +204,25 @@ def test_a_dead_network_is_named(dataset, tmp_path):
 
 
 def test_scene_crops_make_an_epoch_a_pass_over_the_dataset(dataset, tmp_path, capsys):
-    from bingrasp.model.epochs import SELECTION_RULE
+    from bingrasp.model.epochs import SELECTION_RULE, epoch_order
     from bingrasp.model.train import Trainer
 
     cfg = load_config("scaled", overrides={"crop_size": 48, "val_samples": 4, "scene_crops": 3, "batch_size": 2, "epochs": 1, "threads": 2})
     trainer = Trainer(dataset, tmp_path / "m", cfg, progress=False)
     train_ids = trainer.split["train_scenes"]
     assert trainer.steps_per_epoch == 3 * len(train_ids) // 2
-    order = list(trainer._epoch_order(np.random.default_rng(0)))
+    order = epoch_order(train_ids, 3, trainer.train_cache.capacity, np.random.default_rng(0))
     assert sorted(order) == sorted(train_ids * 3) and order != sorted(order)  # every scene three times, shuffled
     seen = []
     trainer.train_cache.get = lambda sid, get=trainer.train_cache.get: seen.append(sid) or get(sid)
     trainer._samples(np.random.default_rng(1), 4, train_ids, trainer.train_cache, True, order=iter(order))
     assert seen == order[:4]  # taken in turn, not drawn
     del trainer.train_cache.get  # the class's own again
+    order = epoch_order(train_ids, 3, 3, np.random.default_rng(2))  # more scenes than the cache holds: windows of 3 scenes
+    assert sorted(order) == sorted(train_ids * 3)
+    windows = [order[i : i + 9] for i in range(0, len(order), 9)]
+    assert all(len(set(w)) == len(w) // 3 for w in windows) and len({frozenset(w) for w in windows}) == len(windows)
+    assert any(w != sorted(w) for w in windows)  # shuffled inside a window
     trainer.run()
     meta = json.loads((tmp_path / "m" / "model.json").read_text())
     assert meta["selection"]["rule"] == SELECTION_RULE
