@@ -67,9 +67,9 @@ _process_worker: _Worker | None = None  # the worker of a pool process (set by i
 
 def _start_worker(spec: RoundSpec) -> None:
     global _process_worker
-    import torch
+    from ..model.engine import set_threads
 
-    torch.set_num_threads(1)
+    set_threads(1)
     _process_worker = _Worker(spec)
 
 
