@@ -189,7 +189,9 @@ def indexed_scenes(dataset: Path) -> int:
     """Scenes in a dataset's SQLite index (0 where there is none yet)."""
     import sqlite3
 
-    db = dataset / "index.sqlite"
+    from .common.dataset_index import INDEX_NAME
+
+    db = dataset / INDEX_NAME
     if not db.is_file():
         return 0
     with sqlite3.connect(db) as conn:

@@ -79,10 +79,17 @@ def onednn_isa() -> str:
     return f"{field['version'] or 'oneDNN'}, ISA {field['isa'] or 'not reported'}, kernel {field['kernel'] or 'not reported'}"
 
 
+def winograd_status() -> str:
+    """Which code the fused backend's convt3 runs here: the C Winograd AVX2 + FMA path, or why not."""
+    from bingrasp.model import winograd
+
+    return "not built" if winograd.kernel() is None else "AVX2 + FMA path" if winograd.avx2() else "generic path only (not used)"
+
+
 def bench_fused_parts(model, rounds: int):
     """The fused backend with each part switched off, interleaved (a round times every variant 5 times, in a
     rotating order), medians over rounds and the median ratio to the whole: what each part gives here."""
-    from bingrasp.model import phase_sum, winograd
+    from bingrasp.model import phase_sum
     from bingrasp.model.fast_ggcnn import FusedConv, fuse
 
     x = torch.from_numpy(np.random.default_rng(0).uniform(-1, 1, (1, 1, 300, 300)).astype(np.float32))
@@ -116,10 +123,9 @@ def bench_fused_parts(model, rounds: int):
                     phase_sum.kernel = native
                 if r:  # round 0 warms up
                     times[name].append(1000 * statistics.median(runs))
-    wino = "not built" if winograd.kernel() is None else "AVX2 + FMA" if winograd.avx2() else "generic C (not used)"
     print(
         f"\nfused backend parts, 300x300, {torch.get_num_threads()} threads, {rounds} interleaved rounds "
-        f"(C heads sum built: {native() is not None}; C Winograd convt3: {wino})"
+        f"(C heads sum built: {native() is not None}; C Winograd convt3: {winograd_status()})"
     )
     print(f"  {'variant':16s} {'median ms':>10s} {'best':>8s} {'vs fused':>9s} {'max |diff| vs eager':>20s}")
     for name, ts in times.items():
@@ -343,11 +349,7 @@ def _main(argv=None) -> int:
         f"GPU: {torch.cuda.get_device_name(0) if torch.cuda.is_available() else 'none'} (the figures below are CPU)"
     )
     print(f"{onednn_isa()}; OMP_WAIT_POLICY {__import__('os').environ.get('OMP_WAIT_POLICY', 'unset')}")
-    from bingrasp.model import winograd
-
-    print(
-        f"fused backend's C Winograd convt3: {'not built' if winograd.kernel() is None else 'AVX2 + FMA path' if winograd.avx2() else 'generic path only (not used)'}"
-    )
+    print(f"fused backend's C Winograd convt3: {winograd_status()}")
     torch.manual_seed(0)
     model = build(args.network).eval()
     counts = []
