@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.dataset_layout import DatasetError, load_annotation, load_depth, scene_dirs, scene_file
-from ..common.rects import from_annotation
+from ..common.rects import as_rects, from_annotation
 from ..scene import labels
 from ..scene.hand_room import TopDownExecution, executable_top_down
 from .balance import grasp_type
@@ -243,13 +243,14 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
 
 def touches_pixels(rects: np.ndarray, pixels: np.ndarray) -> np.ndarray:
     """(N,) bool: does rectangle k (N, 5) paint (model/maps.py) any pixel where ``pixels`` (H, W bool) is True?"""
-    from .maps import rasterise
+    from .maps import footprint
 
     out = np.zeros(len(rects), dtype=bool)
     if not pixels.any():
         return out
-    for k, r in enumerate(rects):
-        out[k] = bool((rasterise(r[None], pixels.shape).quality > 0)[pixels].any())
+    for k, r in enumerate(as_rects(rects)):
+        found = footprint(r, pixels.shape)
+        out[k] = found is not None and bool(pixels[found[0]][found[1]].any())
     return out
 
 

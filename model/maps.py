@@ -52,15 +52,18 @@ def rasterise(rects, shape: tuple[int, int], quality=None, fraction: float = CEN
     return GraspMaps(q_map, cos_map, sin_map, width_map)
 
 
-def _paint(rect, q, fraction, painted, q_map, cos_map, sin_map, width_map):
-    h, w = q_map.shape
+def footprint(rect, shape: tuple[int, int], fraction: float = CENTRE_FRACTION):
+    """The pixels one rectangle (5,) paints into maps of ``shape`` (H, W): ``(region, inside)``, ``region`` the
+    (rows, cols) slices of its bounding box in the image and ``inside`` (bool, the region's shape) the painted
+    pixels; None where the box lies outside the image."""
+    h, w = shape
     cu, cv, angle, width, jaw = rect[CU], rect[CV], rect[ANGLE], rect[WIDTH], rect[JAW]
     half_len, half_jaw = 0.5 * fraction * width, 0.5 * jaw
     reach = np.hypot(half_len, half_jaw) + 1.0
     u0, u1 = int(max(np.floor(cu - reach), 0)), int(min(np.ceil(cu + reach), w))
     v0, v1 = int(max(np.floor(cv - reach), 0)), int(min(np.ceil(cv + reach), h))
     if u0 >= u1 or v0 >= v1:
-        return
+        return None
     uu, vv = np.meshgrid(np.arange(u0, u1) + 0.5 - cu, np.arange(v0, v1) + 0.5 - cv)
     c, s = np.cos(angle), np.sin(angle)
     along = uu * c + vv * s
@@ -69,7 +72,15 @@ def _paint(rect, q, fraction, painted, q_map, cos_map, sin_map, width_map):
     iu, iv = int(np.floor(cu)), int(np.floor(cv))
     if u0 <= iu < u1 and v0 <= iv < v1:
         inside[iv - v0, iu - u0] = True
-    region = (slice(v0, v1), slice(u0, u1))
+    return (slice(v0, v1), slice(u0, u1)), inside
+
+
+def _paint(rect, q, fraction, painted, q_map, cos_map, sin_map, width_map):
+    found = footprint(rect, q_map.shape, fraction)
+    if found is None:
+        return
+    region, inside = found
+    angle, width = rect[ANGLE], rect[WIDTH]
     take = inside & (q >= painted[region])
     painted[region][take] = q
     q_map[region][take] = q

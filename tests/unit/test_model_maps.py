@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from bingrasp.common.rects import angle_difference
-from bingrasp.model.maps import rasterise
+from bingrasp.model.data import touches_pixels
+from bingrasp.model.maps import footprint, rasterise
 from bingrasp.model.postprocess import (
     PostprocessConfig,
     decode,
@@ -50,6 +51,32 @@ def test_centre_third_is_painted():
     assert np.all(maps.width[maps.quality > 0] == 60.0)
     assert np.all(maps.cos[maps.quality > 0] == 1.0) and np.all(maps.sin[maps.quality > 0] == 0.0)
     assert maps.quality[60, 50] == 0 and maps.quality[60, 100] == 0  # the outer thirds stay empty
+
+
+def test_footprint_is_the_painted_region_and_clips_at_the_border():
+    rect = (80.5, 60.5, 0.0, 60.0, 20.0)
+    region, inside = footprint(rect, (120, 160))
+    full = np.zeros((120, 160), bool)
+    full[region] = inside
+    assert np.array_equal(full, rasterise([rect], (120, 160)).quality > 0)
+    region, inside = footprint((2.5, 3.5, 0.3, 60.0, 20.0), (120, 160))  # half off the top-left corner
+    assert region[0].start == 0 and region[1].start == 0 and inside.shape == (region[0].stop, region[1].stop)
+    assert footprint((-40.0, 60.5, 0.0, 30.0, 10.0), (120, 160)) is None  # wholly left of the image
+
+
+def test_touches_pixels_is_any_painted_pixel_on_the_given_ones():
+    rng = np.random.default_rng(3)
+    pixels = np.zeros((90, 120), bool)
+    pixels[30:45, 60:80] = True
+    pixels[rng.integers(0, 90, 40), rng.integers(0, 120, 40)] = True
+    n = 300
+    rects = np.column_stack(
+        [rng.uniform(-10, 130, n), rng.uniform(-10, 100, n), rng.uniform(-3, 3, n), rng.uniform(0.5, 60, n), rng.uniform(0.5, 30, n)]
+    )
+    expected = [bool((rasterise(r[None], pixels.shape).quality > 0)[pixels].any()) for r in rects]
+    got = touches_pixels(rects, pixels)
+    assert got.tolist() == expected and 0 < got.sum() < n
+    assert not touches_pixels(rects, np.zeros_like(pixels)).any()
 
 
 def test_double_angle_encoding():
