@@ -145,7 +145,9 @@ PRESETS = {
     # from above). The stricter "executable" (the Panda hand, executed as the picking benchmark does, touches nothing in
     # the depth image) leaves ~4 positives per demo scene (315 in 72 scenes of 12 objects, against ~5,800 "top_down"):
     # trained on those the network learned nothing (IoU top-1 0 %, 0 of 10 real images' top-1 grasps on the object),
-    # trained on "top_down" it put 10 of 10 on the object (benchmarks/bench_realdepth.py, seed 0); the hand's room is
+    # trained on "top_down" it put 10 of 10 on the object (benchmarks/bench_realdepth.py, seed 0); on the same data
+    # "clear_of_carrier" put 5 of 10 there and "graded" 7, and neither lifted the network alone in the picking
+    # benchmark's classic or scene bins (its carrier hits stayed); the hand's room is
     # the planner's check (picking "+clearance"); "median" keeps heights metric, so the network sees the same object
     # heights under any camera; 144 px crops (the carriers' objects are 20-40 px) train ~4x faster per image than 300 px;
     # no wall-clock limit, so a loaded or slower machine trains the same network; quality target "quality": the
