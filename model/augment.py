@@ -35,7 +35,8 @@ class AugmentConfig:
     rotation_rad: float = np.pi  # rotation drawn from [-r, r]
     zoom_min: float = 0.8  # image magnification drawn from [zoom_min, zoom_max]
     zoom_max: float = 1.25
-    focus_grasps: float = 0.8  # probability that the crop is centred near a ground-truth grasp
+    focus_grasps: float = 0.8  # probability that the crop is centred near a ground-truth grasp ...
+    focus_negatives: float = 0.0  # ... on a pixel of a carrier, packaging or distractor (else anywhere in the image)
     noise_std_m: float = 0.001  # depth noise: std = noise_std_m + noise_quadratic * z^2
     noise_quadratic: float = 0.0015
     holes_max: int = 6  # elliptical dropouts per crop, drawn from [0, holes_max]
@@ -62,8 +63,10 @@ class AugmentConfig:
         for name in ("rotation_rad", "noise_std_m", "noise_quadratic", "hole_radius_px", "edge_threshold_m", "positive_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"augmentation {name} must be >= 0, got {getattr(self, name)}")
-        if not (0 <= self.focus_grasps <= 1 and 0 <= self.edge_dropout <= 1):
-            raise ValueError("augmentation focus_grasps and edge_dropout must be probabilities in [0, 1]")
+        if not (0 <= self.focus_grasps <= 1 and 0 <= self.focus_negatives <= 1 and 0 <= self.edge_dropout <= 1):
+            raise ValueError("augmentation focus_grasps, focus_negatives and edge_dropout must be probabilities in [0, 1]")
+        if self.focus_grasps + self.focus_negatives > 1:
+            raise ValueError(f"focus_grasps + focus_negatives must be at most 1, got {self.focus_grasps} + {self.focus_negatives}")
 
 
 @dataclass
@@ -83,7 +86,9 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
     angle = float(rng.uniform(-cfg.rotation_rad, cfg.rotation_rad)) if augment else 0.0
     zoom = cfg.input_scale * (float(rng.uniform(cfg.zoom_min, cfg.zoom_max)) if augment else 1.0)
     half = 0.5 * s / zoom
-    if len(scene.rects) and rng.random() < cfg.focus_grasps:
+    focus = rng.random() if len(scene.rects) else 1.0
+    negative = negative_pixel(rng, scene) if cfg.focus_grasps <= focus < cfg.focus_grasps + cfg.focus_negatives else None
+    if focus < cfg.focus_grasps:
         if cfg.balance == "grasps":
             k = int(rng.integers(len(scene.rects)))
         else:
@@ -92,6 +97,8 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
                 scene.cache[key] = grasp_weights(scene.instance_ids, cfg.balance, scene.grasp_types)
             k = int(rng.choice(len(scene.rects), p=scene.cache[key]))
         centre = scene.rects[k, :2] + rng.uniform(-half / 2, half / 2, size=2)
+    elif negative is not None:
+        centre = negative
     else:
         centre = np.array([rng.uniform(0, w), rng.uniform(0, h)])
     centre = np.clip(centre, [min(half, w / 2), min(half, h / 2)], [max(w - half, w / 2), max(h - half, h / 2)])
@@ -101,6 +108,23 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
     if not augment and cfg.input_scale == 1.0:
         t = np.round(t)  # a plain crop: whole-pixel shift, no resampling
     return np.hstack([L, t[:, None]])
+
+
+def negative_pixel(rng: np.random.Generator, scene: Scene) -> np.ndarray | None:
+    """A crop centre (u, v) on the pixels of one of the scene's negatives (Scene.negative_ids: carrier, packaging,
+    distractors), the instance drawn first so a small distractor counts as much as the carrier; None without any."""
+    if scene.instance_mask is None or not scene.negative_ids:
+        return None
+    if "negative_pixels" not in scene.cache:  # flat pixel indices per visible negative instance, once per scene
+        flat = scene.instance_mask.ravel()
+        found = (np.flatnonzero(flat == i).astype(np.int32) for i in scene.negative_ids)
+        scene.cache["negative_pixels"] = [f for f in found if f.size]
+    pixels = scene.cache["negative_pixels"]
+    if not pixels:
+        return None
+    chosen = pixels[int(rng.integers(len(pixels)))]
+    v, u = divmod(int(chosen[int(rng.integers(chosen.size))]), scene.shape[1])
+    return np.array([u + 0.5, v + 0.5])
 
 
 def warp_rects(rects, A: np.ndarray) -> np.ndarray:

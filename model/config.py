@@ -90,6 +90,10 @@ class TrainConfig(Section):
     holes_max: int = integer(6, lo=0, help="most elliptical dropouts per crop")
     edge_dropout: float = number(0.3, lo=0.0, hi=1.0, help="probability of losing a depth-edge pixel")
     positive_weight: float = number(1.0, lo=0.0, help="loss weight of grasp pixels vs. the rest (1: GG-CNN's plain MSE)")
+    focus_grasps: float = number(0.8, lo=0.0, hi=1.0, help="share of training crops centred near a ground-truth grasp")
+    focus_negatives: float = number(
+        0.0, lo=0.0, hi=1.0, help="share of training crops centred on a carrier, packaging or distractor (the rest: anywhere)"
+    )
     sensor: str = choice(
         "mix",
         SENSOR_CHOICES,
@@ -120,6 +124,10 @@ class TrainConfig(Section):
             raise ConfigError(f"[train] crop_size = {self.crop_size}: must be a positive multiple of 12 (GG-CNN's strides)")
         if self.zoom_min > self.zoom_max:
             raise ConfigError(f"[train] zoom_min = {self.zoom_min} > zoom_max = {self.zoom_max}")
+        if self.focus_grasps + self.focus_negatives > 1:
+            raise ConfigError(
+                f"[train] focus_grasps + focus_negatives = {self.focus_grasps} + {self.focus_negatives}: shares of the crops, at most 1 together"
+            )
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -151,7 +159,11 @@ PRESETS = {
     # the planner's check (picking "+clearance"); "median" keeps heights metric, so the network sees the same object
     # heights under any camera; 144 px crops (the carriers' objects are 20-40 px) train ~4x faster per image than 300 px;
     # no wall-clock limit, so a loaded or slower machine trains the same network; quality target "quality": the
-    # library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the better one paints the angle
+    # library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the better one paints the angle;
+    # 30 % of the crops centred on the carrier, packaging or a distractor (10 % anywhere): with the 80 / 0 / 20 split of
+    # the default, crops near the targets outnumbered the rest and the network took large unknown surfaces for objects
+    # (real depth top-1 on the object 10, 5, 0 of 10 for training seeds 0, 1, 2 on the demo's data; with 60 / 30 / 10:
+    # 10, 9, 10)
     "quick": {
         "epochs": 6,
         "samples_per_epoch": 640,
@@ -160,6 +172,8 @@ PRESETS = {
         "time_limit_s": 0.0,
         "lr": 3e-3,
         "positive_weight": 5.0,
+        "focus_grasps": 0.6,
+        "focus_negatives": 0.3,
         "positives": "top_down",
         "normalisation": "median",
         "crop_size": 144,

@@ -40,6 +40,8 @@ POSITIVES = ("reachable", "top_down", "executable", "graded", "clear_of_carrier"
 # pixels out of the loss like held-out objects' (model/augment.py), so the network is told nothing about distractors,
 # as one trained on scenes without them
 DISTRACTOR_MODES = ("negative", "ignore", "masked")
+# instance categories without grasp labels that a scene shows beside its targets: box edges and unknown objects
+NEGATIVE_CATEGORIES = ("carrier", "packaging", "distractor")
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,7 @@ class Scene:
     instance_mask: np.ndarray | None = None
     cache: dict = field(default_factory=dict, repr=False)  # derived arrays (hole-filled depth, ...)
     distractor_ids: tuple = ()  # instance ids of category "distractor" (no grasp labels)
+    negative_ids: tuple = ()  # instance ids the network must learn no grasp on: the carrier, packaging, distractors
     grasp_types: np.ndarray | None = None  # per grasp (str): approach class, model/balance.grasp_type
 
     def distractor_mask(self) -> np.ndarray | None:
@@ -218,6 +221,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             f"{folder / 'annotation.json'}: malformed ({type(err).__name__}: {err}); validate it against schemas/scene_annotation.schema.json"
         ) from None
     distractor_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "distractor")
+    negative_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") in NEGATIVE_CATEGORIES)
     masking = bool(distractor_ids) and grasp_filter.distractors in ("negative", "masked")
     if mask is None and (with_mask or masking):
         mask = read_instance_mask(folder, doc)
@@ -237,6 +241,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         instance_objects=inst_obj,
         instance_mask=mask,
         distractor_ids=distractor_ids,
+        negative_ids=negative_ids,
         grasp_types=np.array(kinds, dtype=object),
     )
 

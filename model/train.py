@@ -60,6 +60,8 @@ def augment_config(cfg: TrainConfig) -> AugmentConfig:
         holes_max=cfg.holes_max,
         edge_dropout=cfg.edge_dropout,
         positive_weight=cfg.positive_weight,
+        focus_grasps=cfg.focus_grasps,
+        focus_negatives=cfg.focus_negatives,
         input_scale=cfg.input_scale,
         sensor=cfg.sensor,
         balance=cfg.balance,
