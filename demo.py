@@ -207,6 +207,7 @@ def run_stage(stage: Stage) -> tuple[bool, float]:
 
 
 PARTIAL = "PARTIAL"  # a stage that failed in part and left usable output
+NOT_GIVEN = "not run (no real depth images: pass --real-depth DIR)"
 
 HIGHLIGHTS = (
     "library/report/success_overall.png",
@@ -344,8 +345,8 @@ def main(argv=None) -> int:
         if results[stage.name][0] == PARTIAL:
             print(f"{stage.name}: failed in part (see above); the next stages go on with what it wrote", flush=True)
 
-    if args.real_depth is None:
-        results["real depth"] = ("skipped (no real depth images: pass --real-depth DIR)", 0.0)
+    if args.real_depth is None:  # an optional stage without its input: said, and no failure
+        results["real depth"] = (NOT_GIVEN, 0.0)
     print("\n=== summary")
     for name, (status, seconds) in results.items():
         print(f"  {name:<15} {status:<10} {seconds:7.1f} s")
@@ -359,4 +360,4 @@ def main(argv=None) -> int:
         for pic in pics:
             print(f"  {pic}")
     print(f"outputs: {out}")
-    return 0 if all(status == "ok" for status, _ in results.values()) else 1
+    return 0 if all(status in ("ok", NOT_GIVEN) for status, _ in results.values()) else 1

@@ -81,3 +81,13 @@ def test_a_stage_failed_in_part_lets_the_next_go_on(tmp_path, monkeypatch, capsy
     out = capsys.readouterr().out
     assert "render scenes: failed in part" in out and "PARTIAL" in out
     assert "skipped (needs broken)" in out and "FAILED" in out
+
+
+def test_a_run_without_real_depth_images_says_so_and_succeeds(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(demo, "build_stages", lambda out, args: [demo.Stage("train", ["train"])])
+    monkeypatch.setattr(demo, "run_stage", lambda st: (True, 1.0))
+    monkeypatch.setattr(demo, "DEFAULT_REAL_DEPTH", tmp_path / "absent")  # a checkout without ../shared/realdepth
+    assert demo.main(["--out", str(tmp_path / "o")]) == 0  # the optional stage without its input fails nothing
+    assert "not run (no real depth images: pass --real-depth DIR)" in capsys.readouterr().out
+    monkeypatch.setattr(demo, "run_stage", lambda st: (False, 1.0))
+    assert demo.main(["--out", str(tmp_path / "o2")]) == 1
