@@ -162,8 +162,8 @@ PRESETS = {
     # library's failed grasps (quality ~0) must not teach 1, and where grasps overlap the better one paints the angle;
     # 30 % of the crops centred on the carrier, packaging or a distractor (10 % anywhere): with the 80 / 0 / 20 split of
     # the default, crops near the targets outnumbered the rest and the network took large unknown surfaces for objects
-    # (real depth top-1 on the object 10, 5, 0 of 10 for training seeds 0, 1, 2 on the demo's data; with 60 / 30 / 10:
-    # 10, 9, 10)
+    # (real depth top-1 on the object 10, 5, 0 of 10 for training seeds 0, 1, 2 on the demo's data, fp32; with 60 / 30 / 10:
+    # 10, 9, 10, and 9, 9, 0 with bf16 autocast)
     "quick": {
         "epochs": 6,
         "samples_per_epoch": 640,
