@@ -87,7 +87,6 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
     zoom = cfg.input_scale * (float(rng.uniform(cfg.zoom_min, cfg.zoom_max)) if augment else 1.0)
     half = 0.5 * s / zoom
     focus = rng.random() if len(scene.rects) else 1.0
-    negative = negative_pixel(rng, scene) if cfg.focus_grasps <= focus < cfg.focus_grasps + cfg.focus_negatives else None
     if focus < cfg.focus_grasps:
         if cfg.balance == "grasps":
             k = int(rng.integers(len(scene.rects)))
@@ -97,7 +96,7 @@ def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augm
                 scene.cache[key] = grasp_weights(scene.instance_ids, cfg.balance, scene.grasp_types)
             k = int(rng.choice(len(scene.rects), p=scene.cache[key]))
         centre = scene.rects[k, :2] + rng.uniform(-half / 2, half / 2, size=2)
-    elif negative is not None:
+    elif focus < cfg.focus_grasps + cfg.focus_negatives and (negative := negative_pixel(rng, scene)) is not None:
         centre = negative
     else:
         centre = np.array([rng.uniform(0, w), rng.uniform(0, h)])
