@@ -83,10 +83,10 @@ def difference_cell(network: list, baseline: list) -> tuple[str, bool, bool]:
     """'+d (lo to hi)' success points of network minus baseline over the same rounds, ahead?, clear?"""
     import numpy as np
 
-    from bingrasp.picking.figures import paired_difference
+    from bingrasp.picking.figures import difference_text, paired_difference
 
     d = paired_difference(network, baseline, np.random.default_rng(0))["success"]
-    return f"{d.value:+.1f} ({d.low:+.1f} to {d.high:+.1f})", d.value > 0, d.low > 0
+    return difference_text(d), d.value > 0, d.low > 0
 
 
 def run_lines(name: str, real: dict | None, demo: dict, fresh: dict, base_demo: dict, base_fresh: dict) -> tuple[list, int, int]:

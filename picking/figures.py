@@ -99,6 +99,11 @@ def baseline_pairs(planners) -> list:
     return pairs
 
 
+def difference_text(f: Figure) -> str:
+    """A paired difference as '+d (lo to hi)' in points, 'n/a' where it has no value."""
+    return "n/a" if not np.isfinite(f.value) else f"{f.value:+.1f} ({f.low:+.1f} to {f.high:+.1f})"
+
+
 def paired_table(results: dict, rng: np.random.Generator) -> str:
     """Markdown: for each network planner, mode and like-for-like baseline, the paired differences."""
     planners = [p for p, _ in results]
@@ -107,9 +112,6 @@ def paired_table(results: dict, rng: np.random.Generator) -> str:
         "| planner | baseline | mode | success difference, points (95 % CI) | cleared difference, points (95 % CI) | ahead on both |",
         "|---|---|---|---|---|---|",
     ]
-
-    def cell(f: Figure) -> str:
-        return "n/a" if not np.isfinite(f.value) else f"{f.value:+.1f} ({f.low:+.1f} to {f.high:+.1f})"
 
     rows = 0
     for net, base in baseline_pairs(planners):
@@ -120,7 +122,7 @@ def paired_table(results: dict, rng: np.random.Generator) -> str:
             sure = all(np.isfinite(d[k].low) and d[k].low > 0 for k in ("success", "cleared"))
             ahead = all(d[k].value > 0 for k in ("success", "cleared"))
             verdict = "yes, both intervals above 0" if sure else ("yes, inside the noise" if ahead else "no")
-            lines.append(f"| {net} | {base} | {mode} | {cell(d['success'])} | {cell(d['cleared'])} | {verdict} |")
+            lines.append(f"| {net} | {base} | {mode} | {difference_text(d['success'])} | {difference_text(d['cleared'])} | {verdict} |")
             rows += 1
     return "\n".join(lines) + "\n" if rows else ""
 
