@@ -69,13 +69,13 @@ def shadow_mask(depth: np.ndarray, focal_px: float, baseline_m: float, baseline_
     if baseline_dir < 0:
         return shadow_mask(z[:, ::-1], focal_px, baseline_m, 1)[:, ::-1]
     valid = z > 0
-    d = np.where(valid, np.float32(focal_px * baseline_m) / np.where(valid, z, 1), 0).astype(np.float32)
-    u = np.arange(z.shape[1], dtype=np.float32)[None, :]
-    x2 = np.where(valid, u - d, np.inf).astype(np.float32)  # where each point lands in the second view
+    x2 = np.divide(np.float32(-focal_px * baseline_m), z, out=np.full(z.shape, np.inf, np.float32), where=valid)
+    np.add(x2, np.arange(z.shape[1], dtype=np.float32)[None, :], out=x2, where=valid)  # u - d: where each point lands in the second view
     # min over j > u: reversed cumulative minimum, shifted by one column
-    rev_min = np.minimum.accumulate(x2[:, ::-1], axis=1)[:, ::-1]
-    after = np.concatenate([rev_min[:, 1:], np.full((z.shape[0], 1), np.inf, np.float32)], axis=1)
-    return valid & (after <= x2 - 1e-4)
+    after = np.full_like(x2, np.inf)
+    np.minimum.accumulate(x2[:, :0:-1], axis=1, out=after[:, -2::-1])
+    x2 -= np.float32(1e-4)
+    return valid & (after <= x2)
 
 
 def _gradient(z: np.ndarray, axis: int) -> np.ndarray:
@@ -141,11 +141,18 @@ def quantise(model: SensorModel, z: np.ndarray) -> np.ndarray:
     out = z.copy()
     if model.disparity_based:
         fb = np.float32(model.native_focal_px * model.baseline_m)
-        d = np.round(fb / np.where(valid, z, 1) * model.subpixel_steps) / model.subpixel_steps
-        out = np.where(valid & (d > 0), fb / np.maximum(d, 1e-6), 0).astype(np.float32)
+        steps = np.float32(model.subpixel_steps)
+        d = np.divide(fb * steps, z, out=np.ones_like(z), where=valid)
+        np.round(d, out=d)  # disparity in 1 / steps px
+        valid &= d > 0
+        np.divide(fb * steps, d, out=out, where=valid)
     if model.depth_unit_m > 0:
-        out = (np.round(out / model.depth_unit_m) * model.depth_unit_m).astype(np.float32)
-    return np.where(valid, out, 0).astype(np.float32)
+        unit = np.float32(model.depth_unit_m)
+        out /= unit
+        np.round(out, out=out)
+        out *= unit
+    out[~valid] = 0
+    return out
 
 
 CODE_BITS = 16  # resolution of the rounded-Gaussian tables: probabilities in steps of 2**-16
@@ -182,51 +189,61 @@ def standard_normal(rng: np.random.Generator, shape) -> np.ndarray:
     return normal_table()[rng.integers(0, 1 << CODE_BITS, size=shape, dtype=np.uint16)]
 
 
+@functools.lru_cache(maxsize=64)
+def _displacement_table(sigma_px: float) -> np.ndarray:
+    """:func:`rounded_gaussian_table` as int8 (within reach for any sigma below 20 px), kept for the sigmas met."""
+    return rounded_gaussian_table(sigma_px).astype(np.int8)
+
+
 def lateral_jitter(depth: np.ndarray, sigma_px: float, rng: np.random.Generator) -> np.ndarray:
     """Each pixel reads the depth of a neighbour displaced by rounded N(0, sigma_px) in u and v (clamped at the border).
 
     The displacements come from one draw of 16-bit codes through :func:`rounded_gaussian_table` (a third of the
-    time of two Gaussian fields and a rounding)."""
+    time of two Gaussian fields and a rounding); sigma is taken to 0.01 px, the table of each one is kept."""
     z = np.asarray(depth, dtype=np.float32)
     if sigma_px <= 0:
         return z.copy()
     h, w = z.shape
-    table = rounded_gaussian_table(sigma_px)
+    table = _displacement_table(round(float(sigma_px), 2) or 0.01)
     codes = rng.integers(0, 1 << CODE_BITS, size=(2, h, w), dtype=np.uint16)
-    rows = np.clip(np.arange(h, dtype=np.int32)[:, None] + table[codes[0]], 0, h - 1)
-    cols = np.clip(np.arange(w, dtype=np.int32)[None, :] + table[codes[1]], 0, w - 1)
-    return z.ravel()[rows * w + cols]
+    rows = np.take(table, codes[0]).astype(np.int32)
+    rows += np.arange(h, dtype=np.int32)[:, None]
+    np.clip(rows, 0, h - 1, out=rows)
+    cols = np.take(table, codes[1]).astype(np.int32)
+    cols += np.arange(w, dtype=np.int32)[None, :]
+    np.clip(cols, 0, w - 1, out=cols)
+    rows *= w
+    rows += cols
+    return np.take(z.ravel(), rows)
 
 
 def _neighbour_range(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(min, max) of the valid depth over each pixel's 3x3 neighbourhood (separable: rows, then columns)."""
+    """(min, max) of the valid depth over each pixel's 3x3 neighbourhood, the border replicated (0: no valid depth
+    around); separable: along rows, then columns, each a running pass over the two neighbours in place."""
     lo = np.where(z > 0, z, np.float32(np.inf))
-    hi = z
+    hi = z.copy()
     for axis in (0, 1):
-        n = z.shape[axis]
-        lo_p = np.concatenate([lo.take([0], axis), lo, lo.take([n - 1], axis)], axis)
-        hi_p = np.concatenate([hi.take([0], axis), hi, hi.take([n - 1], axis)], axis)
-        sl = [slice(None)] * 2
-        parts = []
-        for k in range(3):
-            sl[axis] = slice(k, k + n)
-            parts.append(tuple(sl))
-        lo = np.minimum(np.minimum(lo_p[parts[0]], lo_p[parts[1]]), lo_p[parts[2]])
-        hi = np.maximum(np.maximum(hi_p[parts[0]], hi_p[parts[1]]), hi_p[parts[2]])
-    return np.where(np.isfinite(lo), lo, 0).astype(np.float32), hi
+        for a, op in ((lo, np.minimum), (hi, np.maximum)):
+            before = a.copy()
+            v, b = (a, before) if axis == 0 else (a.T, before.T)
+            op(v[1:], b[:-1], out=v[1:])
+            op(v[:-1], b[1:], out=v[:-1])
+    lo[np.isinf(lo)] = 0
+    return lo, hi
 
 
 def flying_pixels(depth: np.ndarray, p: float, rng: np.random.Generator, threshold_m: float = 0.01) -> np.ndarray:
     """Depth where pixels on a discontinuity (neighbourhood spread > ``threshold_m``) read, with probability ``p``,
-    a uniform mix of the nearest and farthest depth around them."""
+    a uniform mix of the nearest and farthest depth around them (draws only on the discontinuities)."""
     z = np.asarray(depth, dtype=np.float32)
     if p <= 0:
         return z.copy()
     lo, hi = _neighbour_range(z)
-    edge = (z > 0) & (hi - lo > threshold_m) & (rng.random(z.shape, dtype=np.float32) < np.float32(p))
+    edge = np.flatnonzero((z > 0) & (hi - lo > threshold_m))
+    edge = edge[rng.random(edge.size, dtype=np.float32) < np.float32(p)]
     out = z.copy()
-    t = rng.random(int(edge.sum()), dtype=np.float32)  # a mix only where a pixel flies
-    out[edge] = lo[edge] + t * (hi[edge] - lo[edge])
+    lo_e = lo.ravel()[edge]
+    out.ravel()[edge] = lo_e + rng.random(edge.size, dtype=np.float32) * (hi.ravel()[edge] - lo_e)
     return out
 
 
@@ -263,9 +280,11 @@ def apply_sensor(
     z = quantise(m, np.where(valid0 & (z > 0), z, 0))
     lost = shadow_mask(z0, f, m.baseline_m, m.baseline_dir)
     a0, a1 = np.radians(m.steep_start_deg), np.radians(m.steep_full_deg)
-    p_steep = np.clip((theta - a0) / max(a1 - a0, 1e-6), 0, 1)
-    draw = rng.random(z.shape, dtype=np.float32)
-    lost |= draw < p_steep
+    # lost with probability clip((theta - a0) / (a1 - a0), 0, 1): a uniform draw u is below it where a0 + u (a1 - a0) < theta
+    steep = rng.random(z.shape, dtype=np.float32)
+    steep *= np.float32(max(a1 - a0, 1e-6))
+    steep += np.float32(a0)
+    lost |= steep < theta
     if albedo is not None:
         a = np.asarray(albedo, dtype=np.float32)
         lost |= rng.random(z.shape, dtype=np.float32) < np.clip((m.dark_albedo - a) / m.dark_albedo, 0, 1)

@@ -288,3 +288,40 @@ def test_rounded_gaussian_table_gives_the_rounded_normal(sigma):
         assert (table == k).mean() == pytest.approx(phi(k + 0.5) - phi(k - 0.5), abs=2.0**-15)
         assert (table == k).sum() == (table == -k).sum()  # symmetric to the code: no drift of the image
     assert table.mean() == 0.0
+
+
+def _brute_shadow(z, f, b):
+    """Pixel u is hidden when some pixel j > u lands at or before it in the second view (j - f b / z_j <= u - f b / z_u)."""
+    out = np.zeros(z.shape, bool)
+    for r in range(z.shape[0]):
+        for u in range(z.shape[1]):
+            if z[r, u] > 0:
+                x_u = u - f * b / z[r, u]
+                out[r, u] = any(z[r, j] > 0 and j - f * b / z[r, j] <= x_u - 1e-4 for j in range(u + 1, z.shape[1]))
+    return out
+
+
+def _brute_range(z):
+    """(min of the valid depth, max) over each pixel's 3x3 neighbourhood inside the image (0: no valid depth)."""
+    lo, hi = np.zeros_like(z), np.zeros_like(z)
+    for r in range(z.shape[0]):
+        for c in range(z.shape[1]):
+            win = z[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2]
+            lo[r, c] = win[win > 0].min() if (win > 0).any() else 0
+            hi[r, c] = win.max()
+    return lo, hi
+
+
+@pytest.mark.parametrize("shape", [(7, 9), (1, 12), (12, 1), (2, 2)])
+def test_shadow_and_neighbour_range_match_brute_force_on_rough_depth(shape):
+    from bingrasp.scene.sensor_models import _neighbour_range
+
+    rng = np.random.default_rng(sum(shape))
+    z = rng.uniform(0.4, 1.2, shape).astype(np.float32)
+    z[rng.random(shape) < 0.2] = 0  # holes
+    np.testing.assert_array_equal(shadow_mask(z, 500.0, 0.05), _brute_shadow(z, 500.0, 0.05))
+    np.testing.assert_array_equal(shadow_mask(z, 500.0, 0.05, -1), _brute_shadow(z[:, ::-1], 500.0, 0.05)[:, ::-1])
+    lo, hi = _neighbour_range(z)
+    lo_ref, hi_ref = _brute_range(z)
+    np.testing.assert_array_equal(lo, lo_ref)
+    np.testing.assert_array_equal(hi, hi_ref)
