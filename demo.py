@@ -11,7 +11,7 @@ shell), so the demo exercises exactly what users and render farms run:
 6. closed-loop picking in PyBullet: GG-CNN against the highest point, each alone and with the
    hand-room check -> ``OUT/picking``
 
-``--preset`` sets the scale: quick (the default, about 14 min on 2 cores), paper (the paper's
+``--preset`` sets the scale: quick (the default, 10 to 14 min on 2 cores), paper (the paper's
 demonstration: 9 objects, 525 depth images) or large (60 objects, 2,000 scenes); a scale flag given wins.
 
 Every stage skips work that is already complete, so a rerun after an interruption
@@ -58,7 +58,7 @@ class DemoPreset:
 
 
 PRESETS = {
-    "quick": DemoPreset(6, 72, "quick", 12, "12 objects, 72 scenes: about 14 min on 2 cores"),
+    "quick": DemoPreset(6, 72, "quick", 12, "12 objects, 72 scenes: 10 to 14 min on 2 cores"),
     # the paper's demonstration: 9 objects, 525 depth images, well over 176,000 grasp candidates checked in them
     "paper": DemoPreset(3, 525, "scaled", 20, "the paper's scale: 9 objects, 525 scenes"),
     "large": DemoPreset(54, 2000, "scaled", 30, "60 objects, 2,000 scenes"),
