@@ -159,7 +159,7 @@ CODE_BITS = 16  # resolution of the rounded-Gaussian tables: probabilities in st
 
 
 def rounded_gaussian_table(sigma_px: float) -> np.ndarray:
-    """The displacement (int32, px) of each of the 2**16 equally likely codes, ascending: ``k`` and ``-k`` take
+    """The displacement (px; int8, int32 beyond 127 px) of each of the 2**16 equally likely codes, ascending: ``k`` and ``-k`` take
     the same number of codes, within two codes of ``2**16 P(round(N(0, sigma_px)) = k)`` (the tails beyond 6 sigma
     on the outermost entries), so a uniform code is the rounded Gaussian to within 2**-15 in each probability."""
     n, reach = 1 << CODE_BITS, int(np.ceil(6 * sigma_px)) + 1
@@ -170,8 +170,8 @@ def rounded_gaussian_table(sigma_px: float) -> np.ndarray:
     if short % 2:  # the centre takes the odd code, the pairs the rest by their largest remainders
         counts[0], short = counts[0] + 1, short - 1
     counts[1 + np.argsort(-(p[1:] * n - counts[1:]), kind="stable")[: short // 2]] += 1
-    k = np.arange(-reach, reach + 1)
-    return np.repeat(k, np.concatenate([counts[:0:-1], counts])).astype(np.int32)
+    k = np.arange(-reach, reach + 1, dtype=np.int8 if reach <= 127 else np.int32)
+    return np.repeat(k, np.concatenate([counts[:0:-1], counts]))
 
 
 @functools.lru_cache(maxsize=1)
@@ -189,22 +189,16 @@ def standard_normal(rng: np.random.Generator, shape) -> np.ndarray:
     return normal_table()[rng.integers(0, 1 << CODE_BITS, size=shape, dtype=np.uint16)]
 
 
-@functools.lru_cache(maxsize=64)
-def _displacement_table(sigma_px: float) -> np.ndarray:
-    """:func:`rounded_gaussian_table` as int8 (within reach for any sigma below 20 px), kept for the sigmas met."""
-    return rounded_gaussian_table(sigma_px).astype(np.int8)
-
-
 def lateral_jitter(depth: np.ndarray, sigma_px: float, rng: np.random.Generator) -> np.ndarray:
     """Each pixel reads the depth of a neighbour displaced by rounded N(0, sigma_px) in u and v (clamped at the border).
 
     The displacements come from one draw of 16-bit codes through :func:`rounded_gaussian_table` (a third of the
-    time of two Gaussian fields and a rounding); sigma is taken to 0.01 px, the table of each one is kept."""
+    time of two Gaussian fields and a rounding)."""
     z = np.asarray(depth, dtype=np.float32)
     if sigma_px <= 0:
         return z.copy()
     h, w = z.shape
-    table = _displacement_table(round(float(sigma_px), 2) or 0.01)
+    table = rounded_gaussian_table(sigma_px)
     codes = rng.integers(0, 1 << CODE_BITS, size=(2, h, w), dtype=np.uint16)
     rows = np.take(table, codes[0]).astype(np.int32)
     rows += np.arange(h, dtype=np.int32)[:, None]
@@ -234,16 +228,18 @@ def _neighbour_range(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def flying_pixels(depth: np.ndarray, p: float, rng: np.random.Generator, threshold_m: float = 0.01) -> np.ndarray:
     """Depth where pixels on a discontinuity (neighbourhood spread > ``threshold_m``) read, with probability ``p``,
-    a uniform mix of the nearest and farthest depth around them (draws only on the discontinuities)."""
+    a uniform mix of the nearest and farthest depth around them."""
     z = np.asarray(depth, dtype=np.float32)
     if p <= 0:
         return z.copy()
     lo, hi = _neighbour_range(z)
-    edge = np.flatnonzero((z > 0) & (hi - lo > threshold_m))
-    edge = edge[rng.random(edge.size, dtype=np.float32) < np.float32(p)]
+    fly = rng.random(z.shape, dtype=np.float32) < np.float32(p)
+    fly &= z > 0
+    fly &= hi - lo > threshold_m
+    edge = np.flatnonzero(fly)
     out = z.copy()
     lo_e = lo.ravel()[edge]
-    out.ravel()[edge] = lo_e + rng.random(edge.size, dtype=np.float32) * (hi.ravel()[edge] - lo_e)
+    out.ravel()[edge] = lo_e + rng.random(edge.size, dtype=np.float32) * (hi.ravel()[edge] - lo_e)  # a mix only where a pixel flies
     return out
 
 
@@ -280,11 +276,9 @@ def apply_sensor(
     z = quantise(m, np.where(valid0 & (z > 0), z, 0))
     lost = shadow_mask(z0, f, m.baseline_m, m.baseline_dir)
     a0, a1 = np.radians(m.steep_start_deg), np.radians(m.steep_full_deg)
-    # lost with probability clip((theta - a0) / (a1 - a0), 0, 1): a uniform draw u is below it where a0 + u (a1 - a0) < theta
-    steep = rng.random(z.shape, dtype=np.float32)
-    steep *= np.float32(max(a1 - a0, 1e-6))
-    steep += np.float32(a0)
-    lost |= steep < theta
+    p_steep = np.subtract(theta, np.float32(a0))
+    p_steep /= np.float32(max(a1 - a0, 1e-6))
+    lost |= rng.random(z.shape, dtype=np.float32) < p_steep  # a probability above 1 always, below 0 never
     if albedo is not None:
         a = np.asarray(albedo, dtype=np.float32)
         lost |= rng.random(z.shape, dtype=np.float32) < np.clip((m.dark_albedo - a) / m.dark_albedo, 0, 1)
