@@ -136,7 +136,7 @@ class ObjectsConfig(Section):
     rim_margin_m: float = number(0.01, lo=0.0, help="how far an object may stick out above the rim")
     inside_tolerance_m: float = number(0.002, lo=0.0, help="slack of the inside-the-carrier rule")
     penetration_tolerance_m: float = number(0.003, lo=0.0, help="deepest allowed interpenetration")
-    max_attempts: int = integer(6, lo=1, hi=100, help="resamples of a scene that breaks a rule")
+    max_attempts: int = integer(12, lo=1, hi=100, help="resamples of a scene that breaks a rule")
 
     def validate(self):
         if self.total_count[1] < 1:
