@@ -15,7 +15,7 @@ from ..common.config_layers import add_section_arguments, file_layer, given_argu
 from ..scene.sensor_models import SENSOR_NAMES
 from .backends import BACKENDS
 from .balance import BALANCE_MODES
-from .data import DISTRACTOR_MODES, POSITIVES, QUALITY_TARGETS
+from .data import DISTRACTOR_MODES, GRADED_BY, POSITIVES, QUALITY_TARGETS
 from .depth_io import NORMALISATIONS
 
 NETWORK_NAMES = ("ggcnn", "ggcnn2", "ggcnn_context")
@@ -60,6 +60,11 @@ class TrainConfig(Section):
     )
     graded_factor: float = number(
         0.5, lo=0.0, hi=1.0, help="positives 'graded': target of a top-down grasp the hand cannot execute, relative to an executable one"
+    )
+    graded_by: str = choice(
+        "executable",
+        GRADED_BY,
+        help="positives 'graded': the hand label that grades, executable (touches nothing seen) or clear_of_carrier (touches no carrier pixel)",
     )
     distractors: str = choice(
         "negative",

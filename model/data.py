@@ -29,8 +29,8 @@ QUALITY_TARGETS = ("one", "success_rate", "quality")
 # robot's problem, not the grasp's), "executable" (the "top_down" grasps where a top-down Panda hand, executed as
 # the picking benchmark does, pads ``exec_depth_m`` below the surface seen at the centre and the jaw open to the
 # width plus 2 cm, at least 8 cm, touches nothing in the depth image: scene/hand_room.py), "graded" (every "top_down"
-# grasp; one that is not "executable" teaches ``graded_factor`` times its target: the object is graspable there, but
-# the hand of the picking benchmark would meet a neighbour or a wall), "clear_of_carrier" (the "top_down" grasps where
+# grasp; one that fails ``graded_by``, "executable" or "clear_of_carrier", teaches ``graded_factor`` times its target:
+# the object is graspable there, but the hand of the picking benchmark would meet a neighbour or a wall), "clear_of_carrier" (the "top_down" grasps where
 # that hand touches none of the carrier's pixels: other objects may be in its way), or "all"
 POSITIVES = ("reachable", "top_down", "executable", "graded", "clear_of_carrier", "all")
 # distractors (instances of category "distractor": unknown objects without grasp labels): "negative" drops every grasp
@@ -40,6 +40,8 @@ POSITIVES = ("reachable", "top_down", "executable", "graded", "clear_of_carrier"
 # pixels out of the loss like held-out objects' (model/augment.py), so the network is told nothing about distractors,
 # as one trained on scenes without them
 DISTRACTOR_MODES = ("negative", "ignore", "masked")
+# the hand label that positives "graded" grade by
+GRADED_BY = ("executable", "clear_of_carrier")
 # instance categories without grasp labels that a scene shows beside its targets: box edges and unknown objects
 NEGATIVE_CATEGORIES = ("carrier", "packaging", "distractor")
 
@@ -58,6 +60,7 @@ class GraspFilter:
     exec_depth_m: float = 0.025  # "executable": pad centre below the surface seen at the grasp centre (m)
     distractors: str = "negative"  # see DISTRACTOR_MODES
     graded_factor: float = 0.5  # "graded": target of a top-down grasp the hand cannot execute, relative to its own
+    graded_by: str = "executable"  # "graded": the hand label that decides (GRADED_BY)
 
     def __post_init__(self):
         if self.distractors not in DISTRACTOR_MODES:
@@ -68,6 +71,8 @@ class GraspFilter:
             raise ValueError(f"exec_depth_m must be in [0, 0.2] m, got {self.exec_depth_m}")
         if not 0 <= self.graded_factor <= 1:
             raise ValueError(f"graded_factor must be in [0, 1], got {self.graded_factor}")
+        if self.graded_by not in GRADED_BY:
+            raise ValueError(f"graded_by must be one of {GRADED_BY}, got {self.graded_by!r}")
         if not 0 < self.max_approach_deg <= 180:
             raise ValueError(f"max_approach_deg must be in (0, 180], got {self.max_approach_deg}")
         if self.quality_target not in QUALITY_TARGETS:
@@ -96,6 +101,12 @@ class GraspFilter:
         """Does the annotation's own ``executable`` label follow this filter's rule (so it can be read, not recomputed)?"""
         stored = (annotation.get("labels") or {}).get("executable")
         return bool(stored) and stored == labels.rule(self.max_approach_deg, TopDownExecution(grasp_depth_m=self.exec_depth_m))
+
+    def hand_label(self) -> str:
+        """The annotation label that positives "executable", "graded" and "clear_of_carrier" read."""
+        if self.positives == "graded":
+            return self.graded_by
+        return "clear_of_carrier" if self.positives == "clear_of_carrier" else "executable"
 
     def target(self, grasp: dict) -> float:
         """The quality the map is painted with for this grasp."""
@@ -191,7 +202,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         rows, targets, objs, insts, kinds = [], [], [], [], []
         h, w = depth.shape
         checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded", "clear_of_carrier")
-        label = "clear_of_carrier" if grasp_filter.positives == "clear_of_carrier" else "executable"
+        label = grasp_filter.hand_label()
         use_stored = checks_hand and grasp_filter.stored_executable(doc) and all(label in g for g in doc["grasps"])
         mask = carrier = None
         if checks_hand and label == "clear_of_carrier" and not use_stored:

@@ -80,6 +80,7 @@ def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
         max_approach_deg=cfg.max_approach_deg,
         exec_depth_m=cfg.exec_depth_m,
         graded_factor=cfg.graded_factor,
+        graded_by=cfg.graded_by,
     )
 
 

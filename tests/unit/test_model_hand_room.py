@@ -146,3 +146,25 @@ def test_clear_of_carrier_positives_lie_between_executable_and_top_down(tmp_path
             counts[mode] += len(load_scene(folder, GraspFilter(positives=mode), with_mask=False).rects)
     assert counts["executable"] <= counts["clear_of_carrier"] <= counts["top_down"]
     assert counts["clear_of_carrier"] < counts["top_down"]  # the tray's walls leave the hand no room for some grasps
+
+
+def test_graded_by_the_carrier_lowers_exactly_the_grasps_that_are_not_clear_of_it(tmp_path):
+    from bingrasp.scene.synthetic import SyntheticConfig
+
+    root = make_dataset(tmp_path / "tray", SyntheticConfig(scenes=3, width=192, height=144, seed=3, objects=(6, 9)))
+    lowered = 0
+    for folder in scene_dirs(root):
+        top_down = load_scene(folder, GraspFilter(positives="top_down", quality_target="one"), with_mask=False)
+        clear = load_scene(folder, GraspFilter(positives="clear_of_carrier", quality_target="one"), with_mask=False)
+        graded = load_scene(
+            folder, GraspFilter(positives="graded", graded_by="clear_of_carrier", quality_target="one", graded_factor=0.2), with_mask=False
+        )
+        np.testing.assert_allclose(graded.rects, top_down.rects)  # every top-down grasp stays ...
+        is_clear = np.array([any(np.allclose(r, c) for c in clear.rects) for r in top_down.rects], bool)
+        np.testing.assert_allclose(graded.targets, np.where(is_clear, 1.0, 0.2))  # ... those the carrier blocks at 0.2
+        lowered += int((~is_clear).sum())
+    assert lowered > 0
+    with pytest.raises(ValueError, match="graded_by"):
+        GraspFilter(positives="graded", graded_by="reachable")
+    with pytest.raises(ConfigError, match="graded_by"):
+        load_config("quick", overrides={"graded_by": "walls"})
