@@ -37,6 +37,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     ap.add_argument("--dataset", type=Path, required=True, help="a rendered dataset (its scenes/ folder is read)")
     ap.add_argument("--models", type=Path, nargs="*", default=[], help="trained model folders (model.json, model.pt)")
+    ap.add_argument("--names", nargs="*", default=[], help="a name per model for the table (default: its folder)")
     ap.add_argument("--scenes", type=int, default=0, help="the first N scenes (0: all)")
     ap.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
     args = ap.parse_args(argv)
@@ -63,8 +64,12 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 2
+    if args.names and len(args.names) != len(args.models):
+        print(f"error: --names gives {len(args.names)} names for {len(args.models)} models; give one per model or none", file=sys.stderr)
+        return 2
+    names = args.names or [str(m) for m in args.models]
     set_threads(2)
-    planners = [("highest", HighestPointPlanner())] + [(str(m), GGCNNPlanner(m, margin_m=None)) for m in args.models]
+    planners = [("highest", HighestPointPlanner())] + [(n, GGCNNPlanner(m, margin_m=None)) for n, m in zip(names, args.models)]
     lines = [
         f"dataset {args.dataset}, {len(folders)} scenes; top-1 grasp per scene, exact depth, the carrier's contents as workspace",
         "",
