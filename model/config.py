@@ -59,7 +59,7 @@ class TrainConfig(Section):
         help="positives 'executable': pad centre below the surface seen at the grasp centre (m), as the picking benchmark's --grasp-depth",
     )
     graded_factor: float = number(
-        0.5, lo=0.0, hi=1.0, help="positives 'graded': target of a top-down grasp the hand cannot execute, relative to an executable one"
+        0.5, lo=0.0, hi=1.0, help="positives 'graded': target of a top-down grasp that fails --graded-by, relative to one that passes"
     )
     graded_by: str = choice(
         "executable",

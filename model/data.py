@@ -30,8 +30,9 @@ QUALITY_TARGETS = ("one", "success_rate", "quality")
 # the picking benchmark does, pads ``exec_depth_m`` below the surface seen at the centre and the jaw open to the
 # width plus 2 cm, at least 8 cm, touches nothing in the depth image: scene/hand_room.py), "graded" (every "top_down"
 # grasp; one that fails ``graded_by``, "executable" or "clear_of_carrier", teaches ``graded_factor`` times its target:
-# the object is graspable there, but the hand of the picking benchmark would meet a neighbour or a wall), "clear_of_carrier" (the "top_down" grasps where
-# that hand touches none of the carrier's pixels: other objects may be in its way), or "all"
+# the object is graspable there, but the hand of the picking benchmark would meet a neighbour or a wall),
+# "clear_of_carrier" (the "top_down" grasps where that hand touches none of the carrier's pixels: other objects may be
+# in its way), or "all"
 POSITIVES = ("reachable", "top_down", "executable", "graded", "clear_of_carrier", "all")
 # distractors (instances of category "distractor": unknown objects without grasp labels): "negative" drops every grasp
 # whose painted region (model/maps.py: the centre third of the rectangle) covers a distractor pixel, so no distractor
@@ -59,7 +60,7 @@ class GraspFilter:
     max_approach_deg: float = 45.0  # "top_down": largest angle between the approach (+z) and the camera's +z
     exec_depth_m: float = 0.025  # "executable": pad centre below the surface seen at the grasp centre (m)
     distractors: str = "negative"  # see DISTRACTOR_MODES
-    graded_factor: float = 0.5  # "graded": target of a top-down grasp the hand cannot execute, relative to its own
+    graded_factor: float = 0.5  # "graded": target of a top-down grasp that fails ``graded_by``, relative to its own
     graded_by: str = "executable"  # "graded": the hand label that decides (GRADED_BY)
 
     def __post_init__(self):
