@@ -41,6 +41,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", type=int, default=0, help="the first N scenes (0: all)")
     ap.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
     args = ap.parse_args(argv)
+    if args.scenes < 0:
+        ap.error(f"--scenes {args.scenes}: give a count of scenes, or 0 for all")
 
     from bingrasp.common.dataset_layout import DatasetError, scene_dirs
     from bingrasp.model.engine import set_threads
@@ -82,6 +84,8 @@ def main(argv=None) -> int:
         cells = [share_cell(x, c.proposed) for x in (c.clear_of_carrier, c.executable, c.on_target)]
         lines.append(f"| {name} | {c.proposed} of {c.images} | " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
+    for folder, reason in c.unreadable:  # the same scenes for every planner
+        print(f"warning: skipped {folder}: {reason}", file=sys.stderr)
     if args.record:
         from results_md import record
 

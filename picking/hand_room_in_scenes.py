@@ -11,7 +11,8 @@ instance under the grasp centre says whether it lies on a target (category ``obj
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -59,6 +60,7 @@ class RoomCounts:
     clear_of_carrier: int = 0
     executable: int = 0
     on_target: int = 0
+    unreadable: list = field(default_factory=list)  # (scene folder, what is wrong with it): skipped, not counted
 
     def add(self, room: Room | None) -> None:
         self.images += 1
@@ -71,17 +73,22 @@ class RoomCounts:
 
 
 def count_room(planner, folders, seed: int = 0) -> RoomCounts:
-    """:class:`RoomCounts` of ``planner`` (``(depth, K, rng, workspace) -> [PixelGrasp, ...]``) over scene ``folders``."""
-    from ..common.dataset_layout import load_annotation, load_depth
+    """:class:`RoomCounts` of ``planner`` (``(depth, K, rng, workspace) -> [PixelGrasp, ...]``) over scene ``folders``;
+    a scene that cannot be read is skipped and listed in ``unreadable`` with the reason."""
+    from ..common.dataset_layout import DatasetError, load_annotation, load_depth
     from ..model.data import read_instance_mask
 
     counts = RoomCounts()
     for folder in folders:
-        doc = load_annotation(folder)
-        depth = load_depth(folder, doc).astype(np.float32)
-        mask = read_instance_mask(folder, doc)
-        categories = {int(i["instance_id"]): i.get("category", "object") for i in doc["instances"]}
-        K = np.asarray(doc["camera"]["K"], dtype=float)
+        try:
+            doc = load_annotation(folder)
+            depth = load_depth(folder, doc).astype(np.float32)
+            mask = read_instance_mask(folder, doc)
+            categories = {int(i["instance_id"]): i.get("category", "object") for i in doc["instances"]}
+            K = np.asarray(doc["camera"]["K"], dtype=float)
+        except (DatasetError, KeyError, TypeError, ValueError) as err:
+            counts.unreadable.append((Path(folder), str(err)))
+            continue
         grasps = planner(depth, K, np.random.default_rng(seed), content_workspace(mask, categories))
         counts.add(room_at(grasps[0], depth, K, mask, categories) if grasps else None)
     return counts

@@ -57,3 +57,6 @@ def test_counts_over_scenes_follow_the_planner_and_the_scenes_own_check(tmp_path
 
     some = count_room(every_other, folders)
     assert (some.images, some.proposed) == (3, 2) and all(n > 0 for n in calls)
+    (folders[1] / "annotation.json").write_text("{ not json")  # a broken scene is skipped and named, the rest counted
+    broken = count_room(HighestPointPlanner(), folders)
+    assert broken.images == 2 and [f for f, _ in broken.unreadable] == [folders[1]] and "annotation.json" in broken.unreadable[0][1]
