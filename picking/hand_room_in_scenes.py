@@ -6,7 +6,7 @@ depth (metres, OpenCV z-depth) with the pixels of the carrier's contents (target
 packaging) as its workspace, and its top-1 grasp is checked with the labels' own hand model
 (scene/hand_room.py, the ``clear_of_carrier`` and ``executable`` rules of scene/labels.py): does the
 hand, coming down the optical axis to the pad depth, touch a carrier pixel, or any seen surface? The
-instance under the grasp centre says whether it lies on a target (category ``object``).
+instance under the grasp centre says whether it lies on a target (model/landing.py's classes).
 """
 
 from __future__ import annotations
@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.landing import instance_classes, landing_classes
 from ..scene.hand_room import executable_top_down
 from .grasps import PixelGrasp
 
-CONTENT_CATEGORIES = ("object", "distractor", "packaging")
+CONTENT_CLASSES = ("target", "distractor", "packaging")  # the carrier's contents (model/landing.py's classes)
 
 
 @dataclass(frozen=True)
@@ -31,24 +32,24 @@ class Room:
     on_target: bool  # the centre pixel shows a target object
 
 
-def room_at(grasp: PixelGrasp, depth: np.ndarray, K, instance_mask: np.ndarray, categories: dict[int, str]) -> Room:
-    """The hand's room at ``grasp`` (image pixels) in ``depth`` (m); ``categories``: {instance id: category}."""
+def room_at(grasp: PixelGrasp, depth: np.ndarray, K, instance_mask: np.ndarray, classes: dict[int, str]) -> Room:
+    """The hand's room at ``grasp`` (image pixels) in ``depth`` (m); ``classes``: {instance id: landing class}
+    (model/landing.instance_classes: target, distractor, carrier, packaging, background)."""
     depth = np.asarray(depth, dtype=np.float32)
-    carrier = np.isin(instance_mask, [i for i, c in categories.items() if c == "carrier"])
+    carrier = np.isin(instance_mask, [i for i, c in classes.items() if c == "carrier"])
     obstacles = np.where(carrier, depth, np.float32(0))
     args = (depth, K, grasp.u, grasp.v, grasp.angle_rad, grasp.width_px)
-    h, w = instance_mask.shape
-    under = int(instance_mask[min(max(int(grasp.v), 0), h - 1), min(max(int(grasp.u), 0), w - 1)])
+    rect = np.array([[grasp.u, grasp.v, grasp.angle_rad, grasp.width_px, 0.0]])
     return Room(
         clear_of_carrier=bool(executable_top_down(*args, obstacles=obstacles)),
         executable=bool(executable_top_down(*args)),
-        on_target=categories.get(under) == "object",
+        on_target=landing_classes(rect, instance_mask, classes)[0] == "target",
     )
 
 
-def content_workspace(instance_mask: np.ndarray, categories: dict[int, str]) -> np.ndarray:
+def content_workspace(instance_mask: np.ndarray, classes: dict[int, str]) -> np.ndarray:
     """(H, W) bool: the pixels of the carrier's contents, the workspace every planner gets."""
-    return np.isin(instance_mask, [i for i, c in categories.items() if c in CONTENT_CATEGORIES])
+    return np.isin(instance_mask, [i for i, c in classes.items() if c in CONTENT_CLASSES])
 
 
 @dataclass
@@ -84,11 +85,11 @@ def count_room(planner, folders, seed: int = 0) -> RoomCounts:
             doc = load_annotation(folder)
             depth = load_depth(folder, doc).astype(np.float32)
             mask = read_instance_mask(folder, doc)
-            categories = {int(i["instance_id"]): i.get("category", "object") for i in doc["instances"]}
+            classes = instance_classes(doc)
             K = np.asarray(doc["camera"]["K"], dtype=float)
         except (DatasetError, KeyError, TypeError, ValueError) as err:
             counts.unreadable.append((Path(folder), str(err)))
             continue
-        grasps = planner(depth, K, np.random.default_rng(seed), content_workspace(mask, categories))
-        counts.add(room_at(grasps[0], depth, K, mask, categories) if grasps else None)
+        grasps = planner(depth, K, np.random.default_rng(seed), content_workspace(mask, classes))
+        counts.add(room_at(grasps[0], depth, K, mask, classes) if grasps else None)
     return counts

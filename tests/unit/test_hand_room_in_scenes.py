@@ -10,7 +10,7 @@ from bingrasp.scene.synthetic import SyntheticConfig, make_dataset
 
 K = np.array([[457.0, 0.0, 320.0], [0.0, 457.0, 240.0], [0.0, 0.0, 1.0]])
 FLOOR = 0.9  # camera above the carrier floor (m)
-CATEGORIES = {1: "carrier", 2: "object", 3: "packaging"}
+CLASSES = {1: "carrier", 2: "target", 3: "packaging"}  # model/landing.py's classes of the instances
 
 
 def carrier_scene():
@@ -32,13 +32,13 @@ def carrier_scene():
 
 def test_the_jaw_pointing_at_the_wall_meets_the_carrier_and_the_one_along_it_does_not():
     depth, mask = carrier_scene()
-    at_wall = room_at(PixelGrasp(320.0, 240.0, np.pi / 2, 30.0, 1.0), depth, K, mask, CATEGORIES)
-    along = room_at(PixelGrasp(320.0, 240.0, 0.0, 30.0, 1.0), depth, K, mask, CATEGORIES)
+    at_wall = room_at(PixelGrasp(320.0, 240.0, np.pi / 2, 30.0, 1.0), depth, K, mask, CLASSES)
+    along = room_at(PixelGrasp(320.0, 240.0, 0.0, 30.0, 1.0), depth, K, mask, CLASSES)
     assert (at_wall.clear_of_carrier, at_wall.executable, at_wall.on_target) == (False, False, True)
     assert (along.clear_of_carrier, along.executable, along.on_target) == (True, True, True)
-    on_flake = room_at(PixelGrasp(60.0, 240.0, 0.0, 30.0, 1.0), depth, K, mask, CATEGORIES)
+    on_flake = room_at(PixelGrasp(60.0, 240.0, 0.0, 30.0, 1.0), depth, K, mask, CLASSES)
     assert not on_flake.on_target  # packaging is no target
-    workspace = content_workspace(mask, CATEGORIES)
+    workspace = content_workspace(mask, CLASSES)
     assert workspace[240, 320] and workspace[240, 60] and not workspace[0, 0]  # cube and flake, not the carrier
 
 
