@@ -71,7 +71,8 @@ class AugmentConfig:
 
 @dataclass
 class Sample:
-    """Network input (S, S), target maps (4, S, S) and loss weights (S, S), all float32."""
+    """Network input (S, S), target maps (4, S, S; 6 with the scene's room: :func:`room_maps`) and loss weights
+    (S, S), all float32."""
 
     x: np.ndarray
     y: np.ndarray
@@ -240,4 +241,14 @@ def make_sample(
         weight[held.astype(bool)] = 0.0
     if cfg.positive_weight != 1.0:
         weight[maps.quality > 0] *= cfg.positive_weight
-    return Sample(x=x, y=maps.stack(width_scale), weight=weight, rects=rects[inside])
+    y = maps.stack(width_scale)
+    if scene.room is not None:
+        y = np.concatenate([y, room_maps(rects[inside], scene.room[inside], (s, s))])
+    return Sample(x=x, y=y, weight=weight, rects=rects[inside])
+
+
+def room_maps(rects: np.ndarray, room: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """(2, H, W) float32: the room (1 where a grasp with room paints, model/maps.py; where rectangles overlap, room wins)
+    and where it is known (1 on every pixel a rectangle paints), from rectangles (N, 5) and their room (N,) of 1 or 0."""
+    painted = rasterise(rects, shape, np.asarray(room, dtype=float) + 1.0).quality  # 0: no grasp, 1: no room, 2: room
+    return np.stack([painted > 1.5, painted > 0.5]).astype(np.float32)

@@ -104,7 +104,7 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict]:
     state = load_state(weights)
     if "model" in state and isinstance(state["model"], dict):  # a training checkpoint
         state = state["model"]
-    model = build(meta["network"], meta.get("input_channels", 1))
+    model = build(meta["network"], meta.get("input_channels", 1), room_head=bool(meta.get("room_head")))
     try:
         model.load_state_dict(state)
     except RuntimeError as err:

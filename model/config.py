@@ -15,7 +15,7 @@ from ..common.config_layers import add_section_arguments, file_layer, given_argu
 from ..scene.sensor_models import SENSOR_NAMES
 from .backends import BACKENDS
 from .balance import BALANCE_MODES
-from .data import DISTRACTOR_MODES, GRADED_BY, POSITIVES, QUALITY_TARGETS
+from .data import DISTRACTOR_MODES, GRADED_BY, POSITIVES, QUALITY_TARGETS, ROOM_LABELS
 from .depth_io import NORMALISATIONS
 
 NETWORK_NAMES = ("ggcnn", "ggcnn2", "ggcnn_context")
@@ -65,6 +65,13 @@ class TrainConfig(Section):
         "executable",
         GRADED_BY,
         help="positives 'graded': the hand label that grades, executable (touches nothing seen) or clear_of_carrier (touches no carrier pixel)",
+    )
+    room_head: str = choice(
+        "none",
+        ("none", *ROOM_LABELS),
+        help="a fifth head that learns the hand's room from this hand label of every positive (clear_of_carrier: the "
+        "top-down hand touches no carrier pixel; executable: it touches nothing seen); predict ranks by quality times room "
+        "(none: no room head)",
     )
     distractors: str = choice(
         "negative",

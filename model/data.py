@@ -43,6 +43,8 @@ POSITIVES = ("reachable", "top_down", "executable", "graded", "clear_of_carrier"
 DISTRACTOR_MODES = ("negative", "ignore", "masked")
 # the hand label that positives "graded" grade by
 GRADED_BY = ("executable", "clear_of_carrier")
+# the hand labels a room head (model/networks.py) can learn: on every positive's pixels, 1 where the grasp has the label
+ROOM_LABELS = ("executable", "clear_of_carrier")
 # instance categories without grasp labels that a scene shows beside its targets: box edges and unknown objects
 NEGATIVE_CATEGORIES = ("carrier", "packaging", "distractor")
 
@@ -62,6 +64,7 @@ class GraspFilter:
     distractors: str = "negative"  # see DISTRACTOR_MODES
     graded_factor: float = 0.5  # "graded": target of a top-down grasp that fails ``graded_by``, relative to its own
     graded_by: str = "executable"  # "graded": the hand label that decides (GRADED_BY)
+    room_label: str = ""  # the hand label each kept grasp carries as its room (ROOM_LABELS; "": none)
 
     def __post_init__(self):
         if self.distractors not in DISTRACTOR_MODES:
@@ -72,6 +75,8 @@ class GraspFilter:
             raise ValueError(f"exec_depth_m must be in [0, 0.2] m, got {self.exec_depth_m}")
         if not 0 <= self.graded_factor <= 1:
             raise ValueError(f"graded_factor must be in [0, 1], got {self.graded_factor}")
+        if self.room_label and self.room_label not in ROOM_LABELS:
+            raise ValueError(f"room_label must be one of {ROOM_LABELS} or empty, got {self.room_label!r}")
         if self.graded_by not in GRADED_BY:
             raise ValueError(f"graded_by must be one of {GRADED_BY}, got {self.graded_by!r}")
         if not 0 < self.max_approach_deg <= 180:
@@ -126,6 +131,15 @@ def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter
     return executable_top_down(depth, K, cu, cv, angle, width_px, execution=execution, obstacles=obstacles)
 
 
+def _label_reader(folder: Path, doc: dict, depth: np.ndarray, K: np.ndarray, grasp_filter: GraspFilter, label: str):
+    """``(grasp, rect) -> bool``: the hand ``label`` ("executable" or "clear_of_carrier") of a grasp, as the annotator
+    stored it where it did so under this filter's rule, else checked here."""
+    if grasp_filter.stored_executable(doc) and all(label in g for g in doc["grasps"]):
+        return lambda g, r: bool(g[label])
+    carrier = _carrier_depth(doc, depth, read_instance_mask(folder, doc)) if label == "clear_of_carrier" else None
+    return lambda g, r: _executable(depth, K, r, grasp_filter, carrier)
+
+
 def _carrier_depth(doc: dict, depth: np.ndarray, instance_mask: np.ndarray) -> np.ndarray:
     """The scene's depth on the carrier's pixels, 0 elsewhere."""
     carrier_ids = [int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "carrier"]
@@ -150,6 +164,7 @@ class Scene:
     distractor_ids: tuple = ()  # instance ids of category "distractor" (no grasp labels)
     negative_ids: tuple = ()  # instance ids the network must learn no grasp on: the carrier, packaging, distractors
     grasp_types: np.ndarray | None = None  # per grasp (str): approach class, model/balance.grasp_type
+    room: np.ndarray | None = None  # per grasp (float, 1 or 0): its GraspFilter.room_label (None: no room label read)
 
     def distractor_mask(self) -> np.ndarray | None:
         """(H, W) bool: pixels of distractors (None without an instance mask)."""
@@ -200,15 +215,11 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         inst_obj = {
             int(i["instance_id"]): i.get("object_id") or f"{i.get('category', 'object')}_{i['instance_id']}" for i in doc["instances"]
         }
-        rows, targets, objs, insts, kinds = [], [], [], [], []
+        rows, targets, objs, insts, kinds, rooms = [], [], [], [], [], []
         h, w = depth.shape
         checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded", "clear_of_carrier")
-        label = grasp_filter.hand_label()
-        use_stored = checks_hand and grasp_filter.stored_executable(doc) and all(label in g for g in doc["grasps"])
-        mask = carrier = None
-        if checks_hand and label == "clear_of_carrier" and not use_stored:
-            mask = read_instance_mask(folder, doc)
-            carrier = _carrier_depth(doc, depth, mask)
+        passes = _label_reader(folder, doc, depth, K, grasp_filter, grasp_filter.hand_label()) if checks_hand else None
+        room_of = _label_reader(folder, doc, depth, K, grasp_filter, grasp_filter.room_label) if grasp_filter.room_label else None
         for g in doc["grasps"]:
             oid = g.get("object_id") or inst_obj.get(int(g["instance_id"]))
             if not grasp_filter.keep(g, oid):
@@ -217,7 +228,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             if not (0 <= r[0] < w and 0 <= r[1] < h) or r[3] <= 0:
                 continue  # centre out of the image or no opening: cannot be drawn
             target = grasp_filter.target(g)
-            if checks_hand and not (bool(g.get(label)) if use_stored else _executable(depth, K, r, grasp_filter, carrier)):
+            if passes is not None and not passes(g, r):
                 if grasp_filter.positives != "graded":
                     continue
                 target *= grasp_filter.graded_factor
@@ -226,6 +237,8 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
             objs.append(oid)
             insts.append(int(g["instance_id"]))
             kinds.append(grasp_type(g.get("T_cam_grasp")))
+            if room_of is not None:
+                rooms.append(float(room_of(g, r)))
     except (KeyError, TypeError, ValueError) as err:
         if isinstance(err, DatasetError):
             raise
@@ -235,11 +248,11 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
     distractor_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "distractor")
     negative_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") in NEGATIVE_CATEGORIES)
     masking = bool(distractor_ids) and grasp_filter.distractors in ("negative", "masked")
-    if mask is None and (with_mask or masking):
-        mask = read_instance_mask(folder, doc)
+    mask = read_instance_mask(folder, doc) if with_mask or masking else None
     if masking and rows:
         keep = ~touches_pixels(np.array(rows, dtype=float).reshape(-1, 5), np.isin(mask, np.asarray(distractor_ids)))
         rows, targets, objs, insts, kinds = ([x for x, k in zip(seq, keep) if k] for seq in (rows, targets, objs, insts, kinds))
+        rooms = [x for x, k in zip(rooms, keep) if k] if room_of is not None else rooms
     mask = mask if with_mask else None
     return Scene(
         scene_id=doc["scene_id"],
@@ -255,6 +268,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         distractor_ids=distractor_ids,
         negative_ids=negative_ids,
         grasp_types=np.array(kinds, dtype=object),
+        room=np.array(rooms, dtype=float) if room_of is not None else None,
     )
 
 

@@ -8,7 +8,7 @@ heads fused, transposed convolutions as sub-pixel convolutions, see model/fast_g
 other networks fall back to ``channels_last``) and ``bf16`` (bfloat16 weights and
 activations, channels-last; on CPUs with AMX/AVX-512 BF16 several times faster,
 accuracy checked against fp32 by the benchmark and by ``evaluate --backend``). All
-return float32 numpy heads (B, 4, H, W).
+return float32 numpy heads (B, 4, H, W) (B, 5, H, W with the room head).
 """
 
 from __future__ import annotations
@@ -136,7 +136,7 @@ def set_threads(threads: int = 0) -> int:
 
 
 class Predictor:
-    """Callable: normalised depth (B, 1, H, W) or (H, W) numpy -> raw heads (B, 4, H, W) float32.
+    """Callable: normalised depth (B, 1, H, W) or (H, W) numpy -> raw heads (B, 4 or 5, H, W) float32.
 
     ``input_scale`` < 1 (a model trained with it, model.json "input_scale"): the network runs on the
     image resized by that factor and its heads come back at the image's size, the width head in
@@ -244,7 +244,7 @@ def export_onnx(model: torch.nn.Module, example_hw: tuple[int, int] = (300, 300)
             buf,
             dynamo=False,
             input_names=["depth"],
-            output_names=["quality", "cos", "sin", "width"],
+            output_names=["quality", "cos", "sin", "width", "room"][: len(cpu_model(torch.zeros(1, 1, h, w)))],
             opset_version=17,
             dynamic_axes={"depth": {0: "batch", 2: "height", 3: "width"}},
         )

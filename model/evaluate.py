@@ -22,7 +22,7 @@ from ..common.dataset_layout import DatasetError
 from .data import SceneCache
 from .depth_io import Normaliser
 from .metric import ImageResult, MetricConfig, evaluate_image, summary
-from .postprocess import PostprocessConfig, decode, grasps_from_maps
+from .postprocess import PostprocessConfig, decode_heads, grasps_from_maps
 
 log = logging.getLogger(__name__)
 
@@ -80,7 +80,7 @@ def evaluate_scenes(
             result.failed.append(sid)
             continue
         heads = predict(normaliser(scene.depth))[0]
-        maps = decode(heads[0], heads[1], heads[2], heads[3], width_scale, post)
+        maps = decode_heads(heads, width_scale, post)
         pred, qual = grasps_from_maps(maps, post)
         if image_wise:
             res = evaluate_image(sid, pred, scene.rects, metric)

@@ -294,20 +294,25 @@ class FusedGGCNN(nn.Module):
         bias = torch.cat([h.bias.detach() for h in heads])
         self.heads = PhaseHeads(weight, bias, self.convt3.s, self.convt3.cout)
         self.fold_heads = fold_heads  # the heads' 1x1 convolution in convt3's Winograd output transform, where it runs
+        self.room_net = model.room_net  # the room head's own network (model/networks.py), as it is
 
     def forward(self, x: torch.Tensor):
-        """The four heads, as GG-CNN returns them."""
+        """The four (or, with the room head, five) heads, as GG-CNN returns them."""
         x = self.stacked(x)
-        return x[:, 0:1], x[:, 1:2], x[:, 2:3], x[:, 3:4]
+        return tuple(x[:, i : i + 1] for i in range(x.shape[1]))
 
     def stacked(self, x: torch.Tensor) -> torch.Tensor:
-        """The heads as one (N, 4, H, W) tensor. A batch runs an image at a time: each image's activations
+        """The heads as one (N, 4 or 5, H, W) tensor. A batch runs an image at a time: each image's activations
         (12 MB at 300x300) stay in cache and in the heap, measured ~20% faster per image than the batch at once."""
         if not (torch.jit.is_tracing() or torch.onnx.is_in_onnx_export()) and x.shape[0] > 1:
             return torch.cat([self._stacked(x[i : i + 1]) for i in range(x.shape[0])])
         return self._stacked(x)
 
     def _stacked(self, x: torch.Tensor) -> torch.Tensor:
+        heads = self._grasp_heads(x)
+        return heads if self.room_net is None else torch.cat([heads, self.room_net(x).contiguous(memory_format=torch.channels_last)], 1)
+
+    def _grasp_heads(self, x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[-2:]
         if self.context_px:
             x = torch.cat([x, height_context(x, self.context_px)], dim=1)

@@ -19,7 +19,7 @@ import numpy as np
 from ..common.dataset_layout import load_annotation, load_depth
 from ..common.intervals import wilson_interval
 from .data import read_instance_mask
-from .postprocess import PostprocessConfig, decode, grasps_from_maps
+from .postprocess import PostprocessConfig, decode_heads, grasps_from_maps
 
 CLASSES = ("target", "distractor", "carrier", "packaging", "background")
 CATEGORY_CLASS = {"object": "target", "distractor": "distractor", "carrier": "carrier", "packaging": "packaging"}
@@ -115,7 +115,7 @@ def count_landings(
         classes = instance_classes(doc)
         held_ids = {int(i["instance_id"]) for i in doc["instances"] if i.get("object_id") in held}
         heads = predict(normaliser(depth))[0]
-        rects, _ = grasps_from_maps(decode(heads[0], heads[1], heads[2], heads[3], width_scale, post), post)
+        rects, _ = grasps_from_maps(decode_heads(heads, width_scale, post), post)
         rects = np.asarray(rects, float).reshape(-1, 5)[:top_k]
         on_held = [int(mask[min(int(r[1]), mask.shape[0] - 1), min(int(r[0]), mask.shape[1] - 1)]) in held_ids for r in rects]
         out.add(landing_classes(rects, mask, classes), on_held, pixel_shares(mask, classes))

@@ -3,7 +3,9 @@
 quality and width are smoothed with Gaussians (sigma in pixels), the angle is
 ``0.5 * atan2(sin 2a, cos 2a)``, the width is scaled back to pixels, and the top-k
 local maxima of the quality map at least ``min_distance`` pixels apart become
-grasps (cf. Morrison et al. 2018, Sec. V-A; skimage.feature.peak_local_max).
+grasps (cf. Morrison et al. 2018, Sec. V-A; skimage.feature.peak_local_max). A network
+with a room head (model/networks.py) ranks by quality times its room (smoothed as the
+quality, clipped to [0, 1]) unless ``use_room`` is off; the threshold stays on the quality.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ class PostprocessConfig:
     top_k: int = 5
     jaw_ratio: float = 0.5  # predicted jaw size = jaw_ratio * width (GG-CNN's default) ...
     jaw_px: float = 0.0  # ... unless a fixed finger size in pixels is given
+    use_room: bool = True  # a network with a room head: rank by quality times room (False: quality alone)
 
     def __post_init__(self):
         for name in ("quality_sigma", "angle_sigma", "width_sigma", "jaw_ratio", "jaw_px"):
@@ -72,10 +75,11 @@ def maximum_filter(image: np.ndarray, radius: int) -> np.ndarray:
     return out
 
 
-def find_peaks(quality: np.ndarray, min_distance: int, threshold: float, k: int) -> np.ndarray:
-    """(n, 2) int (row, col) of the k best local maxima >= threshold, pairwise >= min_distance apart."""
-    q = np.asarray(quality, dtype=np.float32)
-    local = (q >= maximum_filter(q, min_distance)) & (q >= threshold)
+def find_peaks(score: np.ndarray, min_distance: int, threshold: float, k: int, quality: np.ndarray | None = None) -> np.ndarray:
+    """(n, 2) int (row, col) of the k best local maxima of ``score`` whose ``quality`` (default: the score) is
+    >= threshold, pairwise >= min_distance apart."""
+    q = np.asarray(score, dtype=np.float32)
+    local = (q >= maximum_filter(q, min_distance)) & ((q if quality is None else quality) >= threshold)
     rows, cols = np.nonzero(local)
     order = np.argsort(-q[rows, cols], kind="stable")
     chosen: list[tuple[int, int]] = []
@@ -90,30 +94,45 @@ def find_peaks(quality: np.ndarray, min_distance: int, threshold: float, k: int)
 
 @dataclass
 class DecodedMaps:
-    """Post-processed maps (H, W): quality, angle (rad) and width (pixels)."""
+    """Post-processed maps (H, W): quality, angle (rad), width (pixels) and, from a room head, the room in [0, 1]."""
 
     quality: np.ndarray
     angle: np.ndarray
     width: np.ndarray
+    room: np.ndarray | None = None
+
+    def score(self) -> np.ndarray:
+        """What grasps are ranked by: the quality, times the room where there is one."""
+        return self.quality if self.room is None else self.quality * self.room
 
 
-def decode(q_raw, cos_raw, sin_raw, width_raw, width_scale: float, config: PostprocessConfig = PostprocessConfig()) -> DecodedMaps:
-    """Smoothed quality, angle and width (pixels) from the raw heads (each (H, W))."""
+def decode_heads(heads, width_scale: float, config: PostprocessConfig = PostprocessConfig()) -> DecodedMaps:
+    """:func:`decode` of a network's raw heads stacked (4 or 5, H, W): quality, cos 2a, sin 2a, width (and room)."""
+    return decode(*heads[:4], width_scale, config, room_raw=heads[4] if len(heads) > 4 else None)
+
+
+def decode(
+    q_raw, cos_raw, sin_raw, width_raw, width_scale: float, config: PostprocessConfig = PostprocessConfig(), room_raw=None
+) -> DecodedMaps:
+    """Smoothed quality, angle and width (pixels) from the raw heads (each (H, W)); with ``room_raw`` (and
+    ``config.use_room``) the room, smoothed as the quality and clipped to [0, 1]."""
     q = gaussian_filter(q_raw, config.quality_sigma)
+    room = np.clip(gaussian_filter(room_raw, config.quality_sigma), 0.0, 1.0) if room_raw is not None and config.use_room else None
     # smooth the double-angle vector (cos 2a, sin 2a), never the wrapped angle itself
     c = gaussian_filter(cos_raw, config.angle_sigma)
     s = gaussian_filter(sin_raw, config.angle_sigma)
     angle = 0.5 * np.arctan2(s, c)
     width = gaussian_filter(np.asarray(width_raw, np.float32) * width_scale, config.width_sigma)
-    return DecodedMaps(quality=q, angle=wrap_half_pi(angle).astype(np.float32), width=np.maximum(width, 0).astype(np.float32))
+    return DecodedMaps(quality=q, angle=wrap_half_pi(angle).astype(np.float32), width=np.maximum(width, 0).astype(np.float32), room=room)
 
 
 def grasps_from_maps(
     maps: DecodedMaps, config: PostprocessConfig = PostprocessConfig(), mask: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(rects (n, 5), qualities (n,)) of the top-k peaks, best first; ``mask`` limits where peaks may be."""
-    q = maps.quality if mask is None else np.where(mask, maps.quality, -np.inf)
-    peaks = find_peaks(q, config.min_distance, config.threshold, config.top_k)
+    """(rects (n, 5), qualities (n,)) of the top-k peaks of :meth:`DecodedMaps.score`, best first; ``mask`` limits
+    where peaks may be."""
+    score, quality = (maps.score(), maps.quality) if mask is None else (np.where(mask, m, -np.inf) for m in (maps.score(), maps.quality))
+    peaks = find_peaks(score, config.min_distance, config.threshold, config.top_k, quality=quality)
     if len(peaks) == 0:
         return np.zeros((0, 5)), np.zeros(0)
     r, c = peaks[:, 0], peaks[:, 1]

@@ -25,7 +25,7 @@ from ..common.camera import Intrinsics, pixel_length_to_m, top_down_grasp_pose
 from ..common.rects import to_annotation
 from ..scene.hand_room import pixel_depth
 from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, stored_as_counts, working_distance
-from .postprocess import DecodedMaps, PostprocessConfig, decode, grasps_from_maps
+from .postprocess import DecodedMaps, PostprocessConfig, decode_heads, grasps_from_maps
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +48,7 @@ FLIPS = ((), (1,), (0,), (0, 1))  # image axes mirrored: none, left-right, up-do
 
 
 def flip_averaged_heads(predictor, x: np.ndarray, flips=FLIPS) -> np.ndarray:
-    """Raw heads (4, H, W) averaged over mirrored copies of the input ``x`` (H, W) (test-time augmentation).
+    """Raw heads (4 or 5, H, W) averaged over mirrored copies of the input ``x`` (H, W) (test-time augmentation).
 
     Each copy's heads are mirrored back; a single mirror turns a closing angle a into -a, so its
     sin 2a head changes sign (a half turn keeps the angle). The average of (cos 2a, sin 2a) is
@@ -59,7 +59,8 @@ def flip_averaged_heads(predictor, x: np.ndarray, flips=FLIPS) -> np.ndarray:
         heads = np.asarray(predictor(np.flip(x, axes).copy() if axes else x)[0], dtype=np.float32)
         heads = np.flip(heads, tuple(a + 1 for a in axes)) if axes else heads
         if len(axes) == 1:
-            heads = heads * np.array([1, 1, -1, 1], np.float32)[:, None, None]
+            heads = heads.copy()
+            heads[2] = -heads[2]
         total = heads if total is None else total + heads
     return total / len(flips)
 
@@ -70,7 +71,7 @@ def predict_depth(
     """(grasp dicts best first, decoded maps) for one depth image in metres; ``flips``: mirrored copies to average (:data:`FLIPS`)."""
     norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
     heads = flip_averaged_heads(predictor, norm(depth), flips)
-    maps = decode(heads[0], heads[1], heads[2], heads[3], meta["width_scale_px"], post)
+    maps = decode_heads(heads, meta["width_scale_px"], post)
     rects, qual = grasps_from_maps(maps, post)
     grasps = []
     for rank, (r, q) in enumerate(zip(rects, qual), start=1):
@@ -219,8 +220,8 @@ def predict_image(
     norm = Normaliser(meta["normalisation"]["mode"], meta["normalisation"].get("offset_m", 0.0))
     x = norm.apply(filled_s, norm.params(np.where(valid_s, filled_s, 0)))
     heads = flip_averaged_heads(predictor, x, flips)
-    maps = decode(heads[0], heads[1], heads[2], heads[3], meta["width_scale_px"], post)
-    maps = DecodedMaps(quality=np.clip(maps.quality, 0.0, 1.0), angle=maps.angle, width=maps.width)
+    maps = decode_heads(heads, meta["width_scale_px"], post)
+    maps = DecodedMaps(quality=np.clip(maps.quality, 0.0, 1.0), angle=maps.angle, width=maps.width, room=maps.room)
     rects, qual = grasps_from_maps(maps, post, allowed)
     rects = np.asarray(rects, float).reshape(-1, 5).copy()
     rects[:, 0] *= w / ws

@@ -68,6 +68,11 @@ def augment_config(cfg: TrainConfig) -> AugmentConfig:
     )
 
 
+def room_label(cfg: TrainConfig) -> str:
+    """The hand label the room head learns ("": no room head)."""
+    return "" if cfg.room_head == "none" else cfg.room_head
+
+
 def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
     return GraspFilter(
         reachable_only=cfg.reachable_only,
@@ -81,6 +86,7 @@ def grasp_filter(cfg: TrainConfig, exclude=()) -> GraspFilter:
         exec_depth_m=cfg.exec_depth_m,
         graded_factor=cfg.graded_factor,
         graded_by=cfg.graded_by,
+        room_label=room_label(cfg),
     )
 
 
@@ -138,7 +144,7 @@ class Trainer:
         self.aug = augment_config(cfg)
         self.normaliser = Normaliser(cfg.normalisation, cfg.metric_offset_m)
         torch.manual_seed(derive_int_seed(cfg.seed, "init"))
-        self.model = build(cfg.network).to(self.device)
+        self.model = build(cfg.network, room_head=bool(room_label(cfg))).to(self.device)
         if self.precision == "bf16" or self.device.type == "cpu":
             self.model = self.model.to(memory_format=torch.channels_last)
         crops = cfg.scene_crops * len(self.split["train_scenes"]) if cfg.scene_crops else cfg.samples_per_epoch
@@ -202,16 +208,17 @@ class Trainer:
             outputs = self.model(x)
         return compute_loss(outputs, y, w)
 
-    def _val_loss(self, val_batches) -> float | None:
+    def _val_losses(self, val_batches) -> dict:
+        """``val_loss`` (the sum of the heads' losses) over the validation crops, and ``val_room_loss`` with a room head."""
         if not val_batches:
-            return None
+            return {"val_loss": None}
         self.model.eval()
-        total, n = 0.0, 0
+        total, room, n = 0.0, 0.0, 0
         with torch.no_grad():
             for x, y, w in val_batches:
-                loss, _ = self._forward(x, y, w)
-                total, n = total + float(loss) * len(x), n + len(x)
-        return total / n
+                loss, parts = self._forward(x, y, w)
+                total, room, n = total + float(loss) * len(x), room + parts.get("room", 0.0) * len(x), n + len(x)
+        return {"val_loss": total / n, **({"val_room_loss": room / n} if self.model.room_net is not None else {})}
 
     def _quality_spread(self, val_batches) -> float | None:
         """Standard deviation of the quality head over the first validation batch: 0 when the network answers the
@@ -230,7 +237,8 @@ class Trainer:
         net = copy.deepcopy(self.model).float().to(memory_format=torch.contiguous_format)
         predictor = Predictor(net, backend=self.cfg.eval_backend, device=self.device, input_scale=self.cfg.input_scale)
         k = self.cfg.top_k
-        common = dict(normaliser=self.normaliser, width_scale=self.cfg.width_scale_px, post=self.post)
+        # grasps found by quality alone: the room reorders them for the hand, it is no part of finding them
+        common = dict(normaliser=self.normaliser, width_scale=self.cfg.width_scale_px, post=dataclasses.replace(self.post, use_room=False))
         val = evaluate_scenes(predictor, self.eval_cache, self.split["val_scenes"], **common)
         held = evaluate_scenes(predictor, self.eval_cache, self.heldout_scenes, heldout_objects=self.heldout, image_wise=False, **common)
         nan_none = lambda v: None if v != v else v  # noqa: E731
@@ -247,6 +255,7 @@ class Trainer:
         return {
             "network": self.cfg.network,
             "input_channels": 1,
+            "room_head": room_label(self.cfg) or None,
             "parameters": count_parameters(self.model),
             "normalisation": {"mode": self.cfg.normalisation, "offset_m": self.cfg.metric_offset_m},
             "width_scale_px": self.cfg.width_scale_px,
@@ -335,7 +344,7 @@ class Trainer:
             record = {
                 "epoch": epoch,
                 "train_loss": float(np.mean(losses)),
-                "val_loss": self._val_loss(val_batches),
+                **self._val_losses(val_batches),
                 "val_quality_std": self._quality_spread(val_batches),
                 "lr": self.optimizer.param_groups[0]["lr"],
                 "train_images_per_s": seen / max(train_s, 1e-9),

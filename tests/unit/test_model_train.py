@@ -66,9 +66,9 @@ def test_training_lowers_the_loss_and_writes_its_outputs(trained, dataset):
 
     samples = t._samples(derive_rng(cfg.seed, "val"), 16, t.split["val_scenes"], t.eval_cache, augment=False)
     batches = [_batch(samples[i : i + 8]) for i in range(0, 16, 8)]
-    untrained = t._val_loss(batches)
+    untrained = t._val_losses(batches)["val_loss"]
     t.model.load_state_dict(load_model(trained)[0].state_dict())
-    assert t._val_loss(batches) < 0.9 * untrained
+    assert t._val_losses(batches)["val_loss"] < 0.9 * untrained
     meta = json.loads((trained / "model.json").read_text())
     assert meta["network"] == "ggcnn" and meta["normalisation"]["mode"] == "minmax" and 0.05 < meta["postprocess"]["jaw_ratio"] < 2
     split = json.loads((trained / "split.json").read_text())

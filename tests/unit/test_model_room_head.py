@@ -1,0 +1,118 @@
+"""The room head: the hand label of every positive as a target of its own, learnt beside the quality (model/)."""
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from bingrasp.common.dataset_layout import scene_dirs  # noqa: E402
+from bingrasp.model.augment import room_maps  # noqa: E402
+from bingrasp.model.checkpoint import load_model  # noqa: E402
+from bingrasp.model.cli import main  # noqa: E402
+from bingrasp.model.config import ConfigError, load_config  # noqa: E402
+from bingrasp.model.data import GraspFilter, load_scene  # noqa: E402
+from bingrasp.model.fast_ggcnn import fuse  # noqa: E402
+from bingrasp.model.networks import build, compute_loss  # noqa: E402
+from bingrasp.model.postprocess import PostprocessConfig, decode_heads, grasps_from_maps  # noqa: E402
+from bingrasp.scene.synthetic import SyntheticConfig, make_dataset  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def trays(tmp_path_factory):
+    return make_dataset(tmp_path_factory.mktemp("room") / "tray", SyntheticConfig(scenes=3, width=192, height=144, seed=3, objects=(6, 9)))
+
+
+def test_each_positive_carries_its_stored_hand_label_as_its_room(trays):
+    seen = set()
+    for folder in scene_dirs(trays):
+        plain = load_scene(folder, GraspFilter(positives="top_down"), with_mask=False)
+        with_room = load_scene(folder, GraspFilter(positives="top_down", room_label="clear_of_carrier"), with_mask=False)
+        clear = load_scene(folder, GraspFilter(positives="clear_of_carrier"), with_mask=False)
+        assert plain.room is None
+        np.testing.assert_allclose(with_room.rects, plain.rects)  # the room adds a label, it drops no positive
+        is_clear = [any(np.allclose(r, c) for c in clear.rects) for r in with_room.rects]
+        np.testing.assert_array_equal(with_room.room, np.asarray(is_clear, float))
+        seen |= set(with_room.room.tolist())
+    assert seen == {0.0, 1.0}  # these trays hold grasps of either kind
+    with pytest.raises(ValueError, match="room_label"):
+        GraspFilter(room_label="reachable")
+    with pytest.raises(ConfigError, match="room_head"):
+        load_config("quick", overrides={"room_head": "walls"})
+
+
+def test_room_maps_paint_the_room_where_a_grasp_paints_and_know_nothing_elsewhere():
+    rects = np.array([[20.0, 20.0, 0.0, 18.0, 8.0], [60.0, 40.0, 0.0, 18.0, 8.0], [63.0, 40.0, 0.0, 18.0, 8.0]])
+    room, known = room_maps(rects, np.array([1.0, 0.0, 1.0]), (64, 96))
+    assert room[20, 20] == 1 and known[20, 20] == 1  # a grasp with room
+    assert room[40, 58] == 0 and known[40, 58] == 1  # one without: known to have none
+    assert room[40, 62] == 1  # where two overlap, the one with room wins
+    assert known[5, 80] == 0 and room[5, 80] == 0  # no grasp: not known
+    assert set(np.unique(room)) <= {0.0, 1.0} and (room <= known).all()
+
+
+def test_the_room_loss_counts_only_where_the_room_is_known():
+    target = torch.zeros(1, 6, 24, 24)
+    target[:, 5, 4:8, 4:8] = 1.0  # known there, room 0
+    heads = [torch.zeros(1, 1, 24, 24) for _ in range(5)]
+    _, base = compute_loss(heads, target)
+    heads[4][:, :, 12:, 12:] = 3.0  # wrong far from every grasp: no loss
+    assert compute_loss(heads, target)[1]["room"] == base["room"] == 0.0
+    heads[4][:, :, 4:6, 4:8] = 1.0  # wrong on half the known pixels
+    assert compute_loss(heads, target)[1]["room"] == pytest.approx(0.5)
+    assert compute_loss(heads[:4], target[:, :4])[1].keys() == {"quality", "cos", "sin", "width"}
+
+
+def test_ranking_is_by_quality_times_room_unless_switched_off():
+    q = np.zeros((40, 40), np.float32)
+    q[10, 10], q[30, 30], q[5, 30] = 1.0, 0.8, 0.1
+    room = np.zeros((40, 40), np.float32)
+    room[25:, 25:] = room[:10, 25:] = 1.0  # only the weaker grasps have room
+    heads = np.stack([q, np.ones_like(q), np.zeros_like(q), np.ones_like(q), room])
+    post = PostprocessConfig(quality_sigma=0.0, threshold=0.2, top_k=3)
+    rects, qualities = grasps_from_maps(decode_heads(heads, 50.0, post), post)
+    np.testing.assert_allclose(rects[:, :2], [[30.5, 30.5], [10.5, 10.5]])  # room first; 0.1 stays below the threshold
+    np.testing.assert_allclose(qualities, [0.8, 1.0])  # each grasp keeps its quality
+    alone = PostprocessConfig(quality_sigma=0.0, threshold=0.2, top_k=3, use_room=False)
+    rects_alone, _ = grasps_from_maps(decode_heads(heads, 50.0, alone), alone)
+    np.testing.assert_allclose(rects_alone, grasps_from_maps(decode_heads(heads[:4], 50.0, post), post)[0])
+    np.testing.assert_allclose(rects_alone[:, :2], [[10.5, 10.5], [30.5, 30.5]])
+
+
+@pytest.mark.parametrize("network", ["ggcnn", "ggcnn_context"])
+def test_the_fused_backend_gives_the_room_head_too(network):
+    torch.manual_seed(0)
+    model = build(network, room_head=True).eval()
+    x = torch.rand(1, 1, 72, 96) * 2 - 1
+    with torch.no_grad():
+        eager, fused = model(x), fuse(model)(x)
+    assert len(eager) == len(fused) == 5
+    for a, b in zip(eager, fused):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
+TINY = ["--crop-size", "96", "--samples-per-epoch", "32", "--batch-size", "8", "--val-samples", "8", "--threads", "1", "--no-progress"]
+
+
+def test_the_room_head_leaves_the_grasp_network_as_it_trains_without_one(trays, tmp_path):
+    for name, room in (("plain", "none"), ("room", "clear_of_carrier")):
+        assert main(["train", str(trays), "--out", str(tmp_path / name), "--epochs", "1", "--room-head", room, *TINY]) == 0
+    plain, with_room = (load_model(tmp_path / name)[0].state_dict() for name in ("plain", "room"))
+    assert {key.split(".")[0] for key in set(with_room) - set(plain)} == {"room_net"}
+    for key, value in plain.items():  # the room head has a network of its own
+        torch.testing.assert_close(with_room[key], value, rtol=0, atol=0)
+
+
+def test_a_network_trained_with_a_room_head_saves_loads_and_predicts_it(trays, tmp_path, capsys):
+    out = tmp_path / "m"
+    assert main(["train", str(trays), "--out", str(out), "--epochs", "1", "--room-head", "clear_of_carrier", *TINY]) == 0
+    meta = json.loads((out / "model.json").read_text())
+    assert meta["room_head"] == "clear_of_carrier"
+    model, _ = load_model(out)
+    assert model.room_net is not None and len(model(torch.zeros(1, 1, 96, 96))) == 5
+    history = json.loads((out / "history.json").read_text())
+    assert np.isfinite(history[-1]["val_room_loss"]) and history[-1]["val_room_loss"] < history[-1]["val_loss"]
+    scene = next(iter(scene_dirs(trays)))
+    assert main(["predict", str(scene / "depth.npy"), "--model", str(out), "--out", str(tmp_path / "p"), "--no-progress"]) == 0
+    assert (tmp_path / "p" / "depth.grasps.json").is_file()
