@@ -9,7 +9,7 @@ torch = pytest.importorskip("torch")
 
 from bingrasp.model.checkpoint import load_model, load_state, save_model, save_state  # noqa: E402
 from bingrasp.model.engine import Predictor  # noqa: E402
-from bingrasp.model.networks import build, compute_loss, count_parameters, height_context, pad_to_multiple  # noqa: E402
+from bingrasp.model.networks import build, compute_loss, count_parameters, height_context, pad_to_multiple, window_min  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +37,17 @@ def test_height_context_sees_tall_surfaces_within_its_radius():
     assert float(c[0, 0, 105, 105]) == 0.0  # on the block: nothing is higher
     x[..., 0, 0] = -9.0
     assert float(height_context(x, 60)[0, 0, 5, 5]) == 3.0  # clipped
+
+
+@pytest.mark.parametrize("shape, radius", [((1, 1, 37, 53), 1), ((2, 1, 40, 30), 7), ((1, 1, 50, 20), 16)])
+def test_window_min_is_the_minimum_over_the_window_inside_the_image(shape, radius):
+    x = torch.randn(shape, generator=torch.Generator().manual_seed(1))
+    for dim in (-1, -2):
+        n = shape[dim]
+        expected = torch.stack(
+            [x.narrow(dim, max(i - radius, 0), min(i + radius, n - 1) - max(i - radius, 0) + 1).amin(dim) for i in range(n)], dim
+        )
+        assert torch.equal(window_min(x, radius, dim), expected)
 
 
 def test_context_network_feeds_the_context_to_its_first_layer():
