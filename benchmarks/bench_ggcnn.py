@@ -320,6 +320,7 @@ def main(argv=None) -> int:
 def _main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--network", default="ggcnn", choices=["ggcnn", "ggcnn2"])
+    ap.add_argument("--room-head", action="store_true", help="time the network with its room head (model/networks.py RoomNet)")
     ap.add_argument("--threads", default="1,0", help="comma-separated thread counts for the inference table (0: all usable cores)")
     ap.add_argument("--reps", type=int, default=20)
     ap.add_argument("--batch", type=int, default=32)
@@ -351,7 +352,8 @@ def _main(argv=None) -> int:
     print(f"{onednn_isa()}; OMP_WAIT_POLICY {__import__('os').environ.get('OMP_WAIT_POLICY', 'unset')}")
     print(f"fused backend's C Winograd convt3: {winograd_status()}")
     torch.manual_seed(0)
-    model = build(args.network).eval()
+    model = build(args.network, room_head=args.room_head).eval()
+    print(f"network {args.network}{' with its room head' if args.room_head else ''}")
     counts = []
     for t in (int(v) for v in args.threads.split(",")):
         n = t if t > 0 else cpu_threads()

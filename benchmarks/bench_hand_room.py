@@ -40,6 +40,7 @@ def main(argv=None) -> int:
     ap.add_argument("--names", nargs="*", default=[], help="a name per model for the table (default: its folder)")
     ap.add_argument("--scenes", type=int, default=0, help="the first N scenes (0: all)")
     ap.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
+    ap.add_argument("--title", default="", help="what the RESULTS.md section compares (its name: 'hand room of the top-1 grasp: TITLE')")
     args = ap.parse_args(argv)
     if args.scenes < 0:
         ap.error(f"--scenes {args.scenes}: give a count of scenes, or 0 for all")
@@ -89,7 +90,8 @@ def main(argv=None) -> int:
     if args.record:
         from results_md import record
 
-        print(f"written: {record('hand room of the top-1 grasp', lines, command=sys.argv)}")
+        name = "hand room of the top-1 grasp" + (f": {args.title}" if args.title else "")
+        print(f"written: {record(name, lines, command=sys.argv)}")
     return 0
 
 

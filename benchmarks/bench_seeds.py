@@ -125,6 +125,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="worker processes of the picking benchmark")
     ap.add_argument("--real-depth", type=Path, default=DEFAULT_REAL if DEFAULT_REAL.is_dir() else None, help="real depth images")
     ap.add_argument("--record", action="store_true", help="write the figures into benchmarks/RESULTS.md")
+    ap.add_argument("--title", default="the demo's network against the heuristics", help="what the RESULTS.md section is about")
     args = ap.parse_args(argv)
     if not (args.dataset / "dataset.json").is_file():
         ap.error(f"--dataset {args.dataset}: not a bingrasp dataset (no dataset.json); run the demo or headless/generate.py first")
@@ -160,7 +161,7 @@ def main(argv=None) -> int:
     if args.record:
         from results_md import record
 
-        record("seeds and precisions: the demo's network against the heuristics", lines)
+        record(f"seeds and precisions: {args.title}", lines)
     return 0
 
 
