@@ -224,15 +224,19 @@ def predict_image(
     maps = DecodedMaps(quality=np.clip(maps.quality, 0.0, 1.0), angle=maps.angle, width=maps.width, room=maps.room)
     rects, qual = grasps_from_maps(maps, post, allowed)
     rects = np.asarray(rects, float).reshape(-1, 5).copy()
+    room = None if maps.room is None else maps.room[rects[:, 1].astype(int), rects[:, 0].astype(int)].astype(float)
     rects[:, 0] *= w / ws
     rects[:, 1] *= h / hs
     rects[:, 3:5] /= np.sqrt((ws / w) * (hs / h))
     allowed_full = valid if workspace is None else valid & workspace
     keep = np.array([bool(allowed_full[min(int(r[1]), h - 1), min(int(r[0]), w - 1)]) for r in rects], bool)
     rects, qual = rects[keep], np.asarray(qual, float)[keep]  # never a grasp on a pixel without a reading or outside the workspace
+    room = None if room is None else room[keep]
     grasps = []
     for rank, (r, q) in enumerate(zip(rects, qual), start=1):
         g = {"rank": rank, "quality": float(np.clip(q, 0.0, 1.0)), **to_annotation(r)}
+        if room is not None:  # a network with a room head ranks by quality times this
+            g["room"] = float(room[rank - 1])
         if K is not None:
             cam = grasp_in_camera(r, depth, K, depth_offset_m)
             if cam is not None:

@@ -113,6 +113,11 @@ def test_a_network_trained_with_a_room_head_saves_loads_and_predicts_it(trays, t
     assert model.room_net is not None and len(model(torch.zeros(1, 1, 96, 96))) == 5
     history = json.loads((out / "history.json").read_text())
     assert np.isfinite(history[-1]["val_room_loss"]) and history[-1]["val_room_loss"] < history[-1]["val_loss"]
+    meta["postprocess"]["threshold"] = -1.0  # a network trained for one epoch: every peak counts
+    (out / "model.json").write_text(json.dumps(meta))
     scene = next(iter(scene_dirs(trays)))
     assert main(["predict", str(scene / "depth.npy"), "--model", str(out), "--out", str(tmp_path / "p"), "--no-progress"]) == 0
-    assert (tmp_path / "p" / "depth.grasps.json").is_file()
+    grasps = json.loads((tmp_path / "p" / "depth.grasps.json").read_text())["grasps"]
+    assert grasps and all(0 <= g["room"] <= 1 for g in grasps)
+    scores = [g["quality"] * g["room"] for g in grasps]
+    assert scores == sorted(scores, reverse=True)  # ranked by quality times room
