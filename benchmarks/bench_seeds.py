@@ -59,9 +59,17 @@ def picking(out: Path, planners: list, rounds: int, seed: int, args, checkpoint:
     return {(r["planner"], r["mode"]): [RoundResult(*x) for x in r["per_round"]] for r in doc["results"]}
 
 
+def training_finished(model: Path) -> bool:
+    """Did the training in ``model`` run to its end? (model.json is written at every better epoch, so a training
+    still running or cut short has one too; its last checkpoint says whether it finished.)"""
+    from bingrasp.model.checkpoint import LAST, load_state
+
+    return (model / LAST).is_file() and bool(load_state(model / LAST).get("finished", False))
+
+
 def train(folder: Path, seed: int, precision: str, args) -> float | None:
-    """Train one network into ``folder/model`` unless finished there; its training seconds (None: reused)."""
-    if (folder / "model" / "model.json").is_file():
+    """Train one network into ``folder/model``, or finish one cut short there; its training seconds (None: reused)."""
+    if training_finished(folder / "model"):
         return None
     t = time.perf_counter()
     argv = [sys.executable, "-m", "bingrasp.model", "train", args.dataset, "--out", folder / "model", "--preset", args.preset]

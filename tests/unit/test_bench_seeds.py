@@ -21,6 +21,26 @@ def _results(folder: Path, seed: int, rounds: int, per_planner: dict) -> None:
     (folder / "results.json").write_text(json.dumps({"meta": {"seed": seed, "rounds": rounds}, "results": rows}))
 
 
+def _training(model: Path, finished: bool) -> None:
+    """A model folder as training leaves it: model.json (written at every better epoch) and the last checkpoint."""
+    from bingrasp.model.checkpoint import LAST, save_state
+
+    model.mkdir(parents=True)
+    (model / "model.json").write_text("{}")
+    save_state(model / LAST, {"epoch": 2, "finished": finished})
+
+
+def test_a_training_cut_short_is_finished_before_its_network_is_benchmarked(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(bench_seeds, "run_step", lambda argv, log: calls.append(argv))
+    args = type("Args", (), {"dataset": tmp_path / "ds", "preset": "quick"})
+    _training(tmp_path / "done" / "model", finished=True)
+    assert bench_seeds.train(tmp_path / "done", 0, "fp32", args) is None and not calls  # reused
+    _training(tmp_path / "cut" / "model", finished=False)  # model.json of an earlier epoch, the run not at its end
+    assert bench_seeds.train(tmp_path / "cut", 1, "fp32", args) is not None
+    assert calls and calls[0][3:6] == ["train", tmp_path / "ds", "--out"] and calls[0][-4:] == ["--seed", 1, "--precision", "fp32"]
+
+
 def test_finished_runs_are_reused_and_counted(tmp_path, capsys):
     dataset, work, real = tmp_path / "ds", tmp_path / "work", tmp_path / "real"
     dataset.mkdir()
@@ -35,8 +55,7 @@ def test_finished_runs_are_reused_and_counted(tmp_path, capsys):
     )
     _results(work / "baselines" / "fresh", 100, 3, {("highest", m): [3, 3, 3] for m in ("pile", "packed")})
     run = work / "fp32_s0"
-    (run / "model").mkdir(parents=True)
-    (run / "model" / "model.json").write_text("{}")
+    _training(run / "model", finished=True)
     (run / "real.json").write_text(json.dumps({"images": 10, "top1": {"object": 9}}))
     _results(
         run / "demo_scenes",
