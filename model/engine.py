@@ -244,7 +244,7 @@ def export_onnx(model: torch.nn.Module, example_hw: tuple[int, int] = (300, 300)
             buf,
             dynamo=False,
             input_names=["depth"],
-            output_names=["quality", "cos", "sin", "width", "room"][: len(cpu_model(torch.zeros(1, 1, h, w)))],
+            output_names=["quality", "cos", "sin", "width"] + (["room"] if getattr(cpu_model, "room_net", None) is not None else []),
             opset_version=17,
             dynamic_axes={"depth": {0: "batch", 2: "height", 3: "width"}},
         )

@@ -111,8 +111,8 @@ def height_context(x: torch.Tensor, radius_px: int) -> torch.Tensor:
 
 def window_min(x: torch.Tensor, radius: int, dim: int) -> torch.Tensor:
     """The minimum over ``[i - radius, i + radius]`` along ``dim`` (-1 or -2) of each position (samples beyond the
-    border left out), as a min-pool gives it, by windows doubled log2(2r+1) times: at r = 60 on 300 x 300 about 1 ms
-    against ~40 ms for torch's max_pool2d, which scans the whole window at every pixel."""
+    border left out), as a min-pool gives it, by windows doubled log2(2r+1) times: :func:`height_context` at r = 60
+    on 300 x 300 in 0.46 ms against 79 ms with torch's max_pool2d, which scans the whole window at every pixel."""
     n, k = x.shape[dim], 2 * radius + 1
     m = F.pad(x, (radius, radius) if dim == -1 else (0, 0, radius, radius), value=float("inf"))
     width = 1
@@ -125,12 +125,11 @@ def window_min(x: torch.Tensor, radius: int, dim: int) -> torch.Tensor:
 class RoomNet(nn.Module):
     """The room head's own network: normalised depth (B, 1, H, W) and its :func:`height_context` to the raw room
     (B, 1, H, W). Three strided convolutions and a dilated one see ~+-64 px, the context channel ~60 px beyond: the
-    Panda palm reaches ~115 px from the grasp centre at 0.8 m, GG-CNN's ~66 px receptive field does not. Apart from
-    the grasp network: trained on GG-CNN's own features (a head reading them, not training them) it learnt nothing
-    beyond the share of grasps with room, and trained through them it took them from the quality (demo dataset,
-    seed 0: 2 and 0 of 10 real-depth top-1 grasps on the object, against 10 without it)."""
+    Panda palm reaches ~115 px from the grasp centre at 0.8 m, GG-CNN's ~66 px receptive field does not. A network
+    apart from the grasp network's: a head on GG-CNN's own features learnt nothing beyond the share of grasps with
+    room when it read them without training them, and took them from the quality when trained through them (demo
+    dataset, seed 0: 2 and 0 of 10 real-depth top-1 grasps on the object, against 10 without it)."""
 
-    multiple = 12
     context_px = 60
 
     def __init__(self, channels: int = 16):

@@ -92,6 +92,21 @@ def test_the_fused_backend_gives_the_room_head_too(network):
         torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
 
 
+@pytest.mark.parametrize("backend", ["channels_last", "torchscript", "onnx"])
+def test_every_backend_gives_the_room_head(backend):
+    if backend == "onnx":
+        pytest.importorskip("onnx")
+        pytest.importorskip("onnxruntime")
+    from bingrasp.model.engine import Predictor
+
+    torch.manual_seed(0)
+    model = build("ggcnn", room_head=True).eval()
+    x = np.random.default_rng(0).random((96, 96), dtype=np.float32)
+    reference = Predictor(model, backend="eager", device="cpu")(x)
+    assert reference.shape == (1, 5, 96, 96)
+    np.testing.assert_allclose(Predictor(model, backend=backend, device="cpu")(x), reference, atol=1e-5)
+
+
 TINY = ["--crop-size", "96", "--samples-per-epoch", "32", "--batch-size", "8", "--val-samples", "8", "--threads", "1", "--no-progress"]
 
 
