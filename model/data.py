@@ -8,6 +8,7 @@ Bad scenes are reported and skipped, the rest of the dataset is read.
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -131,12 +132,12 @@ def _executable(depth: np.ndarray, K: np.ndarray, rect: np.ndarray, grasp_filter
     return executable_top_down(depth, K, cu, cv, angle, width_px, execution=execution, obstacles=obstacles)
 
 
-def _label_reader(folder: Path, doc: dict, depth: np.ndarray, K: np.ndarray, grasp_filter: GraspFilter, label: str):
+def _label_reader(instance_mask, doc: dict, depth: np.ndarray, K: np.ndarray, grasp_filter: GraspFilter, label: str):
     """``(grasp, rect) -> bool``: the hand ``label`` ("executable" or "clear_of_carrier") of a grasp, as the annotator
-    stored it where it did so under this filter's rule, else checked here."""
+    stored it where it did so under this filter's rule, else checked here (``instance_mask()``: the scene's mask)."""
     if grasp_filter.stored_executable(doc) and all(label in g for g in doc["grasps"]):
         return lambda g, r: bool(g[label])
-    carrier = _carrier_depth(doc, depth, read_instance_mask(folder, doc)) if label == "clear_of_carrier" else None
+    carrier = _carrier_depth(doc, depth, instance_mask()) if label == "clear_of_carrier" else None
     return lambda g, r: _executable(depth, K, r, grasp_filter, carrier)
 
 
@@ -218,8 +219,9 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
         rows, targets, objs, insts, kinds, rooms = [], [], [], [], [], []
         h, w = depth.shape
         checks_hand = grasp_filter.reachable_only and grasp_filter.positives in ("executable", "graded", "clear_of_carrier")
-        passes = _label_reader(folder, doc, depth, K, grasp_filter, grasp_filter.hand_label()) if checks_hand else None
-        room_of = _label_reader(folder, doc, depth, K, grasp_filter, grasp_filter.room_label) if grasp_filter.room_label else None
+        instance_mask = functools.cache(lambda: read_instance_mask(folder, doc))  # read once, by whichever needs it first
+        passes = _label_reader(instance_mask, doc, depth, K, grasp_filter, grasp_filter.hand_label()) if checks_hand else None
+        room_of = _label_reader(instance_mask, doc, depth, K, grasp_filter, grasp_filter.room_label) if grasp_filter.room_label else None
         for g in doc["grasps"]:
             oid = g.get("object_id") or inst_obj.get(int(g["instance_id"]))
             if not grasp_filter.keep(g, oid):
@@ -248,7 +250,7 @@ def load_scene(folder: str | Path, grasp_filter: GraspFilter = GraspFilter(), wi
     distractor_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") == "distractor")
     negative_ids = tuple(int(i["instance_id"]) for i in doc["instances"] if i.get("category") in NEGATIVE_CATEGORIES)
     masking = bool(distractor_ids) and grasp_filter.distractors in ("negative", "masked")
-    mask = read_instance_mask(folder, doc) if with_mask or masking else None
+    mask = instance_mask() if with_mask or masking else None
     if masking and rows:
         keep = ~touches_pixels(np.array(rows, dtype=float).reshape(-1, 5), np.isin(mask, np.asarray(distractor_ids)))
         rows, targets, objs, insts, kinds = ([x for x, k in zip(seq, keep) if k] for seq in (rows, targets, objs, insts, kinds))
