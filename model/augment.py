@@ -24,7 +24,7 @@ from ..scene.sensor_models import SENSOR_NAMES, apply_sensor, incidence_angle, s
 from .balance import BALANCE_MODES, grasp_weights
 from .data import Scene
 from .depth_io import Normaliser, fill_holes
-from .maps import rasterise
+from .maps import LABEL_PIXELS, rasterise
 
 
 @dataclass(frozen=True)
@@ -48,10 +48,13 @@ class AugmentConfig:
     input_scale: float = 1.0  # network pixels per source pixel: every crop is also magnified by this
     sensor: str = "none"  # "none" (the generic noise above), "mix" (a random sensor model per crop) or a sensor model name
     balance: str = "grasps"  # focused crops centred on any grasp alike, or as model/balance.py's other modes draw them
+    label_pixels: str = "rectangle"  # a positive paints its rectangle's centre third, or only the grasped instance's pixels in it
 
     def __post_init__(self):
         if self.sensor not in ("none", "mix") and self.sensor not in SENSOR_NAMES:
             raise ValueError(f"sensor must be none, mix or one of {', '.join(SENSOR_NAMES)}, got {self.sensor!r}")
+        if self.label_pixels not in LABEL_PIXELS:
+            raise ValueError(f"label_pixels must be one of {', '.join(LABEL_PIXELS)}, got {self.label_pixels!r}")
         if self.balance not in BALANCE_MODES:
             raise ValueError(f"balance must be one of {', '.join(BALANCE_MODES)}, got {self.balance!r}")
         if not 0 < self.input_scale <= 1:
@@ -230,7 +233,8 @@ def make_sample(
     x = normaliser.apply(depth, params)
     rects = warp_rects(scene.rects, A)
     inside = (rects[:, 0] >= 0) & (rects[:, 0] < s) & (rects[:, 1] >= 0) & (rects[:, 1] < s)
-    maps = rasterise(rects[inside], (s, s), scene.targets[inside])
+    owners = _owners(scene, B, s, inside) if cfg.label_pixels == "grasped_object" else None
+    maps = rasterise(rects[inside], (s, s), scene.targets[inside], owners=owners)
     weight = np.ones((s, s), np.float32)
     if len(heldout_instances) and scene.instance_mask is not None:
         held = np.isin(scene.instance_mask, np.asarray(list(heldout_instances))).astype(np.uint8)
@@ -243,12 +247,25 @@ def make_sample(
         weight[maps.quality > 0] *= cfg.positive_weight
     y = maps.stack(width_scale)
     if scene.room is not None:
-        y = np.concatenate([y, room_maps(rects[inside], scene.room[inside], (s, s))])
+        y = np.concatenate([y, room_maps(rects[inside], scene.room[inside], (s, s), owners)])
     return Sample(x=x, y=y, weight=weight, rects=rects[inside])
 
 
-def room_maps(rects: np.ndarray, room: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+def _owners(scene: Scene, B: np.ndarray, s: int, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The crop's instance map (s, s; the scene's instance mask through the crop's warp ``B``, nearest pixel) and the
+    instance id of each grasp inside the crop: model/maps.py's ``owners``."""
+    import cv2
+
+    if scene.instance_mask is None:
+        raise ValueError(f"{scene.folder}: label_pixels 'grasped_object' needs the scene's instance mask; load it with with_mask=True")
+    ids = scene.instance_mask.astype(np.float32)  # exact for ids below 2**24; OpenCV warps no int32 images
+    instance_map = cv2.warpAffine(ids, B, (s, s), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+    return instance_map.astype(np.int64), scene.instance_ids[inside]
+
+
+def room_maps(rects: np.ndarray, room: np.ndarray, shape: tuple[int, int], owners=None) -> np.ndarray:
     """(2, H, W) float32: the room (1 where a grasp with room paints, model/maps.py; where rectangles overlap, room wins)
-    and where it is known (1 on every pixel a rectangle paints), from rectangles (N, 5) and their room (N,) of 1 or 0."""
-    painted = rasterise(rects, shape, np.asarray(room, dtype=float) + 1.0).quality  # 0: no grasp, 1: no room, 2: room
+    and where it is known (1 on every pixel a rectangle paints), from rectangles (N, 5) and their room (N,) of 1 or 0;
+    ``owners`` as model/maps.py's ``rasterise`` takes it."""
+    painted = rasterise(rects, shape, np.asarray(room, dtype=float) + 1.0, owners=owners).quality  # 0: no grasp, 1: no room, 2: room
     return np.stack([painted > 1.5, painted > 0.5]).astype(np.float32)

@@ -17,6 +17,7 @@ from .backends import BACKENDS
 from .balance import BALANCE_MODES
 from .data import DISTRACTOR_MODES, GRADED_BY, POSITIVES, QUALITY_TARGETS, ROOM_LABELS
 from .depth_io import NORMALISATIONS
+from .maps import LABEL_PIXELS
 
 NETWORK_NAMES = ("ggcnn", "ggcnn2", "ggcnn_context")
 PRECISIONS = ("auto", "bf16", "fp32")
@@ -78,6 +79,12 @@ class TrainConfig(Section):
         DISTRACTOR_MODES,
         help="distractors (unknown objects): negative (no positive pixel on one, the network learns quality 0 there), ignore "
         "(grasps touching one kept) or masked (their pixels out of the loss: the network learns nothing there); model/data.py",
+    )
+    label_pixels: str = choice(
+        "rectangle",
+        LABEL_PIXELS,
+        help="the pixels a positive paints: rectangle (GG-CNN's centre third of its rectangle, whatever lies there) or "
+        "grasped_object (only the grasped instance's pixels in it: no positive on the carrier's rim, a neighbour or packaging)",
     )
     objects: tuple[str, ...] = strings((), help="comma-separated object ids to use (default all)")
     scenes: tuple[str, ...] = strings((), help="comma-separated scene ids to use (default all)")

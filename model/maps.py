@@ -17,6 +17,8 @@ import numpy as np
 from ..common.rects import ANGLE, CU, CV, JAW, WIDTH, as_rects
 
 CENTRE_FRACTION = 1.0 / 3.0
+# the pixels a positive paints: its rectangle's centre third whatever lies there, or only its own instance's there
+LABEL_PIXELS = ("rectangle", "grasped_object")
 
 
 @dataclass
@@ -33,8 +35,12 @@ class GraspMaps:
         return np.stack([self.quality, self.cos, self.sin, self.width / width_scale]).astype(np.float32)
 
 
-def rasterise(rects, shape: tuple[int, int], quality=None, fraction: float = CENTRE_FRACTION) -> GraspMaps:
-    """Maps of size ``shape`` (H, W) from (N, 5) rectangles and per-rectangle ``quality`` (default 1)."""
+def rasterise(rects, shape: tuple[int, int], quality=None, fraction: float = CENTRE_FRACTION, owners=None) -> GraspMaps:
+    """Maps of size ``shape`` (H, W) from (N, 5) rectangles and per-rectangle ``quality`` (default 1).
+
+    ``owners``: None (a rectangle paints its whole centre third) or ``(instance_map, instance_ids)``, the instance
+    id under each pixel (H, W) and each rectangle's (N,): a rectangle paints only its own instance's pixels (and its
+    centre pixel)."""
     h, w = shape
     q_map = np.zeros((h, w), np.float32)
     cos_map = np.zeros((h, w), np.float32)
@@ -46,16 +52,24 @@ def rasterise(rects, shape: tuple[int, int], quality=None, fraction: float = CEN
     q = np.ones(len(r)) if quality is None else np.asarray(quality, dtype=float)
     if q.shape != (len(r),):
         raise ValueError(f"quality must have one value per rectangle ({len(r)}), got shape {q.shape}")
+    if owners is not None:
+        instance_map, ids = np.asarray(owners[0]), np.asarray(owners[1])
+        if instance_map.shape != (h, w) or ids.shape != (len(r),):
+            raise ValueError(
+                f"owners must be an ({h}, {w}) instance map and one instance id per rectangle ({len(r)}), got {instance_map.shape} and {ids.shape}"
+            )
     painted = np.full((h, w), -1.0)
     for i in np.argsort(q, kind="stable"):  # ascending: the best grasp is painted last
-        _paint(r[i], q[i], fraction, painted, q_map, cos_map, sin_map, width_map)
+        own = None if owners is None else (instance_map, ids[i])
+        _paint(r[i], q[i], fraction, painted, q_map, cos_map, sin_map, width_map, own)
     return GraspMaps(q_map, cos_map, sin_map, width_map)
 
 
-def footprint(rect, shape: tuple[int, int], fraction: float = CENTRE_FRACTION):
+def footprint(rect, shape: tuple[int, int], fraction: float = CENTRE_FRACTION, own=None):
     """The pixels one rectangle (5,) paints into maps of ``shape`` (H, W): ``(region, inside)``, ``region`` the
     (rows, cols) slices of its bounding box in the image and ``inside`` (bool, the region's shape) the painted
-    pixels; None where the box lies outside the image."""
+    pixels; None where the box lies outside the image. ``own``: None, or ``(instance_map, instance_id)`` to keep
+    only the pixels of that instance (the centre pixel stays)."""
     h, w = shape
     cu, cv, angle, width, jaw = rect[CU], rect[CV], rect[ANGLE], rect[WIDTH], rect[JAW]
     half_len, half_jaw = 0.5 * fraction * width, 0.5 * jaw
@@ -69,14 +83,16 @@ def footprint(rect, shape: tuple[int, int], fraction: float = CENTRE_FRACTION):
     along = uu * c + vv * s
     across = -uu * s + vv * c
     inside = (np.abs(along) <= half_len + 1e-9) & (np.abs(across) <= half_jaw + 1e-9)
+    if own is not None:
+        inside &= own[0][v0:v1, u0:u1] == own[1]
     iu, iv = int(np.floor(cu)), int(np.floor(cv))
     if u0 <= iu < u1 and v0 <= iv < v1:
         inside[iv - v0, iu - u0] = True
     return (slice(v0, v1), slice(u0, u1)), inside
 
 
-def _paint(rect, q, fraction, painted, q_map, cos_map, sin_map, width_map):
-    found = footprint(rect, q_map.shape, fraction)
+def _paint(rect, q, fraction, painted, q_map, cos_map, sin_map, width_map, own=None):
+    found = footprint(rect, q_map.shape, fraction, own)
     if found is None:
         return
     region, inside = found
