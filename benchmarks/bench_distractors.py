@@ -96,6 +96,18 @@ def count_pair(folders: dict[str, Path], dataset: Path | None, top_k: int, backe
     return out, {"heldout_objects": a["heldout_objects"]}
 
 
+def distinct_names(folders) -> list[str]:
+    """The shortest trailing parts of each folder's path that tell them apart (``a/model``, ``b/model``)."""
+    if len({Path(f).resolve() for f in folders}) < len(folders):
+        raise SystemExit(f"error: a model folder is given twice: {', '.join(map(str, folders))}")
+    parts = [Path(f).absolute().parts for f in folders]  # as given: a link keeps the name it was given by
+    for k in range(1, max(map(len, parts)) + 1):
+        names = ["/".join(p[-k:]) for p in parts]
+        if len(set(names)) == len(names):
+            return names
+    raise AssertionError("distinct paths have distinct names")
+
+
 def share_text(land, which: str) -> str:
     parts = []
     for cls in SHORT:
@@ -159,7 +171,10 @@ def main(argv=None) -> int:
     pairs, lines = [], [f"{cpu_description()}; CPU flags {isa()}; backend {args.backend}"]
     if args.models:
         pairs.append(
-            {f"{json.loads((m / 'model.json').read_text())['train'].get('distractors', 'negative')} ({m.name})": m for m in args.models}
+            {
+                f"{json.loads((m / 'model.json').read_text())['train'].get('distractors', 'negative')} ({name})": m
+                for m, name in zip(args.models, distinct_names(args.models))
+            }
         )
     else:
         lines.append(f"dataset {args.dataset}, preset {args.preset}{', ' + ' '.join(args.set) if args.set else ''}, seeds {args.seeds}")
