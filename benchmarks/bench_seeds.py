@@ -45,18 +45,16 @@ def run_step(argv: list, log: Path) -> None:
 
 def picking(out: Path, planners: list, rounds: int, seed: int, args, checkpoint: Path | None = None) -> dict:
     """``{(planner, mode): RoundResult list}`` of one picking-benchmark run (reused where ``out/results.json`` exists)."""
-    from bingrasp.picking.figures import RoundResult
+    from bingrasp.picking.report import read_rounds
 
     if not (out / "results.json").is_file():
         argv = [sys.executable, "-m", "bingrasp.picking", "bench", "--dataset", args.dataset, "--rounds", rounds, "--objects"]
         argv += [args.objects, "--planners", *planners, "--seed", seed, "--workers", args.workers, "--out", out]
         run_step(argv + (["--checkpoint", checkpoint] if checkpoint else []), out.with_suffix(".log"))
-    doc = json.loads((out / "results.json").read_text())
-    if doc["meta"]["seed"] != seed or doc["meta"]["rounds"] != rounds:
-        raise SystemExit(
-            f"error: {out} holds seed {doc['meta']['seed']}, {doc['meta']['rounds']} rounds, not {seed}, {rounds}; move it away"
-        )
-    return {(r["planner"], r["mode"]): [RoundResult(*x) for x in r["per_round"]] for r in doc["results"]}
+    meta, results = read_rounds(out / "results.json")
+    if meta["seed"] != seed or meta["rounds"] != rounds:
+        raise SystemExit(f"error: {out} holds seed {meta['seed']}, {meta['rounds']} rounds, not {seed}, {rounds}; move it away")
+    return results
 
 
 def training_finished(model: Path) -> bool:

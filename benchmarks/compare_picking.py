@@ -14,7 +14,6 @@ group named ``PREFIX_s<seed>``, the mean and range. ``--record`` writes benchmar
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
 from pathlib import Path
@@ -27,16 +26,14 @@ BINS_KEYS = ("bins", "clutter", "seed", "rounds", "objects_per_round", "modes")
 
 def read_run(spec: str) -> tuple[str, dict, dict]:
     """``NAME=FOLDER`` to (name, meta, {(planner, mode): RoundResult list}); exits naming a bad argument or file."""
-    from bingrasp.picking.figures import RoundResult
+    from bingrasp.picking.report import read_rounds
 
     name, sep, folder = spec.partition("=")
     if not sep or not name or not folder:
         raise SystemExit(f"error: {spec!r}: give each run as NAME=FOLDER (a picking bench --out folder)")
     path = Path(folder) / "results.json"
     try:
-        doc = json.loads(path.read_text())
-        runs = {(r["planner"], r["mode"]): [RoundResult(*x) for x in r["per_round"]] for r in doc["results"]}
-        meta = doc["meta"]
+        meta, runs = read_rounds(path)
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise SystemExit(
             f"error: {path}: not a finished picking run ({type(err).__name__}: {err}); run picking bench --out {folder}"
@@ -49,21 +46,29 @@ def group_of(name: str) -> str:
     return re.sub(r"_s\d+$", "", name)
 
 
-def _figures(rounds: list) -> str:
-    """'success / cleared (N attempts)' of a run's rounds, in percent."""
+def _rounds(res: dict, name: str, planner: str, mode: str) -> list:
+    """Run ``name``'s rounds of ``planner`` in ``mode``; exits naming the planners it has when it has none."""
+    if (planner, mode) not in res:
+        raise SystemExit(f"error: run {name} has no {planner} {mode} rounds; its planners: {sorted({p for p, _ in res})}")
+    return res[(planner, mode)]
+
+
+def _figures(rounds: list) -> tuple[str, float, float]:
+    """'success / cleared (N attempts)' of a run's rounds, and the success and cleared %."""
     import numpy as np
 
     from bingrasp.picking.figures import summarise
 
     s = summarise(rounds, np.random.default_rng(0))
-    return f"{s['success'].value:5.1f} / {s['cleared'].value:5.1f} ({s['attempts']} attempts)"
+    text = f"{s['success'].value:5.1f} / {s['cleared'].value:5.1f} ({s['attempts']} attempts)"
+    return text, s["success"].value, s["cleared"].value
 
 
 def compare(runs: list, planner: str, reference: str, reference_planner: str) -> list[str]:
     """The printed lines: per mode each run's figures and its paired difference to the reference run."""
     import numpy as np
 
-    from bingrasp.picking.figures import difference_text, paired_difference, summarise
+    from bingrasp.picking.figures import difference_text, paired_difference
 
     by_name = {name: (meta, res) for name, meta, res in runs}
     ref_meta, ref_runs = by_name[reference]
@@ -80,27 +85,18 @@ def compare(runs: list, planner: str, reference: str, reference_planner: str) ->
     ]
     for mode in m.get("modes", ()):
         lines.append(f"{mode}:")
-        if (reference_planner, mode) not in ref_runs:
-            raise SystemExit(
-                f"error: run {reference} has no {reference_planner} {mode} rounds; its planners: {sorted({p for p, _ in ref_runs})}"
-            )
-        ref_rounds = ref_runs[(reference_planner, mode)]
-        lines.append(f"  {reference + ' (' + reference_planner + ')':18s} {_figures(ref_rounds)}")
-        groups: dict[str, list] = {}
-        if planner == reference_planner:
-            s = summarise(ref_rounds, np.random.default_rng(0))
-            groups[group_of(reference)] = [(s["success"].value, s["cleared"].value)]
+        ref_rounds = _rounds(ref_runs, reference, reference_planner, mode)
+        text, success, cleared = _figures(ref_rounds)
+        lines.append(f"  {reference + ' (' + reference_planner + ')':18s} {text}")
+        groups: dict[str, list] = {group_of(reference): [(success, cleared)]} if planner == reference_planner else {}
         for name, _meta, res in runs:
             if name == reference and (planner == reference_planner or (planner, mode) not in res):
                 continue  # the reference line above
-            if (planner, mode) not in res:
-                raise SystemExit(f"error: run {name} has no {planner} {mode} rounds; its planners: {sorted({p for p, _ in res})}")
-            d = paired_difference(res[(planner, mode)], ref_rounds, np.random.default_rng(0))
-            lines.append(
-                f"  {name:18s} {_figures(res[(planner, mode)])}; minus reference {difference_text(d['success'])} / {difference_text(d['cleared'])}"
-            )
-            s = summarise(res[(planner, mode)], np.random.default_rng(0))
-            groups.setdefault(group_of(name), []).append((s["success"].value, s["cleared"].value))
+            rounds = _rounds(res, name, planner, mode)
+            d = paired_difference(rounds, ref_rounds, np.random.default_rng(0))
+            text, success, cleared = _figures(rounds)
+            lines.append(f"  {name:18s} {text}; minus reference {difference_text(d['success'])} / {difference_text(d['cleared'])}")
+            groups.setdefault(group_of(name), []).append((success, cleared))
         for group, values in groups.items():
             if len(values) > 1:
                 succ, clr = zip(*values)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
 from ..common.atomic import write_json_atomic, write_text_atomic
-from .figures import markdown_table
+from .figures import RoundResult, markdown_table
 from .grasps import to_pixel_grasp
 
 
@@ -51,6 +52,13 @@ def write_results(out: Path, results: dict, meta: dict, paired: str = "") -> Pat
         text += "\n## What happened to the attempts, and why rounds ended\n\n" + outcomes
     write_text_atomic(out / "results.md", text)
     return out / "results.md"
+
+
+def read_rounds(path: Path) -> tuple[dict, dict]:
+    """The inverse of :func:`write_results` for the rounds: ``(meta, {(planner, mode): [RoundResult, ...]})`` of a
+    results.json. Raises OSError, ValueError, KeyError or TypeError on a file that is not one."""
+    doc = json.loads(Path(path).read_text())
+    return doc["meta"], {(r["planner"], r["mode"]): [RoundResult(*x) for x in r["per_round"]] for r in doc["results"]}
 
 
 def bins_line(meta: dict) -> str:

@@ -152,6 +152,16 @@ def test_results_keep_rounds_and_compare_in_pairs(tmp_path):
     assert "| ggcnn | highest | pile | +31.9 (" in text and "| +26.7 (" in text
 
 
+def test_written_rounds_read_back_as_they_were(tmp_path):
+    from bingrasp.picking.report import read_rounds, write_results
+
+    rounds = {("ggcnn", "pile"): [RoundResult(5, 6, 4, 4), RoundResult(5, 2, 0, 0)], ("highest", "packed"): [RoundResult(4, 4, 3, 3)]}
+    rng = np.random.default_rng(0)
+    write_results(tmp_path, {k: summarise(v, rng) for k, v in rounds.items()}, {"seed": 3, "rounds": 2})
+    meta, back = read_rounds(tmp_path / "results.json")
+    assert meta == {"seed": 3, "rounds": 2} and back == rounds
+
+
 def test_rounds_without_attempts_write_valid_json(tmp_path):
     import json
 
