@@ -258,7 +258,9 @@ def _owners(scene: Scene, B: np.ndarray, s: int, inside: np.ndarray) -> tuple[np
 
     if scene.instance_mask is None:
         raise ValueError(f"{scene.folder}: label_pixels 'grasped_object' needs the scene's instance mask; load it with with_mask=True")
-    ids = scene.instance_mask.astype(np.float32)  # exact for ids below 2**24; OpenCV warps no int32 images
+    if "instance_ids_f32" not in scene.cache:  # converted once per scene: exact for ids below 2**24; OpenCV warps no int32
+        scene.cache["instance_ids_f32"] = scene.instance_mask.astype(np.float32)
+    ids = scene.cache["instance_ids_f32"]
     instance_map = cv2.warpAffine(ids, B, (s, s), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
     return instance_map.astype(np.int64), scene.instance_ids[inside]
 
