@@ -45,7 +45,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--scene-preset",
         choices=sorted(SCENE_PRESETS),
-        help="scene preset under --config and --set (shallow: Euro containers 100-160 mm high, as in the picking benchmark)",
+        action="append",
+        help="scene preset under --config and --set (shallow: Euro containers 100-160 mm high, as in the picking benchmark; "
+        "topdown: the camera nearly straight down over the whole carrier, no table or distractors); repeatable, "
+        "applied in order, a later one winning key by key",
     )
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
     p.add_argument("--force", action="store_true", help="redo scenes that are already complete")

@@ -180,13 +180,23 @@ def config_from_dict(tables: dict, source: str = "<config>") -> SceneConfig:
     return SceneConfig(**sections)
 
 
-def load_config(path: str | Path | None = None, overrides=(), preset: str | None = None, scene_preset: str | None = None) -> SceneConfig:
-    """Read a TOML config (``None``: defaults) over a scene preset, apply ``section.key=value`` overrides and a render preset."""
-    layers = []
-    if scene_preset:
-        if scene_preset not in SCENE_PRESETS:
-            raise ConfigError(f"scene preset {scene_preset!r}: choose one of {', '.join(SCENE_PRESETS)}")
-        layers.append((f"scene preset {scene_preset}", SCENE_PRESETS[scene_preset]))
+def scene_preset_names(scene_preset) -> tuple[str, ...]:
+    """Scene preset names in the order they are applied: ``None``, one name, or a sequence of names."""
+    names = (scene_preset,) if isinstance(scene_preset, str) else tuple(scene_preset or ())
+    for name in names:
+        if name not in SCENE_PRESETS:
+            raise ConfigError(f"scene preset {name!r}: choose one of {', '.join(SCENE_PRESETS)}")
+    if len(set(names)) < len(names):
+        raise ConfigError(f"scene presets {', '.join(names)}: a preset is named twice; name each once")
+    return tuple(name for name in names if name)
+
+
+def load_config(path: str | Path | None = None, overrides=(), preset: str | None = None, scene_preset=None) -> SceneConfig:
+    """Read a TOML config (``None``: defaults) over scene presets, apply ``section.key=value`` overrides and a render preset.
+
+    ``scene_preset`` is one name or a sequence of names, applied in order (a later one wins key by key:
+    ``("shallow", "topdown")`` gives bird's-eye views of shallow Euro containers)."""
+    layers = [(f"scene preset {name}", SCENE_PRESETS[name]) for name in scene_preset_names(scene_preset)]
     layers += [*file_layer(path or None), ("--set", set_tables(overrides))]
     tables = merge_layers(SECTIONS, layers)  # each key checked in the layer it comes from, so errors name it
     source = str(Path(path).expanduser()) if path else "<defaults>"

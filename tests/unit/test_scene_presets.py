@@ -29,6 +29,24 @@ def test_file_and_overrides_win_key_by_key(tmp_path):
 def test_unknown_preset_is_named():
     with pytest.raises(ConfigError, match="shallow"):
         load_config(scene_preset="deep")
-    assert build_parser().parse_args(["--out", "x", "--scene-preset", "shallow"]).scene_preset == "shallow"
+    assert build_parser().parse_args(["--out", "x", "--scene-preset", "shallow"]).scene_preset == ["shallow"]
     with pytest.raises(SystemExit):
         build_parser().parse_args(["--out", "x", "--scene-preset", "deep"])
+
+
+def test_presets_apply_in_order_a_later_one_winning_key_by_key():
+    both = load_config(scene_preset=("shallow", "topdown"))
+    assert both.carrier.footprints_m == ((0.4, 0.3), (0.6, 0.4)) and both.carrier.height_m == (0.10, 0.16)  # shallow's
+    assert both.camera.height_m == (0.75, 1.1) and both.camera.tilt_deg == (0.0, 6.0)  # topdown's, over shallow's camera
+    assert not both.table.enabled and both.distractors.inside_count == (0, 0)
+    reverse = load_config(scene_preset=("topdown", "shallow"))
+    assert reverse.camera.height_m == (0.55, 1.2) and reverse.camera.tilt_deg == both.camera.tilt_deg
+    args = build_parser().parse_args(["--out", "x", "--scene-preset", "shallow", "--scene-preset", "topdown"])
+    assert args.scene_preset == ["shallow", "topdown"]
+
+
+def test_a_preset_named_twice_is_refused():
+    with pytest.raises(ConfigError, match="named twice"):
+        load_config(scene_preset=["shallow", "shallow"])
+    with pytest.raises(ConfigError, match="deep"):
+        load_config(scene_preset=["shallow", "deep"])
