@@ -7,8 +7,8 @@ scene/sensor_models.py (``mix``: a random one per crop among those whose valid r
 holds the crop) turns the crop's exact depth into that sensor's reading (shadows on its
 baseline side, steep-surface dropout, axial and lateral noise, flying pixels,
 quantisation, range), at the crop's own focal length (the camera's times the zoom);
-with ``sensor = "none"`` the generic noise growing with depth squared and missing
-pixels on depth edges stand in. Elliptical dropouts follow either way, then hole
+with ``sensor = "none"`` (and in a ``sensor_generic_share`` of the ``mix`` crops) the
+generic noise growing with depth squared and missing pixels on depth edges stand in. Elliptical dropouts follow either way, then hole
 filling and normalisation as at inference.
 Validation samples use the same code with ``augment=False``: no rotation, zoom or noise.
 """
@@ -47,6 +47,7 @@ class AugmentConfig:
     positive_weight: float = 1.0  # loss weight of grasp pixels relative to the rest (1: GG-CNN's plain MSE)
     input_scale: float = 1.0  # network pixels per source pixel: every crop is also magnified by this
     sensor: str = "none"  # "none" (the generic noise above), "mix" (a random sensor model per crop) or a sensor model name
+    sensor_generic_share: float = 0.0  # with "mix": probability that a crop gets the generic noise instead of a sensor model
     balance: str = "grasps"  # focused crops centred on any grasp alike, or as model/balance.py's other modes draw them
     label_pixels: str = "rectangle"  # a positive paints its rectangle's centre third, or only the grasped instance's pixels in it
 
@@ -66,8 +67,11 @@ class AugmentConfig:
         for name in ("rotation_rad", "noise_std_m", "noise_quadratic", "hole_radius_px", "edge_threshold_m", "positive_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"augmentation {name} must be >= 0, got {getattr(self, name)}")
-        if not (0 <= self.focus_grasps <= 1 and 0 <= self.focus_negatives <= 1 and 0 <= self.edge_dropout <= 1):
-            raise ValueError("augmentation focus_grasps, focus_negatives and edge_dropout must be probabilities in [0, 1]")
+        shares = (self.focus_grasps, self.focus_negatives, self.edge_dropout, self.sensor_generic_share)
+        if not all(0 <= share <= 1 for share in shares):
+            raise ValueError(
+                "augmentation focus_grasps, focus_negatives, edge_dropout and sensor_generic_share must be probabilities in [0, 1]"
+            )
         if self.focus_grasps + self.focus_negatives > 1:
             raise ValueError(f"focus_grasps + focus_negatives must be at most 1, got {self.focus_grasps} + {self.focus_negatives}")
 
@@ -165,6 +169,8 @@ def sensor_effects(
     import cv2
 
     name = cfg.sensor
+    if name == "mix" and cfg.sensor_generic_share > 0 and rng.random() < cfg.sensor_generic_share:
+        name = "none"  # drawn only when the share is set, so a plain mix keeps its random stream
     if name == "mix":
         valid = depth[depth > 0]
         candidates = sensors_for_depth(float(np.median(valid)) if valid.size else 1.0)

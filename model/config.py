@@ -119,6 +119,13 @@ class TrainConfig(Section):
         help="sensor model on each crop's exact depth (scene/sensor_models.py): mix (a random sensor per "
         "crop among those whose range holds it), none (only the generic noise, holes and edge dropout), or one sensor",
     )
+    sensor_generic_share: float = number(
+        0.0,
+        lo=0.0,
+        hi=1.0,
+        help="with sensor mix: share of crops that get only the generic noise (as sensor none) instead of a sensor model, "
+        "so the network also sees depth as nearly exact as a simulator's or a high-end sensor's",
+    )
     balance: str = choice(
         "objects",
         BALANCE_MODES,

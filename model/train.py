@@ -64,6 +64,7 @@ def augment_config(cfg: TrainConfig) -> AugmentConfig:
         focus_negatives=cfg.focus_negatives,
         input_scale=cfg.input_scale,
         sensor=cfg.sensor,
+        sensor_generic_share=cfg.sensor_generic_share,
         balance=cfg.balance,
         label_pixels=cfg.label_pixels,
     )

@@ -234,6 +234,34 @@ def test_training_hook_applies_the_sensor_model():
         TrainConfig(sensor="kinect_v9")
 
 
+def test_generic_share_of_the_mix_gets_the_generic_noise():
+    from bingrasp.model.augment import AugmentConfig, sensor_effects
+    from bingrasp.model.config import ConfigError, TrainConfig
+
+    z = np.full((120, 120), 1.0, np.float32)
+    z[40:80, 40:80] = 0.9
+
+    def effects(seed, **kw):
+        return sensor_effects(np.random.default_rng(seed), z, AugmentConfig(holes_max=0, edge_dropout=0.0, **kw), focal_px=500.0)
+
+    for seed in range(4):
+        # share 1: every crop the generic noise, drawn after the one draw that decides it
+        rng = np.random.default_rng(seed)
+        rng.random()
+        generic = sensor_effects(rng, z, AugmentConfig(sensor="none", holes_max=0, edge_dropout=0.0), focal_px=500.0)
+        np.testing.assert_array_equal(effects(seed, sensor="mix", sensor_generic_share=1.0), generic)
+        assert (generic > 0).all()  # the generic noise casts no shadow; a sensor model does (above)
+        # share 0: the plain mix, the same random stream
+        np.testing.assert_array_equal(effects(seed, sensor="mix", sensor_generic_share=0.0), effects(seed, sensor="mix"))
+    half = [effects(seed, sensor="mix", sensor_generic_share=0.5) for seed in range(40)]
+    shadowed = sum(bool((h == 0).any()) for h in half)
+    assert 8 <= shadowed <= 32  # about half the crops a sensor model (with its shadow), the rest the generic noise
+    with pytest.raises(ValueError, match="sensor_generic_share"):
+        AugmentConfig(sensor="mix", sensor_generic_share=1.5)
+    with pytest.raises(ConfigError, match="sensor_generic_share"):
+        TrainConfig(sensor_generic_share=-0.1)
+
+
 def test_written_sensor_readings_are_seeded_by_scene_and_sensor():
     from bingrasp.scene.sensor_depth import sensor_file, sensor_readings
 
