@@ -4,10 +4,10 @@
     .venv/bin/python benchmarks/compare_picking.py A=runs/a B=runs/b --reference B --record --title 'classic bins'
 
 Each ``NAME=FOLDER`` holds a ``results.json`` of ``python -m bingrasp.picking bench``. Runs of the same bins (the
-same ``--bins``, ``--clutter``, ``--seed``, ``--rounds`` and ``--objects``: the rounds are then the same scenes) are
-compared round by round: ``planner`` of each run minus ``--reference-planner`` (default the same planner) of the
-``--reference`` run (default the first), success and cleared points with a paired bootstrap 95 % interval
-(picking/figures.py). Runs of other bins are refused. Prints per mode a line per run and, over the runs of each
+same ``--bins``, ``--clutter``, ``--seed``, ``--rounds``, ``--objects`` and ``--sensor``: the rounds are then the same
+scenes, seen alike) are compared round by round: ``planner`` of each run minus ``--reference-planner`` (default the
+same planner) of the ``--reference`` run (default the first), success and cleared points with a paired bootstrap 95 %
+interval (picking/figures.py). Runs of other bins are refused. Prints per mode a line per run and, over the runs of each
 group named ``PREFIX_s<seed>``, the mean and range. ``--record`` writes benchmarks/RESULTS.md.
 """
 
@@ -21,7 +21,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # a checkout without the editable install
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-BINS_KEYS = ("bins", "clutter", "seed", "rounds", "objects_per_round", "modes")
+BINS_KEYS = ("bins", "clutter", "seed", "rounds", "objects_per_round", "modes", "sensor")
+EXACT_DEPTH = "exact depth"  # the depth of runs that name no sensor model (and of runs written before --sensor)
+
+
+def bins_value(meta: dict, key: str):
+    """``meta[key]`` of a run's results.json, the exact depth where a run names no sensor."""
+    return meta.get(key, EXACT_DEPTH) if key == "sensor" else meta.get(key)
 
 
 def read_run(spec: str) -> tuple[str, dict, dict]:
@@ -73,7 +79,7 @@ def compare(runs: list, planner: str, reference: str, reference_planner: str) ->
     by_name = {name: (meta, res) for name, meta, res in runs}
     ref_meta, ref_runs = by_name[reference]
     for name, meta, _ in runs:
-        differ = [k for k in BINS_KEYS if meta.get(k) != ref_meta.get(k)]
+        differ = [k for k in BINS_KEYS if bins_value(meta, k) != bins_value(ref_meta, k)]
         if differ:
             raise SystemExit(
                 f"error: run {name} has other bins than {reference} ({', '.join(differ)} differ); compare runs of the same bins"
@@ -81,7 +87,7 @@ def compare(runs: list, planner: str, reference: str, reference_planner: str) ->
     m = ref_meta
     lines = [
         f"bins {m.get('bins')}, clutter {m.get('clutter')}, seed {m.get('seed')}, {m.get('rounds')} rounds of {m.get('objects_per_round')} "
-        f"objects per mode; {planner} of each run minus {reference_planner} of {reference}, success / cleared points"
+        f"objects per mode, depth: {bins_value(m, 'sensor')}; {planner} of each run minus {reference_planner} of {reference}, success / cleared points"
     ]
     for mode in m.get("modes", ()):
         lines.append(f"{mode}:")

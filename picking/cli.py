@@ -31,6 +31,7 @@ from tqdm import tqdm
 from ..common.camera import Intrinsics
 from ..common.dataset_layout import load_annotation, scene_dirs
 from ..common.seeding import derive_rng
+from ..scene.sensor_presets import SENSOR_NAMES
 from .figures import RoundResult, markdown_table, paired_table, summarise
 from .planners import HighestPointPlanner, RandomForegroundPlanner
 from .planning import CameraPlanner
@@ -124,7 +125,7 @@ def scene_bins(args):
 def bench(args) -> int:
     from ..sim.picking.world import PickingConfig
 
-    config = PickingConfig(depth_noise_m=args.depth_noise, dropout=args.dropout)
+    config = PickingConfig(depth_noise_m=args.depth_noise, dropout=args.dropout, sensor=args.sensor or "")
     if args.dataset:
         config = replace(config, **intrinsics_from_dataset(Path(args.dataset)))
     elif args.intrinsics:
@@ -161,6 +162,7 @@ def bench(args) -> int:
         "checkpoint": str(args.checkpoint) if args.checkpoint else None,
         "ggcnn_flips": args.ggcnn_flips,
         "depth_noise_m": args.depth_noise,
+        "sensor": args.sensor or "exact depth",
         "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")},
         "seconds": time.monotonic() - start,
         "bins": args.bins,
@@ -203,6 +205,12 @@ def main(argv=None) -> int:
     b.add_argument("--intrinsics", help="fx,fy,cx,cy,width,height (pixels) instead of --dataset")
     b.add_argument("--depth-noise", type=float, default=0.0, help="std of depth noise in metres (0: ideal sensor)")
     b.add_argument("--dropout", type=float, default=0.0, help="share of depth pixels lost (0..1)")
+    b.add_argument(
+        "--sensor",
+        choices=SENSOR_NAMES,
+        help="read each rendered depth image as this sensor model does (shadows, dropout, noise; scene/sensor_models.py); "
+        "default: the exact depth",
+    )
     b.add_argument(
         "--grasp-depth",
         type=float,

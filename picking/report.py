@@ -40,7 +40,7 @@ def write_results(out: Path, results: dict, meta: dict, paired: str = "") -> Pat
         )
     write_json_atomic(out / "results.json", {"meta": meta, "results": rows})
     table = markdown_table(results)
-    text = "# Closed-loop picking benchmark\n\n" + bins_line(meta) + table + "\nIntervals: 95 % bootstrap over rounds.\n"
+    text = "# Closed-loop picking benchmark\n\n" + bins_line(meta) + depth_line(meta) + table + "\nIntervals: 95 % bootstrap over rounds.\n"
     if paired:
         text += (
             "\n## The network against the baselines, scene by scene\n\n"
@@ -59,6 +59,16 @@ def read_rounds(path: Path) -> tuple[dict, dict]:
     results.json. Raises OSError, ValueError, KeyError or TypeError on a file that is not one."""
     doc = json.loads(Path(path).read_text())
     return doc["meta"], {(r["planner"], r["mode"]): [RoundResult(*x) for x in r["per_round"]] for r in doc["results"]}
+
+
+def depth_line(meta: dict) -> str:
+    """The line of results.md that says which depth the planners saw (``meta["sensor"]``; none in older runs)."""
+    sensor = meta.get("sensor")
+    if not sensor:
+        return ""
+    if sensor == "exact depth":
+        return "Depth: exact (the renderer's z-buffer)\n\n"
+    return f"Depth: as the {sensor} sensor model reads it (scene/sensor_models.py)\n\n"
 
 
 def bins_line(meta: dict) -> str:

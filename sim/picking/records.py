@@ -35,6 +35,7 @@ class PickingConfig:
     far_m: float = 2.0
     depth_noise_m: float = 0.0  # std of Gaussian depth noise; 0 = ideal sensor
     dropout: float = 0.0  # share of pixels lost like a real sensor's holes
+    sensor: str = ""  # a sensor model (scene/sensor_models.py) that reads the rendered depth; "": the exact depth
     hz: int = 240
     solver_iterations: int = 50
     settle_steps: int = 480

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ...common.frames import invert, make_transform
+from ...scene.sensor_models import apply_sensor
 from ..bullet import pybullet
 from ..world import direct_client
 from .bodies import build_classic_carrier, create_object, packed_layout, pose_xyzw, set_mass_properties
@@ -141,7 +142,9 @@ class PickingWorld:
 
     # -- camera --------------------------------------------------------------
     def render_depth(self, rng: np.random.Generator | None = None) -> np.ndarray:
-        """z-depth (m) of the OpenCV camera frame from PyBullet's tiny renderer, with optional sensor noise."""
+        """z-depth (m) of the OpenCV camera frame from PyBullet's tiny renderer (0: no reading), as ``config.sensor``
+        reads it when set (shadows, dropout, noise of that sensor model), then with the optional Gaussian noise and
+        dropout. ``rng`` draws the sensor's effects (None: the exact depth)."""
         c, cfg = self.client, self.config
         n, f = cfg.near_m, cfg.far_m
         w, h = cfg.width, cfg.height
@@ -169,6 +172,8 @@ class PickingWorld:
         zbuf = np.asarray(zbuf, dtype=np.float64).reshape(h, w)
         depth = (f * n / (f - (f - n) * zbuf)).astype(np.float32)
         depth[depth >= 0.999 * f] = 0.0  # nothing hit before the far plane
+        if rng is not None and cfg.sensor:
+            depth = apply_sensor(depth, cfg.sensor, rng, focal_px=cfg.fx, cx=cfg.cx, cy=cfg.cy)
         if rng is not None and cfg.depth_noise_m > 0:
             depth = np.where(depth > 0, depth + rng.normal(0, cfg.depth_noise_m, depth.shape).astype(np.float32), 0)
         if rng is not None and cfg.dropout > 0:

@@ -37,6 +37,20 @@ def test_bench_writes_figures_and_outcomes(tmp_path):
         assert row["attempts"] > 0 and outcomes.get("picked", 0) == round(row["success_pct"] * row["attempts"] / 100)
     text = (out / "results.md").read_text()
     assert "What happened to the attempts" in text and "highest+clearance" in text
+    assert doc["meta"]["sensor"] == "exact depth" and "Depth: exact" in text
+
+
+def test_bench_reads_the_depth_as_the_named_sensor_does(tmp_path):
+    import pytest
+
+    args = ["bench", "--planners", "highest", "--modes", "pile", "--rounds", "1", "--objects", "2"]
+    args += ["--intrinsics", "228.5,228.5,160,120,320,240", "--sensor", "realsense_d435", "--out", str(tmp_path / "p")]
+    assert main(args) == 0
+    doc = json.loads((tmp_path / "p" / "results.json").read_text())
+    assert doc["meta"]["sensor"] == "realsense_d435"
+    assert "Depth: as the realsense_d435 sensor model reads it" in (tmp_path / "p" / "results.md").read_text()
+    with pytest.raises(SystemExit):
+        main(args[:-4] + ["--sensor", "kinect_v9", "--out", str(tmp_path / "q")])
 
 
 def test_rounds_shared_by_two_workers_give_the_same_figures(tmp_path):

@@ -192,3 +192,29 @@ def test_an_object_that_swings_in_the_jaw_still_counts_as_held(world):
     assert tilt_deg > 40  # still hanging off level: the pinch did not square it up
     assert np.linalg.norm(np.array(centre_now) - pinch) > 0.03  # its centre is far from the pads' midpoint
     assert world.held_bodies() == [body]
+
+
+def test_a_sensor_model_reads_the_rendered_depth_with_its_shadow(tmp_path):
+    """--sensor kinect_v1: the projector's shadow beside a tall box on the side its baseline says, of its width."""
+    from bingrasp.scene.sensor_presets import sensor_model
+
+    w = PickingWorld(PickingConfig(sensor="kinect_v1"), tmp_path)
+    try:
+        place_box(w, (0.0, 0.0, 0.04), size=(0.05, 0.03, 0.08))
+        exact = w.render_depth()  # no rng: the exact depth
+        read = w.render_depth(np.random.default_rng(0))
+    finally:
+        w.close()
+    cfg, model = w.config, sensor_model("kinect_v1")
+    box = exact < cfg.camera_height_m - 0.05  # the box's top face
+    rows = np.flatnonzero(box.any(axis=1))
+    cols = np.flatnonzero(box.any(axis=0))
+    band = rows[len(rows) // 4 : -len(rows) // 4]  # rows well inside the box
+    assert (exact[band] > 0).all()  # the exact depth has a reading everywhere over the floor
+    z_top, z_floor = cfg.camera_height_m - 0.08, cfg.camera_height_m
+    width = cfg.fx * model.baseline_m * (1 / z_top - 1 / z_floor)  # pixels (about 3.5)
+    assert model.baseline_dir == 1  # the projector towards +u: the shadow falls on the -u side of the box
+    left = read[np.ix_(band, np.arange(cols[0] - int(width) + 1, cols[0]))]
+    right = read[np.ix_(band, np.arange(cols[-1] + 2, cols[-1] + 2 + int(width)))]
+    assert (left == 0).mean() > 0.8 and (right == 0).mean() < 0.2
+    assert (read[band][:, cols[0] - int(width) - 8 : cols[0] - int(width) - 3] > 0).mean() > 0.8  # the floor beyond it kept

@@ -12,9 +12,11 @@ compare_picking = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(compare_picking)
 
 
-def _run(folder: Path, successes: list, bins: str = "classic", planner: str = "ggcnn") -> str:
+def _run(folder: Path, successes: list, bins: str = "classic", planner: str = "ggcnn", sensor: str | None = None) -> str:
     """A results.json of one planner: per mode, 5 placed, 5 attempts and ``successes[i]`` picked in round i."""
     meta = {"bins": bins, "clutter": "none", "seed": 0, "rounds": len(successes), "objects_per_round": 5, "modes": ["pile"]}
+    if sensor is not None:
+        meta["sensor"] = sensor
     rows = [{"planner": planner, "mode": "pile", "per_round": [[5, 5, s, s] for s in successes]}]
     folder.mkdir(parents=True)
     (folder / "results.json").write_text(json.dumps({"meta": meta, "results": rows}))
@@ -58,3 +60,13 @@ def test_a_baseline_run_can_be_the_reference(tmp_path):
     lines = compare_picking.compare([base, net], "ggcnn", "highest", "highest")
     assert any(line.strip().startswith("highest (highest)") and "50.0 /  50.0" in line for line in lines)
     assert any("now_s0" in line and "minus reference +50.0" in line for line in lines)
+
+
+def test_runs_that_saw_other_depth_are_refused(tmp_path):
+    old = compare_picking.read_run("old=" + _run(tmp_path / "old", [5, 0]))  # written before --sensor: the exact depth
+    exact = compare_picking.read_run("exact=" + _run(tmp_path / "exact", [5, 5], sensor="exact depth"))
+    lines = compare_picking.compare([old, exact], "ggcnn", "old", "ggcnn")
+    assert "depth: exact depth" in lines[0]
+    sensed = compare_picking.read_run("d435=" + _run(tmp_path / "d435", [5, 5], sensor="realsense_d435"))
+    with pytest.raises(SystemExit, match="sensor differ"):
+        compare_picking.compare([exact, sensed], "ggcnn", "exact", "ggcnn")
