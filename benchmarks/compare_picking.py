@@ -22,11 +22,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # a checkout witho
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 BINS_KEYS = ("bins", "clutter", "seed", "rounds", "objects_per_round", "modes", "sensor")
-EXACT_DEPTH = "exact depth"  # the depth of runs that name no sensor model (and of runs written before --sensor)
 
 
 def bins_value(meta: dict, key: str):
-    """``meta[key]`` of a run's results.json, the exact depth where a run names no sensor."""
+    """``meta[key]`` of a run's results.json; a run written before the benchmark's --sensor saw the exact depth."""
+    from bingrasp.picking.report import EXACT_DEPTH
+
     return meta.get(key, EXACT_DEPTH) if key == "sensor" else meta.get(key)
 
 

@@ -36,6 +36,7 @@ from .figures import RoundResult, markdown_table, paired_table, summarise
 from .planners import HighestPointPlanner, RandomForegroundPlanner
 from .planning import CameraPlanner
 from .report import (
+    EXACT_DEPTH,
     attempts_picture,
     choose_panels,
     example_attempts,
@@ -162,7 +163,7 @@ def bench(args) -> int:
         "checkpoint": str(args.checkpoint) if args.checkpoint else None,
         "ggcnn_flips": args.ggcnn_flips,
         "depth_noise_m": args.depth_noise,
-        "sensor": args.sensor or "exact depth",
+        "sensor": args.sensor or EXACT_DEPTH,
         "intrinsics": {k: getattr(config, k) for k in ("fx", "fy", "cx", "cy", "width", "height")},
         "seconds": time.monotonic() - start,
         "bins": args.bins,

@@ -61,12 +61,15 @@ def read_rounds(path: Path) -> tuple[dict, dict]:
     return doc["meta"], {(r["planner"], r["mode"]): [RoundResult(*x) for x in r["per_round"]] for r in doc["results"]}
 
 
+EXACT_DEPTH = "exact depth"  # results.json meta "sensor" of a run whose planners saw the renderer's depth as it is
+
+
 def depth_line(meta: dict) -> str:
     """The line of results.md that says which depth the planners saw (``meta["sensor"]``; none in older runs)."""
     sensor = meta.get("sensor")
     if not sensor:
         return ""
-    if sensor == "exact depth":
+    if sensor == EXACT_DEPTH:
         return "Depth: exact (the renderer's z-buffer)\n\n"
     return f"Depth: as the {sensor} sensor model reads it (scene/sensor_models.py)\n\n"
 
