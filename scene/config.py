@@ -181,14 +181,15 @@ def config_from_dict(tables: dict, source: str = "<config>") -> SceneConfig:
 
 
 def scene_preset_names(scene_preset) -> tuple[str, ...]:
-    """Scene preset names in the order they are applied: ``None``, one name, or a sequence of names."""
+    """Scene preset names in the order they are applied: ``None`` or ``""`` (none), one name, or a sequence of names."""
     names = (scene_preset,) if isinstance(scene_preset, str) else tuple(scene_preset or ())
+    names = tuple(name for name in names if name)
     for name in names:
         if name not in SCENE_PRESETS:
             raise ConfigError(f"scene preset {name!r}: choose one of {', '.join(SCENE_PRESETS)}")
     if len(set(names)) < len(names):
         raise ConfigError(f"scene presets {', '.join(names)}: a preset is named twice; name each once")
-    return tuple(name for name in names if name)
+    return names
 
 
 def load_config(path: str | Path | None = None, overrides=(), preset: str | None = None, scene_preset=None) -> SceneConfig:

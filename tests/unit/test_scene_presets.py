@@ -45,6 +45,10 @@ def test_presets_apply_in_order_a_later_one_winning_key_by_key():
     assert args.scene_preset == ["shallow", "topdown"]
 
 
+def test_no_preset_named_gives_the_defaults():
+    assert load_config(scene_preset="") == load_config(scene_preset=None) == load_config(scene_preset=()) == load_config()
+
+
 def test_a_preset_named_twice_is_refused():
     with pytest.raises(ConfigError, match="named twice"):
         load_config(scene_preset=["shallow", "shallow"])
