@@ -8,8 +8,8 @@ holds the crop) turns the crop's exact depth into that sensor's reading (shadows
 baseline side, steep-surface dropout, axial and lateral noise, flying pixels,
 quantisation, range), at the crop's own focal length (the camera's times the zoom);
 with ``sensor = "none"`` (and in a ``sensor_generic_share`` of the ``mix`` crops) the
-generic noise growing with depth squared and missing pixels on depth edges stand in. Elliptical dropouts follow either way, then hole
-filling and normalisation as at inference.
+generic noise growing with depth squared and missing pixels on depth edges stand in.
+Elliptical dropouts follow either way, then hole filling and normalisation as at inference.
 Validation samples use the same code with ``augment=False``: no rotation, zoom or noise.
 """
 

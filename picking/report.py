@@ -11,6 +11,8 @@ from ..common.atomic import write_json_atomic, write_text_atomic
 from .figures import RoundResult, markdown_table
 from .grasps import to_pixel_grasp
 
+EXACT_DEPTH = "exact depth"  # results.json meta "sensor" of a run whose planners saw the renderer's depth as it is
+
 
 def _finite(x):
     """JSON has no NaN: a figure without attempts is written as null."""
@@ -59,9 +61,6 @@ def read_rounds(path: Path) -> tuple[dict, dict]:
     results.json. Raises OSError, ValueError, KeyError or TypeError on a file that is not one."""
     doc = json.loads(Path(path).read_text())
     return doc["meta"], {(r["planner"], r["mode"]): [RoundResult(*x) for x in r["per_round"]] for r in doc["results"]}
-
-
-EXACT_DEPTH = "exact depth"  # results.json meta "sensor" of a run whose planners saw the renderer's depth as it is
 
 
 def depth_line(meta: dict) -> str:
