@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...common.frames import make_transform
+from ...scene.sensor_models import SENSOR_NAMES
 from ..gripper import PANDA, GripperSpec
 
 
@@ -48,6 +49,12 @@ class PickingConfig:
     lift_m: float = 0.25
     lateral_friction: float = 0.8
     gripper: GripperSpec = field(default=PANDA)
+
+    def __post_init__(self):
+        if self.sensor and self.sensor not in SENSOR_NAMES:
+            raise ValueError(
+                f"PickingConfig.sensor: unknown sensor model {self.sensor!r}; use one of {', '.join(SENSOR_NAMES)}, or '' for the exact depth"
+            )
 
     @property
     def K(self) -> np.ndarray:

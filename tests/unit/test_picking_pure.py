@@ -184,3 +184,12 @@ def test_highest_point_proposes_each_surface_highest_first():
     assert 380 <= second.u <= 420 and 290 <= second.v <= 310 and abs(abs(second.angle_rad) - np.pi / 2) < 1e-6
     assert first.quality > second.quality
     assert len(HighestPointPlanner(proposals=1)(depth, K, np.random.default_rng(0))) == 1
+
+
+def test_picking_config_refuses_an_unknown_sensor_model():
+    """A Python caller's bad sensor name fails where it is given, with the known names, not at the first render."""
+    from bingrasp.sim.picking.records import PickingConfig
+
+    assert PickingConfig(sensor="kinect_v1").sensor == "kinect_v1" and PickingConfig().sensor == ""
+    with pytest.raises(ValueError, match=r"'kinect_v9'.*realsense_d435.*exact depth"):
+        PickingConfig(sensor="kinect_v9")
