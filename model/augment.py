@@ -10,6 +10,8 @@ quantisation, range), at the crop's own focal length (the camera's times the zoo
 with ``sensor = "none"`` (and in a ``sensor_generic_share`` of the ``mix`` crops) the
 generic noise growing with depth squared and missing pixels on depth edges stand in.
 Elliptical dropouts follow either way, then hole filling and normalisation as at inference.
+With ``occluders``, a share of the crops first gets a foreground occluder (model/occluders.py)
+nearer than anything in the crop; no grasp is learned on it or where the hand would touch it.
 Validation samples use the same code with ``augment=False``: no rotation, zoom or noise.
 """
 
@@ -25,6 +27,7 @@ from .balance import BALANCE_MODES, grasp_weights
 from .data import Scene
 from .depth_io import Normaliser, fill_holes
 from .maps import LABEL_PIXELS, rasterise
+from .occluders import clear_of, paste_occluder
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,7 @@ class AugmentConfig:
     input_scale: float = 1.0  # network pixels per source pixel: every crop is also magnified by this
     sensor: str = "none"  # "none" (the generic noise above), "mix" (a random sensor model per crop) or a sensor model name
     sensor_generic_share: float = 0.0  # with "mix": probability that a crop gets the generic noise instead of a sensor model
+    occluders: float = 0.0  # probability that a crop gets a foreground occluder (model/occluders.py)
     balance: str = "grasps"  # focused crops centred on any grasp alike, or as model/balance.py's other modes draw them
     label_pixels: str = "rectangle"  # a positive paints its rectangle's centre third, or only the grasped instance's pixels in it
 
@@ -67,10 +71,10 @@ class AugmentConfig:
         for name in ("rotation_rad", "noise_std_m", "noise_quadratic", "hole_radius_px", "edge_threshold_m", "positive_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"augmentation {name} must be >= 0, got {getattr(self, name)}")
-        shares = (self.focus_grasps, self.focus_negatives, self.edge_dropout, self.sensor_generic_share)
+        shares = (self.focus_grasps, self.focus_negatives, self.edge_dropout, self.sensor_generic_share, self.occluders)
         if not all(0 <= share <= 1 for share in shares):
             raise ValueError(
-                "augmentation focus_grasps, focus_negatives, edge_dropout and sensor_generic_share must be probabilities in [0, 1]"
+                "augmentation focus_grasps, focus_negatives, edge_dropout, sensor_generic_share and occluders must be probabilities in [0, 1]"
             )
         if self.focus_grasps + self.focus_negatives > 1:
             raise ValueError(f"focus_grasps + focus_negatives must be at most 1, got {self.focus_grasps} + {self.focus_negatives}")
@@ -79,12 +83,13 @@ class AugmentConfig:
 @dataclass
 class Sample:
     """Network input (S, S), target maps (4, S, S; 6 with the scene's room: :func:`room_maps`) and loss weights
-    (S, S), all float32."""
+    (S, S), all float32; the rectangles that teach (N, 5, crop pixels) and the pasted occluder's mask (S, S) or None."""
 
     x: np.ndarray
     y: np.ndarray
     weight: np.ndarray
     rects: np.ndarray
+    occluder: np.ndarray | None = None
 
 
 def view_matrix(rng: np.random.Generator, scene: Scene, cfg: AugmentConfig, augment: bool) -> np.ndarray:
@@ -228,17 +233,22 @@ def make_sample(
     s = cfg.crop_size
     B = _cv_matrix(A)
     depth = cv2.warpAffine(filled, B, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    occluder = None
     if augment:
         zoom = float(np.sqrt(abs(np.linalg.det(A[:, :2]))))
         focal = float(np.sqrt(scene.K[0, 0] * scene.K[1, 1])) * zoom
         principal = A[:, :2] @ np.array([scene.K[0, 2], scene.K[1, 2]]) + A[:, 2]
-        incidence = None
-        if cfg.sensor != "none":  # the same rays meet the same surfaces in the crop: warp the scene's angles
+        if cfg.occluders > 0 and rng.random() < cfg.occluders:  # drawn only when set, so other runs keep their stream
+            depth, occluder = paste_occluder(rng, depth, focal)
+        incidence = None  # with an occluder the sensor model finds the crop's angles itself
+        if cfg.sensor != "none" and occluder is None:  # the same rays meet the same surfaces in the crop: warp the scene's angles
             incidence = cv2.warpAffine(_incidence(scene, filled), B, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         depth = fill_holes(sensor_effects(rng, depth, cfg, focal, principal, incidence))
     x = normaliser.apply(depth, params)
     rects = warp_rects(scene.rects, A)
     inside = (rects[:, 0] >= 0) & (rects[:, 0] < s) & (rects[:, 1] >= 0) & (rects[:, 1] < s)
+    if occluder is not None:  # no grasp under an occluder, nor one whose hand would touch it
+        inside[inside] = clear_of(rects[inside], occluder)
     owners = _owners(scene, B, s, inside) if cfg.label_pixels == "grasped_object" else None
     maps = rasterise(rects[inside], (s, s), scene.targets[inside], owners=owners)
     weight = np.ones((s, s), np.float32)
@@ -254,7 +264,7 @@ def make_sample(
     y = maps.stack(width_scale)
     if scene.room is not None:
         y = np.concatenate([y, room_maps(rects[inside], scene.room[inside], (s, s), owners)])
-    return Sample(x=x, y=y, weight=weight, rects=rects[inside])
+    return Sample(x=x, y=y, weight=weight, rects=rects[inside], occluder=occluder)
 
 
 def _owners(scene: Scene, B: np.ndarray, s: int, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -126,6 +126,13 @@ class TrainConfig(Section):
         help="with sensor mix: share of crops that get only the generic noise (as sensor none) instead of a sensor model, "
         "so the network also sees depth as nearly exact as a simulator's or a high-end sensor's",
     )
+    occluders: float = number(
+        0.0,
+        lo=0.0,
+        hi=1.0,
+        help="share of crops that get a foreground occluder (model/occluders.py: a robot link, the gripper's fingers, a cable "
+        "duct nearer to the camera than the carrier), on which no grasp is learned",
+    )
     balance: str = choice(
         "objects",
         BALANCE_MODES,

@@ -65,6 +65,7 @@ def augment_config(cfg: TrainConfig) -> AugmentConfig:
         input_scale=cfg.input_scale,
         sensor=cfg.sensor,
         sensor_generic_share=cfg.sensor_generic_share,
+        occluders=cfg.occluders,
         balance=cfg.balance,
         label_pixels=cfg.label_pixels,
     )
