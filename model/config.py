@@ -196,7 +196,10 @@ PRESETS = {
     # 30 % of the crops centred on the carrier, packaging or a distractor (10 % anywhere): with the 80 / 0 / 20 split of
     # the default, crops near the targets outnumbered the rest and the network took large unknown surfaces for objects
     # (real depth top-1 on the object 10, 5, 0 of 10 for training seeds 0, 1, 2 on the demo's data, fp32; with 60 / 30 / 10:
-    # 10, 9, 10, and 9, 9, 0 with bf16 autocast)
+    # 10, 9, 10, and 9, 9, 0 with bf16 autocast); half the crops on the generic noise instead of a sensor model (the
+    # simulated closed loop: classic bins pile / packed success, means of seeds 0-2, 62.9 / 55.2 -> 72.7 / 78.2 %) and
+    # 30 % with a foreground occluder (without them the share put its top-1 on the robot in the real images' foreground:
+    # 10, 7, 3 of 10 on the object; with them 10, 10, 10)
     "quick": {
         "epochs": 6,
         "samples_per_epoch": 640,
@@ -211,14 +214,17 @@ PRESETS = {
         "normalisation": "median",
         "crop_size": 144,
         "quality_target": "quality",
+        "sensor_generic_share": 0.5,
+        "occluders": 0.3,
     },
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant", "warmup_steps": 0},
 }
 
 # the quick preset's settings for datasets of hundreds of scenes or more: an epoch is a pass over the dataset (four
-# crops of every training scene), so training grows with the data (the demo's paper and large presets)
-PRESETS["scaled"] = {**PRESETS["quick"], "epochs": 10, "scene_crops": 4, "val_samples": 64}
+# crops of every training scene), so training grows with the data (the demo's paper and large presets); the generic-noise
+# share and the occluders stay off there until they are measured at that scale
+PRESETS["scaled"] = {**PRESETS["quick"], "epochs": 10, "scene_crops": 4, "val_samples": 64, "sensor_generic_share": 0.0, "occluders": 0.0}
 
 
 def load_config(preset: str = "default", toml_path: str | Path | None = None, overrides: dict | None = None) -> TrainConfig:
