@@ -6,8 +6,9 @@ housing. They are the nearest surfaces in view and look nothing like a carrier's
 network that never saw one takes the nearest surface for the best grasp. An occluder here is a
 link (a band with a flat or rounded cross-section, its end square or round) that enters the crop
 across its border, alone or as a parallel pair; its surface lies 5 to 35 cm nearer than the
-crop's nearest point (at least 5 cm nearer everywhere), tilted along its axis. The sensor model reads it like the rest of the crop
-(its edges cast shadows), and no grasp is learned on it or where the hand would touch it.
+crop's nearest point (at least 5 cm nearer everywhere), tilted along its axis. The sensor model
+reads it like the rest of the crop (its edges cast shadows), and no grasp is learned on it or
+where the hand would touch it.
 
 Crop pixels (u, v) with the centre of pixel (0, 0) at (0.5, 0.5); depth is the z-depth (m) of the
 crop's camera, 0 = no reading; ``focal_px`` the crop's focal length (px).
@@ -54,9 +55,9 @@ def paste_occluder(rng: np.random.Generator, depth: np.ndarray, focal_px: float)
         cv2.fillConvexPoly(one, np.round(band * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
         if rounded:
             cv2.circle(one, tuple(int(round(c * 16)) for c in b), int(round(width / 2 * 16)), 1, -1, shift=4)
-        inside = one.astype(bool)
+        in_link = one.astype(bool)
         distance = np.abs((uu - a[0]) * across[0] + (vv - a[1]) * across[1]) / (width / 2)
-        profile[inside] = np.minimum(distance[inside], 1.0)
+        profile[in_link] = np.minimum(distance[in_link], 1.0)
         mask |= one
     valid = depth[depth > 0]
     nearest = float(valid.min()) if valid.size else 1.0
