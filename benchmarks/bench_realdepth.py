@@ -9,7 +9,7 @@ intrinsics, no grasp on invalid pixels) and each of the top-k grasps is classed 
 ``object`` (inside the mask), ``border`` (within ``--border-px`` of the image edge), ``edge`` (off the
 object on a depth discontinuity: the depth within ``--edge-window`` px spans more than
 ``--edge-step-m``, e.g. the table edge), or ``background``. Prints top-1 (of N images) and top-k
-(of k N grasps) per class, writes a contact sheet of overlays (``--sheet``) and, with
+(of k N grasps) per class (``--hand-check``: of the grasps the Panda hand can execute), writes a contact sheet of overlays (``--sheet``) and, with
 ``--record``, the figures into benchmarks/RESULTS.md. A dev set: look, don't tune.
 """
 
@@ -100,6 +100,7 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--no-intrinsics", action="store_true", help="run without intrinsics (no pixel-density match)")
     ap.add_argument("--flips", action="store_true", help="average over the image and its mirror images")
+    ap.add_argument("--hand-check", action="store_true", help="keep only grasps the Panda hand can execute (predict --hand-check)")
     ap.add_argument("--backend", default=None, help="inference backend (default: the hardware's, engine.default_backend)")
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--sheet", type=Path, help="contact sheet of the overlays to write (e.g. docs/realdepth_overlays.png)")
@@ -122,6 +123,14 @@ def main(argv=None) -> int:
         print(f"error: {args.images}: no depth_N.npy/png with a segmask_N.png beside it", file=sys.stderr)
         return 2
     K = None if args.no_intrinsics else Intrinsics.parse(str(args.images / "intrinsics.json"))
+    if args.hand_check and K is None:
+        print("error: --hand-check needs the intrinsics (drop --no-intrinsics)", file=sys.stderr)
+        return 2
+    hand = None
+    if args.hand_check:
+        from bingrasp.scene.hand_room import HandShape
+
+        hand = HandShape()  # the Panda hand's parts
     predictor, meta, post = load_predictor(args.model, args.backend, "cpu", args.top_k)
     if args.threshold >= 0:
         import dataclasses
@@ -131,7 +140,8 @@ def main(argv=None) -> int:
         f"{cpu_description()}; backend {predictor.backend}",
         f"model {args.model} ({meta['network']}, train.sensor {meta.get('train', {}).get('sensor', 'n/a (older run)')}, "
         f"pixel density {meta.get('pixel_density', {}) and round(meta['pixel_density']['px_per_m'])} px/m), images {args.images} ({len(pairs)}), "
-        f"intrinsics {'none' if K is None else 'yes'}, flips {'on' if args.flips else 'off'}{', ' + args.label if args.label else ''}",
+        f"intrinsics {'none' if K is None else 'yes'}, flips {'on' if args.flips else 'off'}, hand check "
+        f"{'on' if hand else 'off'}{', ' + args.label if args.label else ''}",
     ]
     top1 = dict.fromkeys(CLASSES, 0)
     topk = dict.fromkeys(CLASSES, 0)
@@ -142,7 +152,7 @@ def main(argv=None) -> int:
         mask = cv2.imread(str(mask_path), cv2.IMREAD_UNCHANGED)
         mask = (mask[..., 0] if mask.ndim == 3 else mask) > 0
         t = time.perf_counter()
-        res = predict_image(predictor, depth, meta, post, K, None, 0.0, FLIPS if args.flips else ((),))
+        res = predict_image(predictor, depth, meta, post, K, None, 0.0, FLIPS if args.flips else ((),), hand=hand)
         times.append(time.perf_counter() - t)
         rects = res["rects"][: args.top_k]
         classes = [classify(r[0], r[1], depth, mask, args.border_px, args.edge_window, args.edge_step_m) for r in rects]
@@ -183,6 +193,7 @@ def main(argv=None) -> int:
                 "top1": top1,
                 "topk": topk,
                 "not_proposed": missing_k,
+                "hand_check": hand is not None,
                 "median_ms": 1000 * float(np.median(times)),
             },
         )

@@ -69,6 +69,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--workspace", help="pixel box 'x0,y0,x1,y1' or a mask file (.png/.npy, non-zero inside): grasps only there")
     r.add_argument("--flips", action="store_true", help="average the heads over the image and its three mirror images")
+    r.add_argument(
+        "--hand-check",
+        action="store_true",
+        help="keep only grasps the Panda hand can execute, coming down the optical axis without touching a surface seen in "
+        "the image (the picking benchmark's +clearance check; needs --intrinsics)",
+    )
     r.add_argument("--depth-offset", type=float, default=0.0, help="metres added to the surface depth for the grasp origin")
     r.add_argument(
         "--backend",
@@ -211,6 +217,13 @@ def _predict(args) -> int:
         K = Intrinsics.parse(args.intrinsics) if args.intrinsics else None
     except ValueError as exc:
         raise SystemExit(f"--intrinsics: {exc}") from None
+    if args.hand_check and K is None:
+        raise SystemExit("--hand-check needs --intrinsics: without them the hand's size in pixels is unknown")
+    hand = None
+    if args.hand_check:
+        from ..scene.hand_room import HandShape
+
+        hand = HandShape()  # the Panda hand's parts (sim/gripper.py PANDA)
     results = predict_files(
         args.model,
         args.depth,
@@ -225,6 +238,7 @@ def _predict(args) -> int:
         overlay=not args.no_overlay,
         progress=not args.no_progress,
         flips=FLIPS if args.flips else ((),),
+        hand=hand,
     )
     failed = 0
     for r in results:

@@ -5,7 +5,8 @@ the camera intrinsics and optionally a workspace (pixel box or mask); it brings 
 pixel density the network was trained at (model.json ``pixel_density``: pixels per metre at the
 working distance, the median valid depth), runs the network there, keeps peaks off invalid
 (hole-filled) pixels and outside the workspace, and maps the grasps back to the image's pixels.
-Without intrinsics it runs on the image as it comes and says so (``notes``).
+Without intrinsics it runs on the image as it comes and says so (``notes``). With ``hand`` (and
+intrinsics) only the grasps the hand can execute in the image are kept (model/hand_check.py).
 
 The camera-frame grasp assumes a top-down approach along the optical axis (GG-CNN's
 assumption): +z of the grasp frame is the camera's +z, +y (closing axis) lies in the
@@ -15,6 +16,7 @@ at the surface depth (median of the valid depth in a 5x5 window) plus ``depth_of
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -25,6 +27,7 @@ from ..common.camera import Intrinsics, pixel_length_to_m, top_down_grasp_pose
 from ..common.rects import to_annotation
 from ..scene.hand_room import pixel_depth
 from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, stored_as_counts, working_distance
+from .hand_check import CANDIDATES_PER_GRASP, executable
 from .postprocess import DecodedMaps, PostprocessConfig, decode_heads, grasps_from_maps
 
 log = logging.getLogger(__name__)
@@ -189,8 +192,10 @@ def predict_image(
     depth_offset_m: float = 0.0,
     flips=((),),
     match_density: bool = True,
+    hand=None,
 ) -> dict:
-    """Grasps on one real depth image (metres, 0 = no reading), best first.
+    """Grasps on one real depth image (metres, 0 = no reading), best first; with ``hand`` (scene/hand_room.py
+    HandShape) only those it can execute, each with its ``hand`` placement (model/hand_check.py).
 
     Returns a dict: ``grasps`` (each with rank, quality in [0, 1], the rectangle in the image's pixels and, with ``K``, the
     camera-frame pose), ``rects`` (n, 5) image pixels, ``quality`` (H, W) the quality map at the image's size (0 where no grasp
@@ -203,6 +208,8 @@ def predict_image(
             f"the intrinsics are for {K.width}x{K.height} px, the depth image is {w}x{h}; give the depth camera's own "
             "intrinsics (or scale them with the image)"
         )
+    if hand is not None and K is None:
+        raise ValueError("the hand check needs the camera intrinsics (--intrinsics): without them the hand's size in pixels is unknown")
     if workspace is not None and workspace.shape != (h, w):
         raise ValueError(f"workspace mask {workspace.shape[1]}x{workspace.shape[0]} px, the depth image {w}x{h}")
     valid = depth > 0
@@ -222,7 +229,8 @@ def predict_image(
     heads = flip_averaged_heads(predictor, x, flips)
     maps = decode_heads(heads, meta["width_scale_px"], post)
     maps = DecodedMaps(quality=np.clip(maps.quality, 0.0, 1.0), angle=maps.angle, width=maps.width, room=maps.room)
-    rects, qual = grasps_from_maps(maps, post, allowed)
+    candidates = post if hand is None else dataclasses.replace(post, top_k=post.top_k * CANDIDATES_PER_GRASP)
+    rects, qual = grasps_from_maps(maps, candidates, allowed)
     rects = np.asarray(rects, float).reshape(-1, 5).copy()
     room = None if maps.room is None else maps.room[rects[:, 1].astype(int), rects[:, 0].astype(int)].astype(float)
     rects[:, 0] *= w / ws
@@ -232,9 +240,17 @@ def predict_image(
     keep = np.array([bool(allowed_full[min(int(r[1]), h - 1), min(int(r[0]), w - 1)]) for r in rects], bool)
     rects, qual = rects[keep], np.asarray(qual, float)[keep]  # never a grasp on a pixel without a reading or outside the workspace
     room = None if room is None else room[keep]
+    placements = None
+    if hand is not None:
+        order, rects, placements = executable(rects, depth, K.K, hand)
+        notes.append(f"hand check: {len(order)} of the network's {len(qual)} best peaks leave the hand room; the best {post.top_k} kept")
+        qual, room = qual[order][: post.top_k], None if room is None else room[order][: post.top_k]
+        rects, placements = rects[: post.top_k], placements[: post.top_k]
     grasps = []
     for rank, (r, q) in enumerate(zip(rects, qual), start=1):
         g = {"rank": rank, "quality": float(np.clip(q, 0.0, 1.0)), **to_annotation(r)}
+        if placements is not None:
+            g["hand"] = placements[rank - 1]
         if room is not None:  # a network with a room head ranks by quality times this
             g["room"] = float(room[rank - 1])
         if K is not None:
@@ -257,8 +273,6 @@ def predict_image(
 
 def load_predictor(model_path, backend: str | None = None, device: str = "auto", top_k: int = 5):
     """(predictor, meta, post) of a trained model; ``backend`` None: the fastest one for the hardware (engine.default_backend)."""
-    import dataclasses
-
     from .checkpoint import load_model
     from .engine import Predictor, default_backend, resolve_device
 
@@ -284,13 +298,12 @@ def predict_files(
     overlay: bool = True,
     progress: bool = True,
     flips=((),),
+    hand=None,
 ) -> list[dict]:
     """Predict on each depth file; writes ``<stem>.grasps.json`` (and ``<stem>.overlay.png``) into ``out``.
 
     A file that cannot be used gives ``{"image", "error"}`` (the message names the file and the fix) and the rest go on.
     """
-    import dataclasses
-
     from .overlay import grasp_overlay, write_overlay
 
     predictor, meta, post = load_predictor(model_path, backend, device, top_k)
@@ -306,7 +319,7 @@ def predict_files(
         try:
             depth = check_plausible(read_depth(path, png_scale_m), path)
             mask = parse_workspace(workspace, depth.shape)
-            res = predict_image(predictor, depth, meta, post, intrinsics, mask, depth_offset_m, flips)
+            res = predict_image(predictor, depth, meta, post, intrinsics, mask, depth_offset_m, flips, hand=hand)
             if stored_as_counts(path):
                 unit = "millimetres" if png_scale_m == 0.001 else f"counts of {png_scale_m:g} m"
                 res["notes"].insert(0, f"integer depth read as {unit} (--png-scale {png_scale_m:g}); float files are metres")
@@ -325,6 +338,7 @@ def predict_files(
             "normalisation": meta["normalisation"],
             "intrinsics": dataclasses.asdict(intrinsics) if intrinsics else None,
             "workspace": workspace,
+            "hand_check": hand is not None,
             "scale": list(res["scale"]),
             "notes": res["notes"],
             "grasps": res["grasps"],

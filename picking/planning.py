@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..common.camera import pixel_length_to_m, top_down_grasp_pose
-from ..scene.hand_room import pixel_depth
-from .clearance import ClearanceConfig, HandShape, refine
+from ..common.camera import top_down_grasp_pose
+from ..scene.hand_room import refine_pixel_grasp
+from .clearance import ClearanceConfig, HandShape
 from .grasps import to_camera_grasp
 
 
@@ -44,17 +44,23 @@ class CameraPlanner:
         K = np.asarray(K, dtype=float)
         as_planned, rotated = [], []
         for grasp in grasps:
-            try:
-                z_surface = pixel_depth(depth, grasp.u, grasp.v)
-            except ValueError:  # no valid depth under the proposal
+            refined = refine_pixel_grasp(
+                depth,
+                K,
+                grasp.u,
+                grasp.v,
+                grasp.angle_rad,
+                grasp.width_px,
+                self.hand,
+                self.clearance,
+                self.grasp_below_surface_m,
+                self.opening_margin_m,
+                self.min_opening_m,
+            )
+            if refined is None:  # no valid depth under the proposal, or no room for the hand
                 continue
-            planned = pixel_length_to_m(grasp.width_px, grasp.angle_rad, z_surface, K)
-            openings = [min(self.hand.stroke_m, max(planned + self.opening_margin_m, self.min_opening_m))]
-            target = z_surface + self.grasp_below_surface_m
-            placement = refine(depth, K, grasp.u, grasp.v, grasp.angle_rad, z_surface, target, openings, self.hand, self.clearance)
-            if placement is None:
-                continue
-            T = _top_down(K, grasp.u, grasp.v, placement.angle_rad, target, placement.depth_m)
+            z_surface, planned, placement = refined
+            T = _top_down(K, grasp.u, grasp.v, placement.angle_rad, z_surface + self.grasp_below_surface_m, placement.depth_m)
             (as_planned if placement.rotation_rad == 0 else rotated).append((T, planned))
         return as_planned + rotated
 

@@ -246,3 +246,32 @@ def test_realdepth_benchmark_runs_on_a_folder(tmp_path, model_dir, capsys):
     assert bench.classify(3, 240, depth, mask, 10, 7, 0.02) == "border"
     assert bench.classify(278.5, 240, depth, mask, 10, 7, 0.02) == "edge"  # beside the object's 5 cm step
     assert bench.classify(100, 100, depth, mask, 10, 7, 0.02) == "background"
+
+
+def test_the_hand_check_drops_a_grasp_on_a_slab_the_hand_cannot_reach_around():
+    """A strong peak on a large near slab cut by the image border (a robot link in view), a weaker one on a small box:
+    alone the slab wins; with the hand check only the box's grasp is left, with where the hand goes."""
+    from bingrasp.scene.hand_room import HandShape
+
+    depth = np.full((480, 640), 0.8, np.float32)
+    depth[226:254, 306:334] = 0.75  # a 4 x 4 cm box, 5 cm high, in the middle
+    depth[:, 450:] = 0.5  # the slab: 30 cm above the floor, from x = 450 px to the right border
+    pred = PeakPredictor(at=(0.5, 0.5), q=0.6, extra=(((0.85, 0.5), 0.95),))
+    post = PostprocessConfig(min_distance=10, threshold=0.1, top_k=2, jaw_ratio=0.5)
+    alone = predict_image(pred, depth, META, post, K)
+    assert alone["rects"][0][0] > 450 and len(alone["grasps"]) == 2  # the slab first
+    checked = predict_image(pred, depth, META, post, K, hand=HandShape())
+    assert len(checked["grasps"]) == 1 and 306 <= checked["rects"][0][0] <= 334  # only the box
+    hand = checked["grasps"][0]["hand"]
+    assert hand["rotation_rad"] == 0.0 and 0.75 < hand["pad_depth_m"] <= 0.75 + 0.015 + 1e-6 and hand["opening_m"] >= 0.08
+    assert any("hand check: 1 of" in n for n in checked["notes"])
+    with pytest.raises(ValueError, match="intrinsics"):
+        predict_image(pred, depth, META, post, None, hand=HandShape())
+
+
+def test_the_hand_check_without_intrinsics_is_refused_before_any_work(tmp_path):
+    from bingrasp.model.cli import main
+
+    np.save(tmp_path / "d.npy", _scene(24, 32))
+    with pytest.raises(SystemExit, match="--hand-check needs --intrinsics"):
+        main(["predict", str(tmp_path / "d.npy"), "--model", str(tmp_path / "no_model"), "--hand-check"])
