@@ -5,8 +5,8 @@ The same check as the picking benchmark's ``+clearance`` planners (scene/hand_ro
 grasp centre; a grasp whose fingers or palm would touch a surface seen in the depth image is
 turned by the smallest jaw rotation that clears them, or dropped. The grasps keep the
 network's order (the planners put the turned ones last: they check only their top 10 peaks,
-this check looks ten times as deep, and a turned grasp on an object should still outrank a
-weak one that fits as predicted). Rectangles are (N, 5) image pixels (common/rects.py);
+this check looks up to ten per grasp asked for, and a turned grasp on an object should still
+outrank a weak one that fits as predicted). Rectangles are (N, 5) image pixels (common/rects.py);
 depth is z-depth in metres (0 = no reading).
 """
 
@@ -19,11 +19,15 @@ from ..scene.hand_room import ClearanceConfig, HandShape, refine_pixel_grasp
 CANDIDATES_PER_GRASP = 10  # the network's peaks checked for every grasp asked for
 
 
-def executable(rects: np.ndarray, depth: np.ndarray, K: np.ndarray, hand: HandShape = HandShape(), clearance=ClearanceConfig()):
-    """``(order, rects, hand)``: the indices of the executable rectangles in the network's order, their rectangles with
-    the executed angle, and per grasp ``{"rotation_rad", "pad_depth_m", "opening_m"}``."""
+def executable(
+    rects: np.ndarray, depth: np.ndarray, K: np.ndarray, hand: HandShape = HandShape(), clearance=ClearanceConfig(), limit: int = 0
+):
+    """``(order, rects, hand)``: the indices of the executable rectangles in the network's order (the first ``limit``;
+    0: all), their rectangles with the executed angle, and per grasp ``{"rotation_rad", "pad_depth_m", "opening_m"}``."""
     chosen = []
     for i, r in enumerate(np.asarray(rects, float).reshape(-1, 5)):
+        if limit and len(chosen) == limit:
+            break
         refined = refine_pixel_grasp(depth, K, r[0], r[1], r[2], r[3], hand, clearance)
         if refined is not None:
             chosen.append((i, refined[2]))

@@ -242,10 +242,10 @@ def predict_image(
     room = None if room is None else room[keep]
     placements = None
     if hand is not None:
-        order, rects, placements = executable(rects, depth, K.K, hand)
-        notes.append(f"hand check: {len(order)} of the network's {len(qual)} best peaks leave the hand room; the best {post.top_k} kept")
-        qual, room = qual[order][: post.top_k], None if room is None else room[order][: post.top_k]
-        rects, placements = rects[: post.top_k], placements[: post.top_k]
+        checked = len(qual)
+        order, rects, placements = executable(rects, depth, K.K, hand, limit=post.top_k)
+        qual, room = qual[order], None if room is None else room[order]
+        notes.append(f"hand check: {len(order)} grasp(s) with room for the hand, searched among the network's {checked} best peaks")
     grasps = []
     for rank, (r, q) in enumerate(zip(rects, qual), start=1):
         g = {"rank": rank, "quality": float(np.clip(q, 0.0, 1.0)), **to_annotation(r)}

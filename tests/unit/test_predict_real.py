@@ -264,7 +264,7 @@ def test_the_hand_check_drops_a_grasp_on_a_slab_the_hand_cannot_reach_around():
     assert len(checked["grasps"]) == 1 and 306 <= checked["rects"][0][0] <= 334  # only the box
     hand = checked["grasps"][0]["hand"]
     assert hand["rotation_rad"] == 0.0 and 0.75 < hand["pad_depth_m"] <= 0.75 + 0.015 + 1e-6 and hand["opening_m"] >= 0.08
-    assert any("hand check: 1 of" in n for n in checked["notes"])
+    assert any("hand check: 1 grasp(s) with room" in n for n in checked["notes"])
     with pytest.raises(ValueError, match="intrinsics"):
         predict_image(pred, depth, META, post, None, hand=HandShape())
 
