@@ -24,14 +24,16 @@ def executable(
 ):
     """``(order, rects, hand)``: the indices of the executable rectangles in the network's order (the first ``limit``;
     0: all), their rectangles with the executed angle, and per grasp ``{"rotation_rad", "pad_depth_m", "opening_m"}``."""
-    chosen = []
-    for i, r in enumerate(np.asarray(rects, float).reshape(-1, 5)):
-        if limit and len(chosen) == limit:
+    rects = np.asarray(rects, float).reshape(-1, 5)
+    order, placements = [], []
+    for i, r in enumerate(rects):
+        if limit and len(order) == limit:
             break
         refined = refine_pixel_grasp(depth, K, r[0], r[1], r[2], r[3], hand, clearance)
         if refined is not None:
-            chosen.append((i, refined[2]))
-    out = np.asarray(rects, float).reshape(-1, 5)[[i for i, _ in chosen]].copy()
-    out[:, 2] = [p.angle_rad for _, p in chosen]
-    info = [{"rotation_rad": p.rotation_rad, "pad_depth_m": p.depth_m, "opening_m": p.opening_m} for _, p in chosen]
-    return [i for i, _ in chosen], out, info
+            order.append(i)
+            placements.append(refined[2])
+    out = rects[order].copy()
+    out[:, 2] = [p.angle_rad for p in placements]
+    info = [{"rotation_rad": p.rotation_rad, "pad_depth_m": p.depth_m, "opening_m": p.opening_m} for p in placements]
+    return order, out, info
