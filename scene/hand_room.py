@@ -210,7 +210,7 @@ def refine_pixel_grasp(
     except ValueError:
         return None
     planned = pixel_length_to_m(width_px, angle_rad, z_surface, K)
-    openings = [min(hand.stroke_m, max(planned + opening_margin_m, min_opening_m))]
+    openings = [TopDownExecution(opening_margin_m=opening_margin_m, min_opening_m=min_opening_m).opening(planned, hand)]
     placement = refine(depth, K, u, v, angle_rad, z_surface, z_surface + below_surface_m, openings, hand, config)
     return None if placement is None else (z_surface, planned, placement)
 
