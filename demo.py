@@ -79,28 +79,7 @@ def build_stages(out: Path, args) -> list[Stage]:
     py = sys.executable
     library, dataset, model, picking = out / "library", out / "dataset", out / "model", out / "picking"
     objects = [f"builtin:{name}" for name in QUICK_BUILTINS] + ([f"procedural:{args.procedural}@{args.seed}"] if args.procedural else [])
-    real_depth = (
-        [
-            Stage(
-                "real depth",
-                [
-                    py,
-                    str(ROOT / "benchmarks" / "bench_realdepth.py"),
-                    "--images",
-                    str(args.real_depth),
-                    "--model",
-                    str(model),
-                    "--sheet",
-                    str(out / "realdepth" / "overlays.png"),
-                    "--json",
-                    str(out / "realdepth" / "summary.json"),
-                ],
-                needs=("train",),
-            )
-        ]
-        if args.real_depth
-        else []
-    )
+    real_depth = real_depth_stages(args.real_depth, model, out / "realdepth") if args.real_depth else []
     return [
         Stage(
             "simulate",
@@ -185,6 +164,21 @@ def build_stages(out: Path, args) -> list[Stage]:
     ]
 
 
+def real_depth_stages(images: Path, model: Path, out: Path) -> list[Stage]:
+    """The trained network on real depth images: as it comes (``out``), and keeping only the grasps the Panda hand can
+    execute in the image (``out/hand_check``, predict --hand-check)."""
+
+    def bench(folder: Path, *extra: str) -> list[str]:
+        script = ROOT / "benchmarks" / "bench_realdepth.py"
+        return [sys.executable, str(script), "--images", str(images), "--model", str(model), *extra,
+                "--sheet", str(folder / "overlays.png"), "--json", str(folder / "summary.json")]  # fmt: skip
+
+    return [
+        Stage("real depth", bench(out), needs=("train",)),
+        Stage(HAND_STAGE, bench(out / "hand_check", "--hand-check"), needs=("train",)),
+    ]
+
+
 def indexed_scenes(dataset: Path) -> int:
     """Scenes in a dataset's SQLite index (0 where there is none yet)."""
     import sqlite3
@@ -208,6 +202,7 @@ def run_stage(stage: Stage) -> tuple[bool, float]:
 
 PARTIAL = "PARTIAL"  # a stage that failed in part and left usable output
 NOT_GIVEN = "not run (no real depth images: pass --real-depth DIR)"
+HAND_STAGE = "real depth+hand"  # the real-depth stage with predict --hand-check
 
 HIGHLIGHTS = (
     "library/report/success_overall.png",
@@ -217,6 +212,7 @@ HIGHLIGHTS = (
     "model/curves.png",
     "model/evaluation/overlays",
     "realdepth/overlays.png",
+    "realdepth/hand_check/overlays.png",
     "picking/attempts.png",
     "picking/results.md",
 )
@@ -264,21 +260,25 @@ def figures(out: Path) -> list[str]:
                 d = doc[key]
                 parts.append(f"{label}: top-1 {100 * d['top1']:.0f} %, top-5 {100 * d['top5']:.0f} % of {d['images']} images")
         lines.append("GG-CNN IoU accuracy: " + "; ".join(parts))
-    real = out / "realdepth" / "summary.json"
-    if real.is_file():
-        doc = json.loads(real.read_text())
-        n, k = doc["images"], doc["top_k"]
-        lines.append(
-            f"real depth ({doc['images_dir']}): top-1 grasp on the object in {doc['top1']['object']} of {n} images "
-            f"(border {doc['top1']['border']}, depth edge {doc['top1']['edge']}, other background {doc['top1']['background']}); "
-            f"top-{k} on the object {doc['topk']['object']} of {k * n}"
-        )
+    for summary, label in ((out / "realdepth" / "summary.json", ""), (out / "realdepth" / "hand_check" / "summary.json", ", hand check")):
+        if summary.is_file():
+            lines.append(real_depth_line(json.loads(summary.read_text()), label))
     table = out / "picking" / "results.md"
     if table.is_file():
         lines.append("picking benchmark (the outcome counts are in results.md):")
         text = table.read_text().split("## What happened")[0]  # the figures and the scene-by-scene comparison
         lines += ["  " + line for line in text.splitlines() if line.startswith("|")]
     return lines
+
+
+def real_depth_line(doc: dict, label: str) -> str:
+    """One line of a bench_realdepth.py summary: where the top-1 and top-k grasps landed."""
+    n, k, top1 = doc["images"], doc["top_k"], doc["top1"]
+    return (
+        f"real depth ({doc['images_dir']}{label}): top-1 grasp on the object in {top1['object']} of {n} images "
+        f"(border {top1['border']}, depth edge {top1['edge']}, other background {top1['background']}); "
+        f"top-{k} on the object {doc['topk']['object']} of {k * n}"
+    )
 
 
 def main(argv=None) -> int:

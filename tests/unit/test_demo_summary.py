@@ -91,3 +91,35 @@ def test_a_run_without_real_depth_images_says_so_and_succeeds(tmp_path, monkeypa
     assert "not run (no real depth images: pass --real-depth DIR)" in capsys.readouterr().out
     monkeypatch.setattr(demo, "run_stage", lambda st: (False, 1.0))
     assert demo.main(["--out", str(tmp_path / "o2")]) == 1
+
+
+def test_real_depth_runs_as_it_comes_and_with_the_hand_check(tmp_path):
+    import argparse
+
+    ns = demo.resolve_preset(
+        argparse.Namespace(
+            preset="quick",
+            procedural=None,
+            scenes=None,
+            picking_rounds=None,
+            workers=2,
+            seed=0,
+            render_preset="preview",
+            real_depth=tmp_path,
+        )
+    )
+    stages = {s.name: s for s in demo.build_stages(tmp_path, ns)}
+    plain, hand = stages["real depth"].argv, stages[demo.HAND_STAGE].argv
+    assert "--hand-check" in hand and "--hand-check" not in plain
+    assert plain[plain.index("--json") + 1] != hand[hand.index("--json") + 1]  # neither overwrites the other
+    assert stages[demo.HAND_STAGE].needs == ("train",)
+    counts = {"object": 9, "border": 1, "edge": 0, "background": 0}
+    for folder, top1 in ((tmp_path / "realdepth", counts), (tmp_path / "realdepth" / "hand_check", {**counts, "object": 10, "border": 0})):
+        folder.mkdir(parents=True, exist_ok=True)
+        doc = {"images_dir": "real", "images": 10, "top_k": 5, "top1": top1, "topk": {"object": 20 + top1["object"]}}
+        (folder / "summary.json").write_text(json.dumps(doc))
+    assert demo.figures(tmp_path) == [
+        "real depth (real): top-1 grasp on the object in 9 of 10 images (border 1, depth edge 0, other background 0); top-5 on the object 29 of 50",
+        "real depth (real, hand check): top-1 grasp on the object in 10 of 10 images (border 0, depth edge 0, other background 0); "
+        "top-5 on the object 30 of 50",
+    ]
