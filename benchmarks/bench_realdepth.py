@@ -114,6 +114,7 @@ def main(argv=None) -> int:
     from bingrasp.common.camera import Intrinsics
     from bingrasp.model.depth_io import check_plausible, read_depth
     from bingrasp.model.engine import cpu_description, keep_freed_memory, set_threads
+    from bingrasp.model.hand_check import NEEDS_INTRINSICS
     from bingrasp.model.predict import FLIPS, load_predictor, predict_image
 
     set_threads(args.threads)
@@ -124,7 +125,7 @@ def main(argv=None) -> int:
         return 2
     K = None if args.no_intrinsics else Intrinsics.parse(str(args.images / "intrinsics.json"))
     if args.hand_check and K is None:
-        print("error: --hand-check needs the intrinsics (drop --no-intrinsics)", file=sys.stderr)
+        print(f"error: --hand-check: {NEEDS_INTRINSICS}; drop --no-intrinsics", file=sys.stderr)
         return 2
     hand = None
     if args.hand_check:

@@ -209,6 +209,7 @@ def _evaluate(args) -> int:
 
 def _predict(args) -> int:
     from .engine import keep_freed_memory, set_threads
+    from .hand_check import NEEDS_INTRINSICS
     from .predict import FLIPS, Intrinsics, predict_files
 
     set_threads(args.threads)
@@ -218,7 +219,7 @@ def _predict(args) -> int:
     except ValueError as exc:
         raise SystemExit(f"--intrinsics: {exc}") from None
     if args.hand_check and K is None:
-        raise SystemExit("--hand-check needs --intrinsics: without them the hand's size in pixels is unknown")
+        raise SystemExit(f"--hand-check: {NEEDS_INTRINSICS}; give them with --intrinsics")
     hand = None
     if args.hand_check:
         from ..scene.hand_room import HandShape

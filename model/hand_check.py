@@ -17,6 +17,7 @@ import numpy as np
 from ..scene.hand_room import ClearanceConfig, HandShape, refine_pixel_grasp
 
 CANDIDATES_PER_GRASP = 10  # the network's peaks checked for every grasp asked for
+NEEDS_INTRINSICS = "the hand check needs the camera intrinsics: without them the hand's size in pixels is unknown"
 
 
 def executable(

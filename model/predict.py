@@ -27,7 +27,7 @@ from ..common.camera import Intrinsics, pixel_length_to_m, top_down_grasp_pose
 from ..common.rects import to_annotation
 from ..scene.hand_room import pixel_depth
 from .depth_io import DepthError, Normaliser, check_plausible, fill_holes, read_depth, stored_as_counts, working_distance
-from .hand_check import CANDIDATES_PER_GRASP, executable
+from .hand_check import CANDIDATES_PER_GRASP, NEEDS_INTRINSICS, executable
 from .postprocess import DecodedMaps, PostprocessConfig, decode_heads, grasps_from_maps
 
 log = logging.getLogger(__name__)
@@ -209,7 +209,7 @@ def predict_image(
             "intrinsics (or scale them with the image)"
         )
     if hand is not None and K is None:
-        raise ValueError("the hand check needs the camera intrinsics (--intrinsics): without them the hand's size in pixels is unknown")
+        raise ValueError(f"{NEEDS_INTRINSICS}; give them (predict --intrinsics)")
     if workspace is not None and workspace.shape != (h, w):
         raise ValueError(f"workspace mask {workspace.shape[1]}x{workspace.shape[0]} px, the depth image {w}x{h}")
     valid = depth > 0

@@ -265,7 +265,7 @@ def test_the_hand_check_drops_a_grasp_on_a_slab_the_hand_cannot_reach_around():
     hand = checked["grasps"][0]["hand"]
     assert hand["rotation_rad"] == 0.0 and 0.75 < hand["pad_depth_m"] <= 0.75 + 0.015 + 1e-6 and hand["opening_m"] >= 0.08
     assert any("hand check: 1 grasp(s) with room" in n for n in checked["notes"])
-    with pytest.raises(ValueError, match="intrinsics"):
+    with pytest.raises(ValueError, match="needs the camera intrinsics.*predict --intrinsics"):
         predict_image(pred, depth, META, post, None, hand=HandShape())
 
 
@@ -273,5 +273,20 @@ def test_the_hand_check_without_intrinsics_is_refused_before_any_work(tmp_path):
     from bingrasp.model.cli import main
 
     np.save(tmp_path / "d.npy", _scene(24, 32))
-    with pytest.raises(SystemExit, match="--hand-check needs --intrinsics"):
+    with pytest.raises(SystemExit, match="--hand-check: the hand check needs the camera intrinsics.*with --intrinsics"):
         main(["predict", str(tmp_path / "d.npy"), "--model", str(tmp_path / "no_model"), "--hand-check"])
+
+
+def test_the_benchmark_refuses_the_hand_check_without_intrinsics(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_realdepth.py"
+    spec = importlib.util.spec_from_file_location("bench_realdepth", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    np.save(tmp_path / "depth_0.npy", _scene(24, 32))
+    (tmp_path / "segmask_0.png").write_bytes(b"")  # found by its name; the refusal comes before anything is read
+    args = ["--images", str(tmp_path), "--model", str(tmp_path / "no_model"), "--no-intrinsics", "--hand-check"]
+    assert bench.main(args) == 2
+    assert "--hand-check: the hand check needs the camera intrinsics" in capsys.readouterr().err
