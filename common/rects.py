@@ -127,13 +127,14 @@ def to_annotation(row) -> dict:
 
 
 def corners(rect) -> np.ndarray:
-    """The four corners (4, 2) in (u, v) pixels of a (5,) rectangle, in the Cornell order above."""
-    cu, cv, angle, width, jaw = np.asarray(rect, dtype=float)[:5]
-    d = np.array([math.cos(angle), math.sin(angle)])
-    n = np.array([-d[1], d[0]])
-    c = np.array([cu, cv])
-    hw, hj = width / 2, jaw / 2
-    return np.array([c - hw * d - hj * n, c + hw * d - hj * n, c + hw * d + hj * n, c - hw * d + hj * n])
+    """The four corners (4, 2) in (u, v) pixels of a (5,) rectangle, in the Cornell order above; (N, 4, 2) of (N, 5)."""
+    r = np.asarray(rect, dtype=float)
+    cu, cv, angle, width, jaw = (r[..., i] for i in range(5))
+    d = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    n = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+    c = np.stack([cu, cv], axis=-1)
+    hw, hj = (width / 2)[..., None], (jaw / 2)[..., None]
+    return np.stack([c - hw * d - hj * n, c + hw * d - hj * n, c + hw * d + hj * n, c - hw * d + hj * n], axis=-2)
 
 
 def from_corners(points) -> np.ndarray:

@@ -78,15 +78,13 @@ def clear_of(rects: np.ndarray, mask: np.ndarray, margin_px: int = HAND_MARGIN_P
     centre) stays ``margin_px`` clear of ``mask`` (points outside the crop count as clear)."""
     import cv2
 
-    if len(rects) == 0:
-        return np.zeros(0, bool)
+    rects = np.asarray(rects, float).reshape(-1, 5)
     near = cv2.dilate(mask.astype(np.uint8), np.ones((2 * margin_px + 1,) * 2, np.uint8)).astype(bool)
+    c = corners(rects)  # (N, 4, 2)
+    points = np.concatenate([c, (c + np.roll(c, -1, axis=1)) / 2, rects[:, None, :2]], axis=1)  # (N, 9, 2)
+    col, row = np.floor(points[..., 0]).astype(int), np.floor(points[..., 1]).astype(int)
     s_v, s_u = mask.shape
-    keep = np.ones(len(rects), bool)
-    for i, r in enumerate(rects):
-        c = corners(r)
-        points = np.vstack([c, (c + np.roll(c, -1, axis=0)) / 2, r[None, :2]])
-        col, row = np.floor(points[:, 0]).astype(int), np.floor(points[:, 1]).astype(int)
-        on = (col >= 0) & (col < s_u) & (row >= 0) & (row < s_v)
-        keep[i] = not near[row[on], col[on]].any()
-    return keep
+    on = (col >= 0) & (col < s_u) & (row >= 0) & (row < s_v)
+    hit = np.zeros(col.shape, bool)
+    hit[on] = near[row[on], col[on]]
+    return ~hit.any(axis=1)

@@ -52,6 +52,9 @@ def test_grasps_touching_an_occluder_are_known_answers():
     assert clear_of(rects, mask).tolist() == [True, False, False, True]
     assert clear_of(rects, mask, margin_px=0).tolist() == [True, False, True, True]
     assert clear_of(np.zeros((0, 5)), mask).shape == (0,)
+    assert [bool(clear_of(r[None], mask)[0]) for r in rects] == clear_of(rects, mask).tolist()  # a batch as one at a time
+    off = np.array([[-30.0, 30.0, 0.0, 10.0, 5.0], [30.0, -30.0, 0.0, 10.0, 5.0]])  # wholly outside the crop: clear
+    assert clear_of(off, mask).tolist() == [True, True]
 
 
 def test_no_grasp_is_taught_on_or_beside_an_occluder(dataset):

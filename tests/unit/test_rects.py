@@ -51,5 +51,10 @@ def test_wrap_and_corner_round_trip():
     np.testing.assert_allclose(rects.wrap_half_pi(np.array([np.pi, 0.75 * np.pi])), [0.0, -0.25 * np.pi], atol=1e-12)
     r = np.array([100.0, 50.0, 0.4, 30.0, 10.0])
     np.testing.assert_allclose(rects.from_corners(rects.corners(r)), r, atol=1e-9)
+    # known corners: 30 px along the jaw's closing axis (u at angle 0), 10 px across it
+    np.testing.assert_allclose(rects.corners([100.0, 50.0, 0.0, 30.0, 10.0]), [[85, 45], [115, 45], [115, 55], [85, 55]])
+    many = np.array([r, [10.0, 20.0, -1.2, 8.0, 4.0], [0.0, 0.0, np.pi / 2, 1.0, 2.0]])
+    assert rects.corners(many).shape == (3, 4, 2)  # a batch: one (4, 2) per rectangle, as one at a time gives them
+    np.testing.assert_allclose(rects.corners(many), [rects.corners(one) for one in many], atol=1e-12)
     assert rects.iou(r, r) == pytest.approx(1.0)
     assert rects.project_grasps(np.eye(3), np.zeros((0, 4, 4)), [], 0.02)["width_px"].shape == (0,)
