@@ -40,6 +40,13 @@ class TrainConfig(Section):
     weight_decay: float = number(0.0, lo=0.0, help="Adam weight decay")
     lr_schedule: str = choice("cosine", ("cosine", "constant"), help="cosine (to 5 % of lr at the last step) or constant")
     warmup_steps: int = integer(50, lo=0, help="optimiser steps of linear learning-rate warm-up (0: none)")
+    ema_decay: float = number(
+        0.0,
+        lo=0.0,
+        hi=0.9999,
+        help="decay of an exponential moving average of the weights, updated every optimiser step; the average is what is "
+        "validated, chosen and saved (0: the weights as trained; 0.99: about the last 100 steps)",
+    )
     time_limit_s: float = number(0.0, lo=0.0, help="stop after the epoch that passes this many seconds (0: no limit)")
     seed: int = integer(0, lo=0, help="run seed: split, weights, augmentation")
     val_fraction: float = number(0.2, lo=0.0, hi=0.999, help="fraction of scenes held out for validation")

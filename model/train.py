@@ -152,6 +152,14 @@ class Trainer:
             self.model = self.model.to(memory_format=torch.channels_last)
         crops = cfg.scene_crops * len(self.split["train_scenes"]) if cfg.scene_crops else cfg.samples_per_epoch
         self.steps_per_epoch = max(crops // cfg.batch_size, 1)
+        # the weights that are validated and saved: an exponential moving average of the trained ones (--ema-decay), or those
+        self.averaged = (
+            torch.optim.swa_utils.AveragedModel(
+                self.model, multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema_decay), use_buffers=True
+            )
+            if cfg.ema_decay
+            else None
+        )
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         # stepped once a batch; the total is read from cfg at each step, so --resume with more epochs stretches the schedule
         self.scheduler = torch.optim.lr_scheduler.LambdaLR(
@@ -205,39 +213,44 @@ class Trainer:
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return torch.autocast(self.device.type, enabled=False)
 
-    def _forward(self, x, y, w):
+    @property
+    def evaluated(self) -> torch.nn.Module:
+        """The network that is validated and saved: the weights' moving average with --ema-decay, else the trained one."""
+        return self.model if self.averaged is None else self.averaged.module
+
+    def _forward(self, x, y, w, net: torch.nn.Module | None = None):
         x, y, w = self._network_input(x), y.to(self.device), w.to(self.device)
         with self._autocast():
-            outputs = self.model(x)
+            outputs = (self.model if net is None else net)(x)
         return compute_loss(outputs, y, w)
 
     def _val_losses(self, val_batches) -> dict:
         """``val_loss`` (the sum of the heads' losses) over the validation crops, and ``val_room_loss`` with a room head."""
         if not val_batches:
             return {"val_loss": None}
-        self.model.eval()
+        net = self.evaluated.eval()
         total, room, n = 0.0, 0.0, 0
         with torch.no_grad():
             for x, y, w in val_batches:
-                loss, parts = self._forward(x, y, w)
+                loss, parts = self._forward(x, y, w, net)
                 total, room, n = total + float(loss) * len(x), room + parts.get("room", 0.0) * len(x), n + len(x)
-        return {"val_loss": total / n, **({"val_room_loss": room / n} if self.model.room_net is not None else {})}
+        return {"val_loss": total / n, **({"val_room_loss": room / n} if net.room_net is not None else {})}
 
     def _quality_spread(self, val_batches) -> float | None:
         """Standard deviation of the quality head over the first validation batch: 0 when the network answers the
         same everywhere (its ReLUs died), whatever the input."""
         if not val_batches:
             return None
-        self.model.eval()
+        net = self.evaluated.eval()
         with torch.no_grad(), self._autocast():
-            quality = self.model(self._network_input(val_batches[0][0]))[0]
+            quality = net(self._network_input(val_batches[0][0]))[0]
         return float(quality.float().std())
 
     def _accuracy(self) -> dict:
         """Top-1 / top-k on the validation scenes (image-wise) and on held-out objects (all scenes)."""
         import copy
 
-        net = copy.deepcopy(self.model).float().to(memory_format=torch.contiguous_format)
+        net = copy.deepcopy(self.evaluated).float().to(memory_format=torch.contiguous_format)
         predictor = Predictor(net, backend=self.cfg.eval_backend, device=self.device, input_scale=self.cfg.input_scale)
         k = self.cfg.top_k
         # grasps found by quality alone: the room reorders them for the hand, it is no part of finding them
@@ -288,6 +301,8 @@ class Trainer:
         if (out / LAST).is_file():
             state = load_state(out / LAST, map_location=self.device)
             self.model.load_state_dict(state["model"])
+            if self.averaged is not None:
+                self.averaged.load_state_dict(state["averaged"])
             self.optimizer.load_state_dict(state["optimizer"])
             self.scheduler.load_state_dict(state["scheduler"])
             start, finished = int(state["epoch"]) + 1, bool(state.get("finished", False))
@@ -337,6 +352,8 @@ class Trainer:
                 loss.backward()
                 self.optimizer.step()
                 self.scheduler.step()
+                if self.averaged is not None:
+                    self.averaged.update_parameters(self.model)
                 losses.append(float(loss.detach()))
                 seen += len(x)
                 if self.progress:
@@ -367,13 +384,14 @@ class Trainer:
                 )
             if best is None or score(record) > score(best):
                 best = record
-                save_model(out, self.model, self._meta(epoch, record))
+                save_model(out, self.evaluated, self._meta(epoch, record))
             stop = bool(cfg.time_limit_s and time.perf_counter() - t0 > cfg.time_limit_s)
             finished = stop or epoch + 1 >= cfg.epochs
             save_state(
                 out / LAST,
                 {
                     "model": self.model.state_dict(),
+                    **({"averaged": self.averaged.state_dict()} if self.averaged is not None else {}),
                     "optimizer": self.optimizer.state_dict(),
                     "scheduler": self.scheduler.state_dict(),
                     "epoch": epoch,

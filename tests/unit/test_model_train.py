@@ -238,3 +238,18 @@ def test_a_run_written_before_a_new_option_resumes(dataset, tmp_path):
     (out / "config.json").write_text(json.dumps(doc))
     assert main(["train", str(dataset), "--out", str(out), "--epochs", "2", "--resume", *TINY]) == 0
     assert [h["epoch"] for h in json.loads((out / "history.json").read_text())] == [0, 1]
+
+
+def test_the_weights_moving_average_is_what_is_validated_and_saved(dataset, tmp_path):
+    out = tmp_path / "ema"
+    assert main(["train", str(dataset), "--out", str(out), "--epochs", "1", "--ema-decay", "0.9", *TINY]) == 0
+    state = torch.load(out / "checkpoints" / "last.pt", weights_only=True)
+    saved = torch.load(out / "model.pt", weights_only=True)
+    averaged = {k.removeprefix("module."): v for k, v in state["averaged"].items() if k.startswith("module.")}
+    assert int(state["averaged"]["n_averaged"]) == 64 // 8  # updated after every optimiser step of the epoch
+    assert saved.keys() == averaged.keys() == state["model"].keys()
+    assert all(torch.equal(saved[k], averaged[k]) for k in saved)  # the one epoch is the best: its average is saved
+    assert any(not torch.equal(saved[k], state["model"][k]) for k in saved)  # ... not the weights as trained
+    # resuming carries the average on
+    assert main(["train", str(dataset), "--out", str(out), "--epochs", "2", "--resume", "--ema-decay", "0.9", *TINY]) == 0
+    assert int(torch.load(out / "checkpoints" / "last.pt", weights_only=True)["averaged"]["n_averaged"]) == 2 * 64 // 8
