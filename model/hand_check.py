@@ -14,23 +14,30 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene.hand_room import ClearanceConfig, HandShape, refine_pixel_grasp
+from ..scene.hand_room import ClearanceConfig, HandShape, TopDownExecution, refine_pixel_grasp
 
 CANDIDATES_PER_GRASP = 10  # the network's peaks checked for every grasp asked for
 NEEDS_INTRINSICS = "the hand check needs the camera intrinsics: without them the hand's size in pixels is unknown"
 
 
 def executable(
-    rects: np.ndarray, depth: np.ndarray, K: np.ndarray, hand: HandShape = HandShape(), clearance=ClearanceConfig(), limit: int = 0
+    rects: np.ndarray,
+    depth: np.ndarray,
+    K: np.ndarray,
+    hand: HandShape = HandShape(),
+    clearance=ClearanceConfig(),
+    limit: int = 0,
+    execution: TopDownExecution = TopDownExecution(),
 ):
     """``(order, rects, hand)``: the indices of the executable rectangles in the network's order (the first ``limit``;
-    0: all), their rectangles with the executed angle, and per grasp ``{"rotation_rad", "pad_depth_m", "opening_m"}``."""
+    0: all), their rectangles with the executed angle, and per grasp ``{"rotation_rad", "pad_depth_m", "opening_m"}``.
+    ``execution``: the executor's pad depth below the seen surface and its opening (the picking benchmark's by default)."""
     rects = np.asarray(rects, float).reshape(-1, 5)
     order, placements = [], []
     for i, r in enumerate(rects):
         if limit and len(order) == limit:
             break
-        refined = refine_pixel_grasp(depth, K, r[0], r[1], r[2], r[3], hand, clearance)
+        refined = refine_pixel_grasp(depth, K, r[0], r[1], r[2], r[3], hand, clearance, execution)
         if refined is not None:
             order.append(i)
             placements.append(refined[2])

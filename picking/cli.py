@@ -31,6 +31,7 @@ from tqdm import tqdm
 from ..common.camera import Intrinsics
 from ..common.dataset_layout import load_annotation, scene_dirs
 from ..common.seeding import derive_rng
+from ..scene.hand_room import TopDownExecution
 from ..scene.sensor_presets import SENSOR_NAMES
 from .figures import RoundResult, markdown_table, paired_table, summarise
 from .planners import HighestPointPlanner, RandomForegroundPlanner
@@ -93,7 +94,7 @@ def build_planners(names, checkpoint, offset_m, flips: bool = True):
             pixel = HighestPointPlanner()
         else:
             raise SystemExit(f"unknown planner {name!r}; choose from ggcnn, random, highest (each may end in {CLEARANCE})")
-        planners[name] = CameraPlanner(pixel, offset_m, name, hand=hand)
+        planners[name] = CameraPlanner(pixel, TopDownExecution(grasp_depth_m=offset_m), name, hand=hand)
     return planners
 
 
@@ -215,7 +216,7 @@ def main(argv=None) -> int:
     b.add_argument(
         "--grasp-depth",
         type=float,
-        default=0.025,
+        default=TopDownExecution().grasp_depth_m,
         help="grasp centre below the seen surface (m); +clearance planners go only as deep as the fingers fit (default: %(default)s)",
     )
     b.add_argument(

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..common.camera import top_down_grasp_pose
-from ..scene.hand_room import refine_pixel_grasp
+from ..scene.hand_room import TopDownExecution, refine_pixel_grasp
 from .clearance import ClearanceConfig, HandShape
 from .grasps import to_camera_grasp
 
@@ -24,18 +24,16 @@ from .grasps import to_camera_grasp
 class CameraPlanner:
     """``(depth_m, K, rng, workspace_mask) -> [(T_cam_grasp, opening_m), ...]`` from a pixel planner, best first.
 
-    ``hand=None`` (the default): every proposal as planned, no clearance check. The opening
-    the executor uses (and the clearance check assumes) is the planned width plus
-    ``opening_margin_m``, at least ``min_opening_m``, at most the stroke (sim/picking/world.py).
+    ``execution``: how deep below the seen surface the pads aim (``grasp_depth_m``) and the opening the executor uses
+    and the clearance check assumes (sim/picking/world.py opens the same way). ``hand=None`` (the default): every
+    proposal as planned, no clearance check.
     """
 
     pixel_planner: object
-    grasp_below_surface_m: float = 0.015
+    execution: TopDownExecution = field(default_factory=TopDownExecution)
     name: str = ""
     hand: HandShape | None = None
     clearance: ClearanceConfig = field(default_factory=ClearanceConfig)
-    opening_margin_m: float = 0.02
-    min_opening_m: float = 0.08
 
     def __call__(self, depth: np.ndarray, K: np.ndarray, rng: np.random.Generator, workspace: np.ndarray | None = None) -> list:
         grasps = list(self.pixel_planner(depth, K, rng, workspace))
@@ -45,22 +43,12 @@ class CameraPlanner:
         as_planned, rotated = [], []
         for grasp in grasps:
             refined = refine_pixel_grasp(
-                depth,
-                K,
-                grasp.u,
-                grasp.v,
-                grasp.angle_rad,
-                grasp.width_px,
-                self.hand,
-                self.clearance,
-                self.grasp_below_surface_m,
-                self.opening_margin_m,
-                self.min_opening_m,
+                depth, K, grasp.u, grasp.v, grasp.angle_rad, grasp.width_px, self.hand, self.clearance, self.execution
             )
             if refined is None:  # no valid depth under the proposal, or no room for the hand
                 continue
             z_surface, planned, placement = refined
-            T = _top_down(K, grasp.u, grasp.v, placement.angle_rad, z_surface + self.grasp_below_surface_m, placement.depth_m)
+            T = _top_down(K, grasp.u, grasp.v, placement.angle_rad, z_surface + self.execution.grasp_depth_m, placement.depth_m)
             (as_planned if placement.rotation_rad == 0 else rotated).append((T, planned))
         return as_planned + rotated
 
@@ -68,7 +56,7 @@ class CameraPlanner:
         proposals = []
         for grasp in grasps:
             try:
-                cam = to_camera_grasp(grasp, depth, K, self.grasp_below_surface_m)
+                cam = to_camera_grasp(grasp, depth, K, self.execution.grasp_depth_m)
             except ValueError:  # no valid depth under the proposal
                 continue
             proposals.append((cam.T_cam_grasp, cam.width_m))

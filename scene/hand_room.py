@@ -188,33 +188,6 @@ def refine(
     return None
 
 
-def refine_pixel_grasp(
-    depth,
-    K,
-    u,
-    v,
-    angle_rad,
-    width_px,
-    hand: HandShape,
-    config: ClearanceConfig = ClearanceConfig(),
-    below_surface_m: float = 0.015,
-    opening_margin_m: float = 0.02,
-    min_opening_m: float = 0.08,
-) -> tuple[float, float, Placement] | None:
-    """A planned pixel grasp made executable (:func:`refine`): ``(surface depth (m), planned opening (m), placement)``, or
-    None when no reading lies under it or the hand fits nowhere. The pads aim ``below_surface_m`` beyond the surface
-    seen at (u, v); the jaw opens to the planned width plus ``opening_margin_m``, at least ``min_opening_m``, at most
-    the stroke."""
-    try:
-        z_surface = pixel_depth(depth, u, v)
-    except ValueError:
-        return None
-    planned = pixel_length_to_m(width_px, angle_rad, z_surface, K)
-    openings = [TopDownExecution(opening_margin_m=opening_margin_m, min_opening_m=min_opening_m).opening(planned, hand)]
-    placement = refine(depth, K, u, v, angle_rad, z_surface, z_surface + below_surface_m, openings, hand, config)
-    return None if placement is None else (z_surface, planned, placement)
-
-
 @dataclass(frozen=True)
 class TopDownExecution:
     """How a top-down executor carries out a planar grasp (metres), as the picking benchmark's hand does.
@@ -231,6 +204,30 @@ class TopDownExecution:
 
     def opening(self, width_m: float, hand: HandShape) -> float:
         return min(hand.stroke_m, max(width_m + self.opening_margin_m, self.min_opening_m))
+
+
+def refine_pixel_grasp(
+    depth,
+    K,
+    u,
+    v,
+    angle_rad,
+    width_px,
+    hand: HandShape,
+    config: ClearanceConfig = ClearanceConfig(),
+    execution: TopDownExecution = TopDownExecution(),
+) -> tuple[float, float, Placement] | None:
+    """A planned pixel grasp made executable (:func:`refine`): ``(surface depth (m), planned opening (m), placement)``, or
+    None when no reading lies under it or the hand fits nowhere. The pads aim ``execution.grasp_depth_m`` beyond the
+    surface seen at (u, v); the jaw opens as ``execution.opening`` says."""
+    try:
+        z_surface = pixel_depth(depth, u, v)
+    except ValueError:
+        return None
+    planned = pixel_length_to_m(width_px, angle_rad, z_surface, K)
+    openings = [execution.opening(planned, hand)]
+    placement = refine(depth, K, u, v, angle_rad, z_surface, z_surface + execution.grasp_depth_m, openings, hand, config)
+    return None if placement is None else (z_surface, planned, placement)
 
 
 def executable_top_down(

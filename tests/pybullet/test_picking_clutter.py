@@ -9,12 +9,15 @@ from scipy.spatial.transform import Rotation
 from bingrasp.common.frames import invert, make_transform
 from bingrasp.scene import shapes
 from bingrasp.scene.carrier_geometry import inside_violation, sample_carrier
+from bingrasp.scene.hand_room import TopDownExecution
 from bingrasp.scene.plan import InstanceSpec
 from bingrasp.sim.bullet import pybullet
 from bingrasp.sim.picking.clutter import ClutterPhysics, create_clutter, is_clutter
 from bingrasp.sim.picking.plan_bins import carrier_inner_m, load_scene_config
 from bingrasp.sim.picking.plan_view import PlanWorld, SceneBins
 from bingrasp.sim.picking.world import PickingConfig
+
+AIM_15MM = TopDownExecution(grasp_depth_m=0.015)  # the pad depth these rounds were recorded with
 
 SMALL = {"width": 160, "height": 120, "fx": 114.25, "fy": 114.25, "cx": 80.0, "cy": 60.0}
 
@@ -127,7 +130,7 @@ def test_clutter_none_round_is_the_round_before_clutter(tmp_path, scene):
     from bingrasp.sim.gripper import PANDA
     from bingrasp.sim.picking.bench import run_fresh_round
 
-    planner = CameraPlanner(HighestPointPlanner(), hand=HandShape.from_gripper(PANDA))
+    planner = CameraPlanner(HighestPointPlanner(), AIM_15MM, hand=HandShape.from_gripper(PANDA))
     log = run_fresh_round(PickingConfig(**SMALL), tmp_path, planner, "packed", 0, 7, 4, bins=SceneBins(scene, clutter="none"))
     reasons, end, positions = PREVIOUS_SCENE_ROUND
     assert [a.reason for a in log.attempts] == reasons and log.end_reason == end

@@ -9,6 +9,7 @@ import pytest
 from bingrasp.common.frames import transform_points
 from bingrasp.common.seeding import derive_rng
 from bingrasp.scene.carrier_geometry import inside_violation, sample_carrier
+from bingrasp.scene.hand_room import TopDownExecution
 from bingrasp.sim.picking.plan_bins import (
     MODE_SPAWN,
     T_pick_scene,
@@ -19,6 +20,8 @@ from bingrasp.sim.picking.plan_bins import (
 )
 from bingrasp.sim.picking.plan_view import PlanWorld, SceneBins
 from bingrasp.sim.picking.world import PickingConfig, PickingWorld
+
+AIM_15MM = TopDownExecution(grasp_depth_m=0.015)  # the pad depth these rounds were recorded with
 
 SMALL = {"width": 160, "height": 120, "fx": 114.25, "fy": 114.25, "cx": 80.0, "cy": 60.0}
 
@@ -169,7 +172,7 @@ def test_a_round_runs_to_its_end_in_both_modes(tmp_path, bins, mode):
     from bingrasp.picking.planning import CameraPlanner
     from bingrasp.sim.picking.bench import run_fresh_round
 
-    log = run_fresh_round(PickingConfig(**SMALL), tmp_path, CameraPlanner(HighestPointPlanner()), mode, 0, 5, 3, bins=bins)
+    log = run_fresh_round(PickingConfig(**SMALL), tmp_path, CameraPlanner(HighestPointPlanner(), AIM_15MM), mode, 0, 5, 3, bins=bins)
     assert log.placed >= 2 and log.attempts
     assert log.end_reason in {"cleared", "two failures in a row", "attempt limit", "no proposal"}
     assert log.removed == log.successes <= log.placed
@@ -218,7 +221,7 @@ def test_classic_round_is_the_old_round(tmp_path):
     from bingrasp.picking.planning import CameraPlanner
     from bingrasp.sim.picking.bench import run_fresh_round
 
-    log = run_fresh_round(PickingConfig(**SMALL), tmp_path, CameraPlanner(HighestPointPlanner()), "packed", 1, 7, 4)
+    log = run_fresh_round(PickingConfig(**SMALL), tmp_path, CameraPlanner(HighestPointPlanner(), AIM_15MM), "packed", 1, 7, 4)
     reasons, end, positions = CLASSIC_PACKED_ROUND
     assert [a.reason for a in log.attempts] == reasons and log.end_reason == end
     assert np.allclose([a.T_cam_grasp[:3, 3] for a in log.attempts], positions, atol=2e-6)

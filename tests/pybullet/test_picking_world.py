@@ -4,9 +4,12 @@ import numpy as np
 import pytest
 
 from bingrasp.common.frames import invert, make_transform, project_points, transform_points
+from bingrasp.scene.hand_room import TopDownExecution
 from bingrasp.sim.picking.bench import run_round
 from bingrasp.sim.picking.objects import ObjectSpec, random_urdf_test_split
 from bingrasp.sim.picking.world import PickingConfig, PickingWorld
+
+AIM_15MM = TopDownExecution(grasp_depth_m=0.015)  # the pad depth these rounds were recorded with
 
 
 @pytest.fixture
@@ -150,7 +153,7 @@ def test_a_fresh_round_does_not_depend_on_what_ran_before(tmp_path):
     from bingrasp.sim.picking.bench import run_fresh_round
 
     cfg = PickingConfig(width=160, height=120, fx=114.25, fy=114.25, cx=80.0, cy=60.0)
-    highest, random = CameraPlanner(HighestPointPlanner()), CameraPlanner(RandomForegroundPlanner())
+    highest, random = CameraPlanner(HighestPointPlanner(), AIM_15MM), CameraPlanner(RandomForegroundPlanner(), AIM_15MM)
 
     def summary(log):
         return [(a.reason, np.round(a.T_cam_grasp, 9).tolist()) for a in log.attempts], log.end_reason

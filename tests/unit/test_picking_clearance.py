@@ -6,12 +6,14 @@ import pytest
 from bingrasp.picking.clearance import ClearanceConfig, HandShape, deepest_free, refine, rotations
 from bingrasp.picking.grasps import PixelGrasp
 from bingrasp.picking.planning import CameraPlanner
+from bingrasp.scene.hand_room import TopDownExecution
 
 F = 500.0
 K = np.array([[F, 0.0, 320.0], [0.0, F, 240.0], [0.0, 0.0, 1.0]])
 FLOOR = 1.0  # camera 1 m above the floor, looking straight down
 HAND = HandShape()
 AS_PLANNED = ClearanceConfig(max_rotation_rad=0.0)
+AIM_15MM = TopDownExecution(grasp_depth_m=0.015)  # pads 15 mm below the surface seen
 
 
 def scene(*boxes):
@@ -74,14 +76,14 @@ def test_camera_planner_executes_the_first_proposal_that_fits():
     top = FLOOR - 0.04
     bad = PixelGrasp(320.0, 240.0, 0.0, 40.0)  # jaw along the long side: the fingers land on the box
     good = PixelGrasp(320.0, 240.0, np.pi / 2, 40.0)
-    plain = CameraPlanner(lambda *a: [bad, good], 0.015)
-    checked = CameraPlanner(lambda *a: [bad, good], 0.015, hand=HAND, clearance=AS_PLANNED)
+    plain = CameraPlanner(lambda *a: [bad, good], AIM_15MM)
+    checked = CameraPlanner(lambda *a: [bad, good], AIM_15MM, hand=HAND, clearance=AS_PLANNED)
     assert len(plain(depth, K, None)) == 2
     ((T, width),) = checked(depth, K, None)
     np.testing.assert_allclose(np.abs(T[:3, 1]), [0.0, 1.0, 0.0], atol=1e-12)  # the good one, closing along v
     assert T[2, 3] == pytest.approx(top + 0.015)
     assert width == pytest.approx(40.0 * top / F)
     # with jaw rotations allowed (the default) the bad one follows, turned until its fingers pass the box
-    first, turned = CameraPlanner(lambda *a: [bad, good], 0.015, hand=HAND)(depth, K, None)
+    first, turned = CameraPlanner(lambda *a: [bad, good], AIM_15MM, hand=HAND)(depth, K, None)
     np.testing.assert_allclose(first[0], T)
     assert abs(turned[0][1, 1]) > 0.8  # closing mostly along v now

@@ -251,7 +251,7 @@ def test_realdepth_benchmark_runs_on_a_folder(tmp_path, model_dir, capsys):
 def test_the_hand_check_drops_a_grasp_on_a_slab_the_hand_cannot_reach_around():
     """A strong peak on a large near slab cut by the image border (a robot link in view), a weaker one on a small box:
     alone the slab wins; with the hand check only the box's grasp is left, with where the hand goes."""
-    from bingrasp.scene.hand_room import HandShape
+    from bingrasp.scene.hand_room import HandShape, TopDownExecution
 
     depth = np.full((480, 640), 0.8, np.float32)
     depth[226:254, 306:334] = 0.75  # a 4 x 4 cm box, 5 cm high, in the middle
@@ -263,7 +263,9 @@ def test_the_hand_check_drops_a_grasp_on_a_slab_the_hand_cannot_reach_around():
     checked = predict_image(pred, depth, META, post, K, hand=HandShape())
     assert len(checked["grasps"]) == 1 and 306 <= checked["rects"][0][0] <= 334  # only the box
     hand = checked["grasps"][0]["hand"]
-    assert hand["rotation_rad"] == 0.0 and 0.75 < hand["pad_depth_m"] <= 0.75 + 0.015 + 1e-6 and hand["opening_m"] >= 0.08
+    # the pads aim as deep below the box's top as the picking benchmark's hand does: its fingertips stay clear of the floor
+    assert hand["rotation_rad"] == 0.0 and hand["pad_depth_m"] == pytest.approx(0.75 + TopDownExecution().grasp_depth_m)
+    assert hand["opening_m"] >= 0.08
     assert any("hand check: 1 grasp(s) with room" in n for n in checked["notes"])
     with pytest.raises(ValueError, match="needs the camera intrinsics.*predict --intrinsics"):
         predict_image(pred, depth, META, post, None, hand=HandShape())
