@@ -4,10 +4,10 @@
     .venv/bin/python benchmarks/bench_seeds.py --dataset D --work W --seeds 0 --precisions fp32    # one run
 
 For each training seed and precision (``fp32``, ``bf16``: ``model train --precision``) a GG-CNN is trained on the
-dataset with the demo's preset (``quick``) into ``WORK/{precision}_s{seed}/model``; then the real-depth
-benchmark (bench_realdepth.py on ``--real-depth``), the picking benchmark on the demo's scene bins (``--rounds``
-rounds, seed 0, ``ggcnn`` and ``ggcnn+clearance``) and on ``--fresh-rounds`` fresh rounds (``--fresh-seed``,
-``ggcnn``). The baselines (``highest``, ``highest+clearance``; ``highest`` on the fresh rounds) run once into
+dataset with the demo's preset (``quick``; ``--train-config``: a [train] TOML over it) into
+``WORK/{precision}_s{seed}/model``; then the real-depth benchmark (bench_realdepth.py on ``--real-depth``), the
+picking benchmark on the demo's scene bins (``--rounds`` rounds, seed 0, ``ggcnn`` and ``ggcnn+clearance``) and on
+``--fresh-rounds`` fresh rounds (``--fresh-seed``, ``ggcnn``). The baselines (``highest``, ``highest+clearance``; ``highest`` on the fresh rounds) run once into
 ``WORK/baselines``: the bins are fixed by (seed, mode, round), so every network meets the same ones. A finished
 step (its ``results.json`` or ``real.json`` in ``WORK``) is reused, so the script resumes after an interruption.
 
@@ -71,7 +71,8 @@ def train(folder: Path, seed: int, precision: str, args) -> float | None:
         return None
     t = time.perf_counter()
     argv = [sys.executable, "-m", "bingrasp.model", "train", args.dataset, "--out", folder / "model", "--preset", args.preset]
-    run_step(argv + ["--seed", seed, "--precision", precision], folder / "train.log")
+    config = ["--config", args.train_config] if args.train_config else []  # a [train] TOML over the preset
+    run_step(argv + config + ["--seed", seed, "--precision", precision], folder / "train.log")
     return time.perf_counter() - t
 
 
@@ -124,6 +125,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
     ap.add_argument("--precisions", nargs="+", default=["fp32", "bf16"], choices=["fp32", "bf16"], help="training arithmetic")
     ap.add_argument("--preset", default="quick", help="training preset (the demo's: quick)")
+    ap.add_argument("--train-config", type=Path, help="a TOML file whose [train] table changes the preset (model train --config)")
     ap.add_argument("--rounds", type=int, default=12, help="rounds per mode on the demo's scene bins (seed 0; the demo's 12)")
     ap.add_argument("--fresh-rounds", type=int, default=60, help="fresh rounds per mode (0: none)")
     ap.add_argument("--fresh-seed", type=int, default=100)
@@ -143,7 +145,7 @@ def main(argv=None) -> int:
     base_demo = picking(base / "demo_scenes", ["highest", "highest+clearance"], args.rounds, 0, args)
     base_fresh = picking(base / "fresh", ["highest"], args.fresh_rounds, args.fresh_seed, args)
     lines = [
-        f"dataset {args.dataset}, preset {args.preset}; demo scene bins: {args.rounds} rounds, seed 0; fresh: {args.fresh_rounds} rounds, seed {args.fresh_seed}"
+        f"dataset {args.dataset}, preset {args.preset}{f' with {args.train_config.name}' if args.train_config else ''}; demo scene bins: {args.rounds} rounds, seed 0; fresh: {args.fresh_rounds} rounds, seed {args.fresh_seed}"
     ]
     ahead = total = 0
     for precision in args.precisions:

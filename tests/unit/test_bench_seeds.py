@@ -33,12 +33,16 @@ def _training(model: Path, finished: bool) -> None:
 def test_a_training_cut_short_is_finished_before_its_network_is_benchmarked(tmp_path, monkeypatch):
     calls = []
     monkeypatch.setattr(bench_seeds, "run_step", lambda argv, log: calls.append(argv))
-    args = type("Args", (), {"dataset": tmp_path / "ds", "preset": "quick"})
+    args = type("Args", (), {"dataset": tmp_path / "ds", "preset": "quick", "train_config": None})
     _training(tmp_path / "done" / "model", finished=True)
     assert bench_seeds.train(tmp_path / "done", 0, "fp32", args) is None and not calls  # reused
     _training(tmp_path / "cut" / "model", finished=False)  # model.json of an earlier epoch, the run not at its end
     assert bench_seeds.train(tmp_path / "cut", 1, "fp32", args) is not None
     assert calls and calls[0][3:6] == ["train", tmp_path / "ds", "--out"] and calls[0][-4:] == ["--seed", 1, "--precision", "fp32"]
+    assert "--config" not in calls[0]
+    args.train_config = tmp_path / "ema.toml"  # a [train] table over the preset goes to every training
+    assert bench_seeds.train(tmp_path / "other", 2, "bf16", args) is not None
+    assert calls[1][-6:] == ["--config", tmp_path / "ema.toml", "--seed", 2, "--precision", "bf16"]
 
 
 def test_finished_runs_are_reused_and_counted(tmp_path, capsys):
