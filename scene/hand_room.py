@@ -203,7 +203,13 @@ class TopDownExecution:
     clearance_m: float = 0.002
 
     def opening(self, width_m: float, hand: HandShape) -> float:
-        return min(hand.stroke_m, max(width_m + self.opening_margin_m, self.min_opening_m))
+        return jaw_opening(width_m, hand.stroke_m, self.opening_margin_m, self.min_opening_m)
+
+
+def jaw_opening(width_m: float, stroke_m: float, margin_m: float, min_opening_m: float) -> float:
+    """The jaw opening (m) a top-down executor uses for a planned width: width plus margin, at least ``min_opening_m``,
+    at most the stroke (the picking benchmark's hand, sim/picking/world.py, and the checks that assume it)."""
+    return min(stroke_m, max(width_m + margin_m, min_opening_m))
 
 
 def refine_pixel_grasp(

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...common.frames import make_transform
+from ...scene.hand_room import TopDownExecution
 from ...scene.sensor_models import SENSOR_NAMES
 from ..gripper import PANDA, GripperSpec
 
@@ -43,8 +44,10 @@ class PickingConfig:
     fit_width_m: float = 0.065  # objects are scaled so their smallest horizontal extent fits the stroke
     force_n: float = 40.0
     pregrasp_offset_m: float = 0.10
-    opening_margin_m: float = 0.02  # the hand opens to the planned width plus this (capped at the stroke) ...
-    min_opening_m: float = 0.08  # ... but never less than this: by default every planner gets the full stroke
+    # the hand opens to the planned width plus this (capped at the stroke), but never less than min_opening_m: by
+    # default every planner gets the full stroke (the planners' hand checks assume the same, scene/hand_room.py)
+    opening_margin_m: float = TopDownExecution.opening_margin_m
+    min_opening_m: float = TopDownExecution.min_opening_m
     guard_force_n: float = 10.0  # guarded descent: the hand stops where its contacts push back this hard (0: no guard)
     lift_m: float = 0.25
     lateral_friction: float = 0.8

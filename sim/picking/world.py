@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ...common.frames import invert, make_transform
+from ...scene.hand_room import jaw_opening
 from ...scene.sensor_models import apply_sensor
 from ..bullet import pybullet
 from ..world import direct_client
@@ -265,7 +266,7 @@ class PickingWorld:
         T_pre[:3, 3] -= approach * cfg.pregrasp_offset_m
         T_start = T_pre.copy()
         T_start[2, 3] = max(T_pre[2, 3], cfg.carrier_inner_m[2] + 0.25)
-        q_open = min(gripper.stroke_m, max(width_m + cfg.opening_margin_m, cfg.min_opening_m)) / 2
+        q_open = jaw_opening(width_m, gripper.stroke_m, cfg.opening_margin_m, cfg.min_opening_m) / 2
         pos, orn = pose_xyzw(T_start)
         c.resetBasePositionAndOrientation(self.hand, pos, orn)
         c.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])

@@ -87,3 +87,15 @@ def test_camera_planner_executes_the_first_proposal_that_fits():
     first, turned = CameraPlanner(lambda *a: [bad, good], AIM_15MM, hand=HAND)(depth, K, None)
     np.testing.assert_allclose(first[0], T)
     assert abs(turned[0][1, 1]) > 0.8  # closing mostly along v now
+
+
+def test_the_jaw_opening_is_the_executors_in_one_place():
+    from bingrasp.scene.hand_room import jaw_opening
+    from bingrasp.sim.picking.records import PickingConfig
+
+    assert jaw_opening(0.03, 0.08, 0.02, 0.0) == pytest.approx(0.05)  # width plus margin
+    assert jaw_opening(0.03, 0.08, 0.02, 0.07) == pytest.approx(0.07)  # at least the minimum
+    assert jaw_opening(0.075, 0.08, 0.02, 0.0) == pytest.approx(0.08)  # at most the stroke
+    executor, planned = PickingConfig(), TopDownExecution()  # what the benchmark's hand does is what the checks assume
+    assert (executor.opening_margin_m, executor.min_opening_m) == (planned.opening_margin_m, planned.min_opening_m)
+    assert planned.opening(0.03, HAND) == jaw_opening(0.03, HAND.stroke_m, executor.opening_margin_m, executor.min_opening_m)
