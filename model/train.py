@@ -152,7 +152,7 @@ class Trainer:
             self.model = self.model.to(memory_format=torch.channels_last)
         crops = cfg.scene_crops * len(self.split["train_scenes"]) if cfg.scene_crops else cfg.samples_per_epoch
         self.steps_per_epoch = max(crops // cfg.batch_size, 1)
-        # the weights that are validated and saved: an exponential moving average of the trained ones (--ema-decay), or those
+        # --ema-decay: an exponential moving average of the trained weights, then what is validated, chosen and saved
         self.averaged = (
             torch.optim.swa_utils.AveragedModel(
                 self.model, multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema_decay), use_buffers=True
