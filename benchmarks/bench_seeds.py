@@ -139,7 +139,11 @@ def main(argv=None) -> int:
         ap.error(f"--dataset {args.dataset}: not a bingrasp dataset (no dataset.json); run the demo or headless/generate.py first")
     if args.rounds < 1 or args.fresh_rounds < 1:
         ap.error("--rounds and --fresh-rounds must be at least 1")
+    if args.train_config is not None and not args.train_config.is_file():
+        ap.error(f"--train-config {args.train_config}: no such file; give a TOML file with a [train] table")
+    # the steps run in the checkout's parent folder: every path they get is absolute
     args.dataset, args.work = args.dataset.resolve(), args.work.resolve()
+    args.train_config = args.train_config.resolve() if args.train_config else None
 
     base = args.work / "baselines"
     base_demo = picking(base / "demo_scenes", ["highest", "highest+clearance"], args.rounds, 0, args)

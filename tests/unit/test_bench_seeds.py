@@ -4,6 +4,8 @@ import importlib.util
 import json
 from pathlib import Path
 
+import pytest
+
 path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_seeds.py"
 spec = importlib.util.spec_from_file_location("bench_seeds", path)
 bench_seeds = importlib.util.module_from_spec(spec)
@@ -87,3 +89,14 @@ def test_a_run_of_other_rounds_is_refused(tmp_path):
         assert "4 rounds, not 0, 3" in str(err) and "move it away" in str(err)
     else:
         raise AssertionError("a results.json of 4 rounds was taken for 3")
+
+
+def test_a_missing_train_config_is_refused_before_any_run(tmp_path, capsys):
+    dataset = tmp_path / "ds"
+    dataset.mkdir()
+    (dataset / "dataset.json").write_text("{}")
+    with pytest.raises(SystemExit):
+        bench_seeds.main(["--dataset", str(dataset), "--work", str(tmp_path / "w"), "--train-config", str(tmp_path / "no.toml")])
+    err = capsys.readouterr().err
+    assert f"--train-config {tmp_path / 'no.toml'}: no such file" in err
+    assert not (tmp_path / "w").exists()
