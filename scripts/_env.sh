@@ -61,7 +61,9 @@ make_venv() {
         echo "[setup] $dir is up to date"
         return 0
     fi
-    need_free_space "$dir" "$gb"
+    if [ ! -x "$dir/bin/python" ]; then  # a fresh install; an update of an existing one needs far less
+        need_free_space "$dir" "$gb"
+    fi
     echo "[setup] installing into $dir ($("$py" --version 2>&1))"
     [ -x "$dir/bin/python" ] || "$py" -m venv "$dir"
     "$dir/bin/python" -m pip install --quiet --upgrade "pip>=24" >/dev/null
