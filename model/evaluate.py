@@ -22,7 +22,7 @@ from ..common.dataset_layout import DatasetError
 from .data import SceneCache
 from .depth_io import Normaliser
 from .metric import ImageResult, MetricConfig, evaluate_image, summary
-from .postprocess import PostprocessConfig, decode_heads, grasps_from_maps
+from .postprocess import PostprocessConfig, decode_heads, grasps_from_maps, room_ranking
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +65,9 @@ def evaluate_scenes(
     max_overlays: int = 0,
     progress: bool = False,
 ) -> EvalResult:
-    """Evaluate ``predict`` (normalised depth (H, W) -> heads (1, 4, H, W)) on ``scene_ids``."""
+    """Evaluate ``predict`` (normalised depth (H, W) -> heads (1, 4, H, W)) on ``scene_ids`` (whole images, no workspace:
+    a room head's room ranks only where the postprocess says it may without one)."""
+    post = room_ranking(post, None)
     result = EvalResult()
     ids = list(scene_ids)
     if progress:

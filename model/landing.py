@@ -19,7 +19,7 @@ import numpy as np
 from ..common.dataset_layout import load_annotation, load_depth
 from ..common.intervals import wilson_interval
 from .data import read_instance_mask
-from .postprocess import PostprocessConfig, decode_heads, grasps_from_maps
+from .postprocess import PostprocessConfig, decode_heads, grasps_from_maps, room_ranking
 
 CLASSES = ("target", "distractor", "carrier", "packaging", "background")
 CATEGORY_CLASS = {"object": "target", "distractor": "distractor", "carrier": "carrier", "packaging": "packaging"}
@@ -105,7 +105,7 @@ def count_landings(
 ) -> Landings:
     """Counts of where ``predict`` (normalised depth (H, W) -> heads (1, 4, H, W)) puts its top-k grasps in the scene
     ``folders``; ``heldout_objects``: object ids counted apart among the targets."""
-    post = dataclasses.replace(post, threshold=0.0, top_k=top_k)
+    post = room_ranking(dataclasses.replace(post, threshold=0.0, top_k=top_k), None)  # whole images, no workspace
     out = Landings(top_k=top_k)
     held = set(heldout_objects)
     for folder in folders:

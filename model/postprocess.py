@@ -6,10 +6,14 @@ local maxima of the quality map at least ``min_distance`` pixels apart become
 grasps (cf. Morrison et al. 2018, Sec. V-A; skimage.feature.peak_local_max). A network
 with a room head (model/networks.py) ranks by quality times its room (smoothed as the
 quality, clipped to [0, 1]) unless ``use_room`` is off; the threshold stays on the quality.
+The room is learned on the grasps of objects in a carrier (model/data.py), so by default it ranks
+only where the grasps are kept to a given workspace, the carrier's inside (:func:`room_ranking`):
+on a whole image it rates any high, free surface (a fixture, the robot's base) as room.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +35,7 @@ class PostprocessConfig:
     jaw_ratio: float = 0.5  # predicted jaw size = jaw_ratio * width (GG-CNN's default) ...
     jaw_px: float = 0.0  # ... unless a fixed finger size in pixels is given
     use_room: bool = True  # a network with a room head: rank by quality times room (False: quality alone)
+    room_needs_workspace: bool = True  # ... only where a workspace limits the grasps (False: on a whole image too)
 
     def __post_init__(self):
         for name in ("quality_sigma", "angle_sigma", "width_sigma", "jaw_ratio", "jaw_px"):
@@ -38,6 +43,14 @@ class PostprocessConfig:
                 raise ValueError(f"postprocess {name} must be >= 0, got {getattr(self, name)}")
         if self.min_distance < 1 or self.top_k < 1:
             raise ValueError(f"postprocess min_distance and top_k must be >= 1, got {self.min_distance}, {self.top_k}")
+
+
+def room_ranking(config: PostprocessConfig, workspace) -> PostprocessConfig:
+    """``config`` for one image: the room ranks only with a ``workspace`` (a mask, None: none given) unless
+    ``room_needs_workspace`` is off; otherwise grasps rank by quality alone."""
+    if config.use_room and config.room_needs_workspace and workspace is None:
+        return dataclasses.replace(config, use_room=False)
+    return config
 
 
 def gaussian_kernel(sigma: float) -> np.ndarray:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.postprocess import grasps_from_maps
+from ..model.postprocess import grasps_from_maps, room_ranking
 from .grasps import PixelGrasp
 from .planners import foreground_mask
 
@@ -52,13 +52,14 @@ class GGCNNPlanner:
     def __call__(self, depth: np.ndarray, K: np.ndarray, rng: np.random.Generator, workspace: np.ndarray | None = None) -> list:
         from ..model.predict import FLIPS, predict_depth
 
-        _, maps, _ = predict_depth(self.predictor, depth, self.meta, self.post, flips=FLIPS if self.flips else ((),))
+        post = room_ranking(self.post, workspace)  # a room head ranks by its room only inside the carrier
+        _, maps, _ = predict_depth(self.predictor, depth, self.meta, post, flips=FLIPS if self.flips else ((),))
         mask = workspace
         if self.margin_m is not None:
             fg = foreground_mask(depth, self.margin_m, workspace)
             if fg.any():
                 mask = fg
-        rects, _ = grasps_from_maps(maps, self.post, mask=mask)
+        rects, _ = grasps_from_maps(maps, post, mask=mask)
         out = []
         for rank, r in enumerate(np.asarray(rects).reshape(-1, 5)):
             cu, cv, angle, width_px, _ = (float(v) for v in r)

@@ -1,5 +1,6 @@
 """The room head: the hand label of every positive as a target of its own, learnt beside the quality (model/)."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -15,7 +16,8 @@ from bingrasp.model.config import ConfigError, load_config  # noqa: E402
 from bingrasp.model.data import GraspFilter, load_scene  # noqa: E402
 from bingrasp.model.fast_ggcnn import fuse  # noqa: E402
 from bingrasp.model.networks import build, compute_loss  # noqa: E402
-from bingrasp.model.postprocess import PostprocessConfig, decode_heads, grasps_from_maps  # noqa: E402
+from bingrasp.model.postprocess import PostprocessConfig, decode_heads, grasps_from_maps, room_ranking  # noqa: E402
+from bingrasp.model.predict import ROOM_WITHOUT_WORKSPACE  # noqa: E402
 from bingrasp.scene.synthetic import SyntheticConfig, make_dataset  # noqa: E402
 
 
@@ -119,20 +121,67 @@ def test_the_room_head_leaves_the_grasp_network_as_it_trains_without_one(trays, 
         torch.testing.assert_close(with_room[key], value, rtol=0, atol=0)
 
 
-def test_a_network_trained_with_a_room_head_saves_loads_and_predicts_it(trays, tmp_path, capsys):
-    out = tmp_path / "m"
+@pytest.fixture(scope="module")
+def room_model(trays, tmp_path_factory):
+    """A network trained one epoch with a room head, its threshold off (every peak counts)."""
+    out = tmp_path_factory.mktemp("room_model") / "m"
     assert main(["train", str(trays), "--out", str(out), "--epochs", "1", "--room-head", "clear_of_carrier", *TINY]) == 0
     meta = json.loads((out / "model.json").read_text())
-    assert meta["room_head"] == "clear_of_carrier"
-    model, _ = load_model(out)
-    assert model.room_net is not None and len(model(torch.zeros(1, 1, 96, 96))) == 5
-    history = json.loads((out / "history.json").read_text())
-    assert np.isfinite(history[-1]["val_room_loss"]) and history[-1]["val_room_loss"] < history[-1]["val_loss"]
-    meta["postprocess"]["threshold"] = -1.0  # a network trained for one epoch: every peak counts
+    meta["postprocess"]["threshold"] = -1.0
     (out / "model.json").write_text(json.dumps(meta))
+    return out
+
+
+def test_a_network_trained_with_a_room_head_saves_loads_and_predicts_it(trays, room_model, tmp_path):
+    meta = json.loads((room_model / "model.json").read_text())
+    assert meta["room_head"] == "clear_of_carrier"
+    model, _ = load_model(room_model)
+    assert model.room_net is not None and len(model(torch.zeros(1, 1, 96, 96))) == 5
+    history = json.loads((room_model / "history.json").read_text())
+    assert np.isfinite(history[-1]["val_room_loss"]) and history[-1]["val_room_loss"] < history[-1]["val_loss"]
     scene = next(iter(scene_dirs(trays)))
-    assert main(["predict", str(scene / "depth.npy"), "--model", str(out), "--out", str(tmp_path / "p"), "--no-progress"]) == 0
-    grasps = json.loads((tmp_path / "p" / "depth.grasps.json").read_text())["grasps"]
+    args = ["predict", str(scene / "depth.npy"), "--model", str(room_model), "--no-progress", "--top-k", "8"]
+    assert main([*args, "--out", str(tmp_path / "ws"), "--workspace", "0,0,192,144"]) == 0
+    doc = json.loads((tmp_path / "ws" / "depth.grasps.json").read_text())
+    grasps = doc["grasps"]
     assert grasps and all(0 <= g["room"] <= 1 for g in grasps)
     scores = [g["quality"] * g["room"] for g in grasps]
-    assert scores == sorted(scores, reverse=True)  # ranked by quality times room
+    assert scores == sorted(scores, reverse=True)  # inside a workspace: ranked by quality times room
+    assert ROOM_WITHOUT_WORKSPACE not in doc["notes"]
+
+
+def test_without_a_workspace_a_room_head_ranks_by_quality_and_says_so(trays, room_model, tmp_path):
+    scene = next(iter(scene_dirs(trays)))
+    assert main(["predict", str(scene / "depth.npy"), "--model", str(room_model), "--no-progress", "--out", str(tmp_path)]) == 0
+    doc = json.loads((tmp_path / "depth.grasps.json").read_text())
+    qualities = [g["quality"] for g in doc["grasps"]]
+    assert qualities and qualities == sorted(qualities, reverse=True) and not any("room" in g for g in doc["grasps"])
+    assert ROOM_WITHOUT_WORKSPACE in doc["notes"]
+
+
+def test_room_ranking_needs_a_workspace_unless_told_otherwise():
+    workspace = np.ones((4, 4), bool)
+    post = PostprocessConfig()
+    assert room_ranking(post, workspace) is post and room_ranking(post, None).use_room is False
+    everywhere = PostprocessConfig(room_needs_workspace=False)
+    assert room_ranking(everywhere, None) is everywhere
+    alone = PostprocessConfig(use_room=False)
+    assert room_ranking(alone, workspace).use_room is False
+
+
+def test_the_picking_planner_ranks_by_room_inside_its_workspace_only(room_model):
+    from bingrasp.picking.ggcnn_planner import GGCNNPlanner
+
+    q = np.zeros((40, 40), np.float32)
+    q[10, 10], q[30, 30] = 1.0, 0.8
+    room = np.zeros((40, 40), np.float32)
+    room[25:, 25:] = 1.0  # only the weaker grasp has room
+    heads = np.stack([q, np.ones_like(q), np.zeros_like(q), np.ones_like(q), room])
+    planner = GGCNNPlanner(room_model, backend="eager", top_k=1, margin_m=None, flips=False)
+    planner.post = dataclasses.replace(planner.post, quality_sigma=0.0)
+    planner.predictor = lambda x: heads[None]  # the heads a network might give: the planner's ranking alone is tested
+    depth, K = np.full((40, 40), 0.8, np.float32), np.array([[200.0, 0, 20], [0, 200.0, 20], [0, 0, 1]])
+    inside = planner(depth, K, np.random.default_rng(0), np.ones((40, 40), bool))
+    whole = planner(depth, K, np.random.default_rng(0), None)
+    assert [(g.u, g.v) for g in inside] == [(30.5, 30.5)]  # the carrier's inside: quality times room
+    assert [(g.u, g.v) for g in whole] == [(10.5, 10.5)]  # a whole image: quality alone
