@@ -206,7 +206,11 @@ PRESETS = {
     # 10, 9, 10, and 9, 9, 0 with bf16 autocast); half the crops on the generic noise instead of a sensor model (the
     # simulated closed loop: classic bins pile / packed success, means of seeds 0-2, 62.9 / 55.2 -> 72.7 / 78.2 %) and
     # 30 % with a foreground occluder (without them the share put its top-1 on the robot in the real images' foreground:
-    # 10, 7, 3 of 10 on the object; with them 10, 10, 10)
+    # 10, 7, 3 of 10 on the object; with them 10, 10, 10); the room head "clear_of_carrier" (the hand meeting the carrier is
+    # the commonest failure of every planner alone): GG-CNN alone ahead of the highest point in all 12 of its scene-bin
+    # comparisons (three bf16 seeds, AVX-512 BF16 CPU; without it 9 of 12), classic bins pile / packed 67.9 / 69.6 ->
+    # 75.3 / 77.4 % (fp32 seeds 0-2, AVX2 CPU); its room ranks only inside a workspace (model/postprocess.py), so real
+    # depth without one stays ranked by quality: 10, 10, 10 of 10 on the object
     "quick": {
         "epochs": 6,
         "samples_per_epoch": 640,
@@ -223,6 +227,7 @@ PRESETS = {
         "quality_target": "quality",
         "sensor_generic_share": 0.5,
         "occluders": 0.3,
+        "room_head": "clear_of_carrier",
     },
     # Morrison et al. 2018: 300x300 crops, batch 8, fp32, longer training
     "paper": {"epochs": 50, "samples_per_epoch": 1000, "batch_size": 8, "precision": "fp32", "lr_schedule": "constant", "warmup_steps": 0},
@@ -230,8 +235,11 @@ PRESETS = {
 
 # the quick preset's settings for datasets of hundreds of scenes or more: an epoch is a pass over the dataset (four
 # crops of every training scene), so training grows with the data (the demo's paper and large presets); the generic-noise
-# share and the occluders stay off there until they are measured at that scale
-PRESETS["scaled"] = {**PRESETS["quick"], "epochs": 10, "scene_crops": 4, "val_samples": 64, "sensor_generic_share": 0.0, "occluders": 0.0}
+# share, the occluders and the room head stay off there until they are measured at that scale
+PRESETS["scaled"] = {
+    **PRESETS["quick"],
+    **{"epochs": 10, "scene_crops": 4, "val_samples": 64, "sensor_generic_share": 0.0, "occluders": 0.0, "room_head": "none"},
+}
 
 
 def load_config(preset: str = "default", toml_path: str | Path | None = None, overrides: dict | None = None) -> TrainConfig:
