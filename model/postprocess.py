@@ -8,7 +8,8 @@ with a room head (model/networks.py) ranks by quality times its room (smoothed a
 quality, clipped to [0, 1]) unless ``use_room`` is off; the threshold stays on the quality.
 The room is learned on the grasps of objects in a carrier (model/data.py), so by default it ranks
 only where the grasps are kept to a given workspace, the carrier's inside (:func:`room_ranking`):
-on a whole image it rates any high, free surface (a fixture, the robot's base) as room.
+on a whole image it rates any high, free surface (a fixture, the robot's base) as room. Where a
+hand check follows (picking ``+clearance``, ``predict --hand-check``) the quality alone ranks.
 """
 
 from __future__ import annotations
@@ -45,10 +46,12 @@ class PostprocessConfig:
             raise ValueError(f"postprocess min_distance and top_k must be >= 1, got {self.min_distance}, {self.top_k}")
 
 
-def room_ranking(config: PostprocessConfig, workspace) -> PostprocessConfig:
+def room_ranking(config: PostprocessConfig, workspace, hand_checked: bool = False) -> PostprocessConfig:
     """``config`` for one image: the room ranks only with a ``workspace`` (a mask, None: none given) unless
-    ``room_needs_workspace`` is off; otherwise grasps rank by quality alone."""
-    if config.use_room and config.room_needs_workspace and workspace is None:
+    ``room_needs_workspace`` is off, and never where the hand's room is then checked in the depth image itself
+    (``hand_checked``: the check decides it exactly, the learned room would only reorder by an estimate of it);
+    otherwise grasps rank by quality alone."""
+    if config.use_room and (hand_checked or (config.room_needs_workspace and workspace is None)):
         return dataclasses.replace(config, use_room=False)
     return config
 

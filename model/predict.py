@@ -7,8 +7,9 @@ working distance, the median valid depth), runs the network there, keeps peaks o
 (hole-filled) pixels and outside the workspace, and maps the grasps back to the image's pixels.
 Without intrinsics it runs on the image as it comes and says so (``notes``). With ``hand`` (and
 intrinsics) only the grasps the hand can execute in the image are kept (model/hand_check.py). A
-network with a room head ranks by quality times room only inside a workspace (model/postprocess.py
-:func:`~bingrasp.model.postprocess.room_ranking`); without one it ranks by quality and says so.
+network with a room head ranks by quality times room only inside a workspace and without the hand
+check (model/postprocess.py :func:`~bingrasp.model.postprocess.room_ranking`); otherwise it ranks by
+quality and says so.
 
 The camera-frame grasp assumes a top-down approach along the optical axis (GG-CNN's
 assumption): +z of the grasp frame is the camera's +z, +y (closing axis) lies in the
@@ -93,6 +94,7 @@ ROOM_WITHOUT_WORKSPACE = (
     "room head: grasps ranked by quality alone, as no workspace was given (the room is learned for grasps inside a carrier); "
     "give the carrier's inside (--workspace) to rank by quality times room"
 )
+ROOM_HAND_CHECKED = "room head: grasps ranked by quality alone, as the hand check decides the hand's room in the image"
 SCALE_LIMITS = (0.25, 4.0)  # pixel-density rescaling beyond this is refused as implausible intrinsics or depth
 
 
@@ -220,9 +222,9 @@ def predict_image(
         raise ValueError(f"workspace mask {workspace.shape[1]}x{workspace.shape[0]} px, the depth image {w}x{h}")
     valid = depth > 0
     sx, sy, notes = density_scale(meta, depth, K, workspace) if match_density else (1.0, 1.0, ["pixel density matching turned off"])
-    ranked = room_ranking(post, workspace)
+    ranked = room_ranking(post, workspace, hand_checked=hand is not None)
     if meta.get("room_head") and post.use_room and not ranked.use_room:
-        notes.append(ROOM_WITHOUT_WORKSPACE)
+        notes.append(ROOM_HAND_CHECKED if hand is not None else ROOM_WITHOUT_WORKSPACE)
     post = ranked
     ws, hs = max(int(round(w * sx)), 12), max(int(round(h * sy)), 12)
     filled = fill_holes(depth)

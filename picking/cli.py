@@ -71,7 +71,8 @@ def build_planners(names, checkpoint, offset_m, flips: bool = True):
 
     ``+clearance`` (picking/planning.py, picking/clearance.py): the planner's proposals are
     checked against the depth image for room for the Panda hand, the first that fits is
-    executed, and the pads go only as deep as the fingertips stay clear.
+    executed, and the pads go only as deep as the fingertips stay clear; a GG-CNN with a room head
+    then proposes by quality alone (the check decides the room).
     """
     from ..sim.gripper import PANDA
     from .clearance import HandShape
@@ -87,7 +88,7 @@ def build_planners(names, checkpoint, offset_m, flips: bool = True):
                 raise SystemExit("planner 'ggcnn' needs --checkpoint (a model trained with python -m bingrasp.model train)")
             from .ggcnn_planner import GGCNNPlanner
 
-            pixel = GGCNNPlanner(checkpoint, flips=flips)
+            pixel = GGCNNPlanner(checkpoint, flips=flips, hand_checked=hand is not None)  # the check, not the room head, ranks the room
         elif base == "random":
             pixel = RandomForegroundPlanner()
         elif base == "highest":

@@ -19,7 +19,9 @@ class GGCNNPlanner:
     above the carrier floor, the same mask the baselines use; ``margin_m=None``: the whole
     workspace): a grasp centre on the bare floor cannot close on anything. ``flips`` (the
     default): the network's heads are averaged over the depth image and its mirror images
-    (model/predict.py, :data:`~bingrasp.model.predict.FLIPS`); ``False``: the image alone. On 60
+    (model/predict.py, :data:`~bingrasp.model.predict.FLIPS`); ``False``: the image alone. A room head
+    ranks by quality times room inside the workspace, unless ``hand_checked`` (a clearance check of the
+    hand's room follows, picking ``+clearance``): then by quality alone. On 60
     fresh rounds (seed 100) and three training seeds the average raised the network alone's success
     by 1 to 9 points on pile scenes (cleared 1 to 15) and by 2 to 7 on packed ones (cleared 5 to 8).
     """
@@ -34,6 +36,7 @@ class GGCNNPlanner:
         threshold: float | None = None,
         margin_m: float | None = 0.01,
         flips: bool = True,
+        hand_checked: bool = False,
     ):
         from ..model.checkpoint import load_model
         from ..model.engine import Predictor
@@ -48,11 +51,12 @@ class GGCNNPlanner:
         self.predictor = Predictor(model, backend=backend, device="cpu", input_scale=self.meta.get("input_scale", 1.0))
         self.margin_m = margin_m
         self.flips = flips
+        self.hand_checked = hand_checked
 
     def __call__(self, depth: np.ndarray, K: np.ndarray, rng: np.random.Generator, workspace: np.ndarray | None = None) -> list:
         from ..model.predict import FLIPS, predict_depth
 
-        post = room_ranking(self.post, workspace)  # a room head ranks by its room only inside the carrier
+        post = room_ranking(self.post, workspace, self.hand_checked)  # the room ranks only inside the carrier, unchecked
         _, maps, _ = predict_depth(self.predictor, depth, self.meta, post, flips=FLIPS if self.flips else ((),))
         mask = workspace
         if self.margin_m is not None:

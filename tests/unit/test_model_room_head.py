@@ -17,7 +17,7 @@ from bingrasp.model.data import GraspFilter, load_scene  # noqa: E402
 from bingrasp.model.fast_ggcnn import fuse  # noqa: E402
 from bingrasp.model.networks import build, compute_loss  # noqa: E402
 from bingrasp.model.postprocess import PostprocessConfig, decode_heads, grasps_from_maps, room_ranking  # noqa: E402
-from bingrasp.model.predict import ROOM_WITHOUT_WORKSPACE  # noqa: E402
+from bingrasp.model.predict import ROOM_HAND_CHECKED, ROOM_WITHOUT_WORKSPACE  # noqa: E402
 from bingrasp.scene.synthetic import SyntheticConfig, make_dataset  # noqa: E402
 
 
@@ -167,6 +167,8 @@ def test_room_ranking_needs_a_workspace_unless_told_otherwise():
     assert room_ranking(everywhere, None) is everywhere
     alone = PostprocessConfig(use_room=False)
     assert room_ranking(alone, workspace).use_room is False
+    assert room_ranking(post, workspace, hand_checked=True).use_room is False  # the hand check decides the room
+    assert room_ranking(everywhere, None, hand_checked=True).use_room is False
 
 
 def test_the_picking_planner_ranks_by_room_inside_its_workspace_only(room_model):
@@ -185,3 +187,22 @@ def test_the_picking_planner_ranks_by_room_inside_its_workspace_only(room_model)
     whole = planner(depth, K, np.random.default_rng(0), None)
     assert [(g.u, g.v) for g in inside] == [(30.5, 30.5)]  # the carrier's inside: quality times room
     assert [(g.u, g.v) for g in whole] == [(10.5, 10.5)]  # a whole image: quality alone
+    planner.hand_checked = True
+    checked = planner(depth, K, np.random.default_rng(0), np.ones((40, 40), bool))
+    assert [(g.u, g.v) for g in checked] == [(10.5, 10.5)]  # a clearance check follows: quality alone
+
+
+def test_the_clearance_planners_propose_by_quality_the_planners_alone_by_room(room_model):
+    from bingrasp.picking.cli import build_planners
+
+    planners = build_planners(["ggcnn", "ggcnn+clearance"], str(room_model), 0.025)
+    assert planners["ggcnn"].pixel_planner.hand_checked is False and planners["ggcnn"].hand is None
+    assert planners["ggcnn+clearance"].pixel_planner.hand_checked is True and planners["ggcnn+clearance"].hand is not None
+
+
+def test_predict_with_the_hand_check_ranks_by_quality_and_says_so(trays, room_model, tmp_path):
+    scene = next(iter(scene_dirs(trays)))
+    args = ["predict", str(scene / "depth.npy"), "--model", str(room_model), "--no-progress", "--out", str(tmp_path)]
+    assert main([*args, "--workspace", "0,0,192,144", "--intrinsics", str(scene / "annotation.json"), "--hand-check"]) == 0
+    notes = json.loads((tmp_path / "depth.grasps.json").read_text())["notes"]
+    assert ROOM_HAND_CHECKED in notes and ROOM_WITHOUT_WORKSPACE not in notes
