@@ -1,14 +1,17 @@
 """Training epochs: the order of an epoch's crops, the rule that picks the best epoch, and the epoch's line in the log.
 
 A record (model/train.py) holds ``val_top1``/``heldout_top1`` (fractions), ``val_images``/``heldout_images``,
-``val_loss``, ``train_loss``, ``train_images_per_s`` and ``epoch`` (0-based).
+``val_loss`` (with a room head, ``val_room_loss`` is part of it), ``train_loss``, ``train_images_per_s`` and ``epoch``
+(0-based).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-SELECTION_RULE = "highest top-1 IoU accuracy pooled over the validation and held-out-object images, then lowest validation loss"
+SELECTION_RULE = (
+    "highest top-1 IoU accuracy pooled over the validation and held-out-object images, then lowest validation loss of the grasp heads"
+)
 FEW_SELECTION_IMAGES = 30  # fewer images than this make the chosen epoch close to a coin toss: warned
 
 
@@ -19,10 +22,11 @@ def selection_images(h: dict) -> int:
 
 def score(h: dict) -> tuple:
     """Best-epoch key (SELECTION_RULE): top-1 pooled over the validation images and the held-out-object images (a handful of
-    validation scenes alone make the choice a coin toss), then the lower validation loss."""
+    validation scenes alone make the choice a coin toss), then the lower validation loss of the grasp heads (a room
+    head's loss left out: the room head must not choose the grasp network)."""
     n_val, n_held = h.get("val_images") or 0, h.get("heldout_images") or 0
     hits = (h.get("val_top1") or 0.0) * n_val + (h.get("heldout_top1") or 0.0) * n_held
-    return (hits / max(n_val + n_held, 1), -(h.get("val_loss") or 0.0))
+    return (hits / max(n_val + n_held, 1), -((h.get("val_loss") or 0.0) - (h.get("val_room_loss") or 0.0)))
 
 
 def _fmt(v) -> str:

@@ -14,6 +14,7 @@ from bingrasp.model.checkpoint import load_model  # noqa: E402
 from bingrasp.model.cli import main  # noqa: E402
 from bingrasp.model.config import ConfigError, load_config  # noqa: E402
 from bingrasp.model.data import GraspFilter, load_scene  # noqa: E402
+from bingrasp.model.epochs import SELECTION_RULE, score  # noqa: E402
 from bingrasp.model.fast_ggcnn import fuse  # noqa: E402
 from bingrasp.model.networks import build, compute_loss  # noqa: E402
 from bingrasp.model.postprocess import PostprocessConfig, decode_heads, grasps_from_maps, room_ranking  # noqa: E402
@@ -66,6 +67,15 @@ def test_the_room_loss_counts_only_where_the_room_is_known():
     assert compute_loss(heads[:4], target[:, :4])[1].keys() == {"quality", "cos", "sin", "width"}
 
 
+def test_the_room_loss_does_not_choose_the_best_epoch():
+    tie = dict(val_top1=0.5, val_images=10, heldout_top1=0.5, heldout_images=10)
+    grasp_better = {**tie, "val_loss": 0.40, "val_room_loss": 0.20}  # grasp heads 0.20
+    room_better = {**tie, "val_loss": 0.35, "val_room_loss": 0.05}  # grasp heads 0.30, the sum lower
+    assert score(grasp_better) > score(room_better)
+    assert score(grasp_better) == score({**tie, "val_loss": 0.20})  # as the same grasp heads without a room head
+    assert "grasp heads" in SELECTION_RULE
+
+
 def test_ranking_is_by_quality_times_room_unless_switched_off():
     q = np.zeros((40, 40), np.float32)
     q[10, 10], q[30, 30], q[5, 30] = 1.0, 0.8, 0.1
@@ -114,7 +124,9 @@ TINY = ["--crop-size", "96", "--samples-per-epoch", "32", "--batch-size", "8", "
 
 def test_the_room_head_leaves_the_grasp_network_as_it_trains_without_one(trays, tmp_path):
     for name, room in (("plain", "none"), ("room", "clear_of_carrier")):
-        assert main(["train", str(trays), "--out", str(tmp_path / name), "--epochs", "1", "--room-head", room, *TINY]) == 0
+        assert main(["train", str(trays), "--out", str(tmp_path / name), "--epochs", "3", "--room-head", room, *TINY]) == 0
+    chosen = [json.loads((tmp_path / name / "model.json").read_text())["metrics"]["epoch"] for name in ("plain", "room")]
+    assert chosen[0] == chosen[1]  # the same best epoch: the room head's loss takes no part in the choice
     plain, with_room = (load_model(tmp_path / name)[0].state_dict() for name in ("plain", "room"))
     assert {key.split(".")[0] for key in set(with_room) - set(plain)} == {"room_net"}
     for key, value in plain.items():  # the room head has a network of its own
