@@ -207,10 +207,10 @@ PRESETS = {
     # simulated closed loop: classic bins pile / packed success, means of seeds 0-2, 62.9 / 55.2 -> 72.7 / 78.2 %) and
     # 30 % with a foreground occluder (without them the share put its top-1 on the robot in the real images' foreground:
     # 10, 7, 3 of 10 on the object; with them 10, 10, 10); the room head "clear_of_carrier" (the hand meeting the carrier is
-    # the commonest failure of every planner alone): GG-CNN alone ahead of the highest point in all 12 of its scene-bin
-    # comparisons (three bf16 seeds, AVX-512 BF16 CPU; without it 9 of 12), classic bins pile / packed 67.9 / 69.6 ->
-    # 75.3 / 77.4 % (fp32 seeds 0-2, AVX2 CPU); its room ranks only inside a workspace (model/postprocess.py), so real
-    # depth without one stays ranked by quality: 10, 10, 10 of 10 on the object
+    # the commonest failure of every planner alone): GG-CNN alone ahead of the highest point in 23 of its 24 scene-bin
+    # comparisons (seeds 0-2 in bf16 and fp32, AVX-512 BF16 CPU; without it 16 of 24), classic bins success means pile /
+    # packed 68.8 / 71.3 -> 73.4 / 76.8 % (bf16), 66.7 / 71.1 -> 70.7 / 79.3 % (fp32); its room ranks only inside a
+    # workspace and without a hand check (model/postprocess.py), so real depth (no workspace) stays ranked by quality
     "quick": {
         "epochs": 6,
         "samples_per_epoch": 640,
