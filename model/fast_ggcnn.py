@@ -36,6 +36,7 @@ rewrites run as plain torch ops (no C loop, no packing).
 
 from __future__ import annotations
 
+import copy
 import math
 
 import torch
@@ -294,7 +295,9 @@ class FusedGGCNN(nn.Module):
         bias = torch.cat([h.bias.detach() for h in heads])
         self.heads = PhaseHeads(weight, bias, self.convt3.s, self.convt3.cout)
         self.fold_heads = fold_heads  # the heads' 1x1 convolution in convt3's Winograd output transform, where it runs
-        self.room_net = model.room_net  # the room head's own network (model/networks.py), as it is
+        # the room head's own network (model/networks.py) in channels-last, a copy: oneDNN's convolutions run it about
+        # twice as fast so (300 x 300, 2 threads: 4.0 against 1.9 ms with oneDNN held to AVX2)
+        self.room_net = None if model.room_net is None else copy.deepcopy(model.room_net).to(memory_format=torch.channels_last)
 
     def forward(self, x: torch.Tensor):
         """The four (or, with the room head, five) heads, as GG-CNN returns them."""
@@ -310,7 +313,10 @@ class FusedGGCNN(nn.Module):
 
     def _stacked(self, x: torch.Tensor) -> torch.Tensor:
         heads = self._grasp_heads(x)
-        return heads if self.room_net is None else torch.cat([heads, self.room_net(x).contiguous(memory_format=torch.channels_last)], 1)
+        if self.room_net is None:
+            return heads
+        room = self.room_net(x.contiguous(memory_format=torch.channels_last))
+        return torch.cat([heads, room.contiguous(memory_format=torch.channels_last)], 1)
 
     def _grasp_heads(self, x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[-2:]
