@@ -8,8 +8,9 @@ dataset with the demo's preset (``quick``; ``--train-config``: a [train] TOML ov
 ``WORK/{precision}_s{seed}/model``; then the real-depth benchmark (bench_realdepth.py on ``--real-depth``), the
 picking benchmark on the demo's scene bins (``--rounds`` rounds, seed 0, ``ggcnn`` and ``ggcnn+clearance``) and on
 ``--fresh-rounds`` fresh rounds (``--fresh-seed``, ``ggcnn``). The baselines (``highest``, ``highest+clearance``;
-``highest`` on the fresh rounds) run once into ``WORK/baselines``: the bins are fixed by (seed, mode, round), so every network meets the same ones. A finished
-step (its ``results.json`` or ``real.json`` in ``WORK``) is reused, so the script resumes after an interruption.
+``highest`` on the fresh rounds) run once into ``WORK/baselines``: the bins are fixed by (seed, mode, round), so every
+network meets the same ones. A finished step (its ``results.json`` or ``real.json`` in ``WORK``) is reused, so the
+script resumes after an interruption.
 
 Printed per run: real-depth top-1 on the object, and each network planner minus its like-for-like baseline,
 scene by scene (paired bootstrap over rounds, picking/figures.py), success points with their 95 % interval.
